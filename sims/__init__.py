@@ -1,0 +1,1 @@
+"""Simulators: kinematic dry-run simulator of the vine robot (later issue)."""

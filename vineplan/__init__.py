@@ -1,0 +1,71 @@
+"""vineplan: planning and steering controller for the externally steered vine robot.
+
+The public entry points are imported lazily so that ``import vineplan`` stays light
+and optional heavy pieces (CasADi, OMPL, FCL) load only when used.
+
+>>> import vineplan
+>>> robot = vineplan.load_robot()
+>>> round(robot.r_eff * 1000, 1)   # effective radius, mm (paper: 88.3)
+88.3
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from vineplan.errors import (
+    DomainError,
+    InfeasibleRouteError,
+    InvalidInputError,
+    LinkError,
+    ModelFileError,
+    NetworkFileError,
+    NetworkValidationError,
+    ProtocolError,
+    SolverError,
+    UnknownIdError,
+    VineplanError,
+)
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it
+_LAZY = {
+    "Robot": "vineplan.robot",
+    "load_robot": "vineplan.robot",
+    "default_robot_path": "vineplan.robot",
+    "solve_ik": "vineplan.ik",
+    "IKSolution": "vineplan.ik",
+    "PipeNetwork": "vineplan.network",
+    "load_network": "vineplan.network_io",
+    "bundled_network_path": "vineplan.network_io",
+    "plan_route": "vineplan.planner",
+    "BranchPlan": "vineplan.plan",
+}
+
+__all__ = sorted(
+    [
+        *_LAZY,
+        "VineplanError",
+        "InvalidInputError",
+        "DomainError",
+        "ModelFileError",
+        "NetworkFileError",
+        "NetworkValidationError",
+        "UnknownIdError",
+        "InfeasibleRouteError",
+        "SolverError",
+        "LinkError",
+        "ProtocolError",
+    ]
+)
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'vineplan' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
