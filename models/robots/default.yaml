@@ -40,7 +40,7 @@ geometry:
 
 actuation:
   spool_radius:          # r_m
-    value: 1.7568
+    value: 1.75676
     unit: mm
     source: "derived: blocked-force test, tau_m = r_m F_t (Eq. blockedforce): 13.0 N*mm / 7.40 N"
   stall_torque:          # at the spool (after the gearbox)

@@ -1,0 +1,270 @@
+"""Forward kinematics of the prismatic-spherical-spherical (PSS) model and the soft-joint map.
+
+Paper Sec. IV-A, Eqs. (1)-(3) and the soft-joint map. Conventions (docs/conventions.md):
+
+* Frame {2} sits at the distal (active) soft joint's centre: z is the device axis
+  (forward), x is right, y is up when the device is upright.
+* The tip direction is ``d = R_y(beta) R_x(theta) e_z
+  = [sin(beta) cos(theta), -sin(theta), cos(beta) cos(theta)]``, the paper's
+  ``{2}P_t / r_eff`` with gamma = 0. So ``beta > 0`` turns right, ``beta < 0`` left,
+  ``theta < 0`` up and ``theta > 0`` down.
+* Motor 0 pulls the tip right (+x), motor 1 left (-x), motor 2 up (+y). Down has no
+  tendon: it is passive (gravity, joint elasticity).
+
+The functions take plain floats or numpy arrays; the ones marked *symbolic-safe* also
+take CasADi expressions when given ``xp=casadi``, so the IK solver uses this very
+implementation rather than a copy.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from vineplan.errors import DomainError, InvalidInputError
+from vineplan.robot import Robot
+from vineplan.tolerances import tol
+
+#: unit vectors of the tendon anchors in the joint's x-y plane: motor 0 right (+x),
+#: motor 1 left (-x), motor 2 up (+y)
+TENDON_DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+MOTOR_NAMES = ("right", "left", "up")
+
+
+# ----------------------------------------------------------------------------- rotations
+def rot_x(angle: float) -> np.ndarray:
+    """(3, 3) rotation about x by ``angle`` (rad), right-handed."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """(3, 3) rotation about y by ``angle`` (rad), right-handed."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """(3, 3) rotation about z by ``angle`` (rad), right-handed."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def joint_rotation(theta: float, beta: float, gamma: float = 0.0) -> np.ndarray:
+    """Paper Eq. (2): fixed-angle rotation ``R_z(gamma) R_y(beta) R_x(theta)``, (3, 3)."""
+    return rot_z(gamma) @ rot_y(beta) @ rot_x(theta)
+
+
+def homogeneous(rotation: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """Paper Eq. (1): (4, 4) transform from a (3, 3) rotation and the (3,) origin (m)."""
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = origin
+    return out
+
+
+# ----------------------------------------------------------------------------- PSS chain
+def chain_transforms(
+    robot: Robot,
+    growth: float = 0.0,
+    proximal: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    distal: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> list[np.ndarray]:
+    """The three link transforms ``[T^0_1, T^1_2, T^2_3]`` of the PSS model, each (4, 4).
+
+    {0} is the body frame where the tip mount sits; {1} follows the prismatic growth of
+    ``growth`` metres along z and is centred on the proximal (passive) soft joint, whose
+    angles ``proximal = (theta2, beta2, gamma2)`` (rad) orient {2}; {2} is centred on
+    the distal (active) joint, ``joint_spacing`` further along, and the distal angles
+    ``distal = (theta3, beta3, gamma3)`` orient {3}.
+    """
+    t01 = homogeneous(np.eye(3), np.array([0.0, 0.0, growth]))
+    r_prox = joint_rotation(*proximal)
+    # {2}'s origin is the distal joint centre, carried by rigid segment 2 as the
+    # proximal joint turns: its position in {1} is R_prox (0, 0, joint_spacing).
+    t12 = homogeneous(r_prox, r_prox @ np.array([0.0, 0.0, robot.joint_spacing]))
+    t23 = homogeneous(joint_rotation(*distal), np.zeros(3))
+    return [t01, t12, t23]
+
+
+def tip_position(
+    robot: Robot,
+    theta: float,
+    beta: float,
+    gamma: float = 0.0,
+    *,
+    frame: int = 2,
+    growth: float = 0.0,
+    proximal: tuple[float, float, float] = (0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """Tip position (3,) m in frame ``{frame}`` (0, 1, 2 or 3), paper Eq. (3).
+
+    ``{3}P_t = [0, 0, r_eff]``; ``{k-1}P_t = (prod_{i=k}^{3} T^{i-1}_i) {3}P_t``.
+    """
+    if frame not in (0, 1, 2, 3):
+        raise InvalidInputError("frame", frame, "one of 0, 1, 2, 3")
+    point = np.array([0.0, 0.0, robot.r_eff, 1.0])
+    transforms = chain_transforms(robot, growth, proximal, (theta, beta, gamma))
+    for t in reversed(transforms[frame:]):
+        point = t @ point
+    return point[:3]
+
+
+def tip_direction(theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Unit tip direction in frame {2}: ``[sin b cos t, -sin t, cos b cos t]``. Symbolic-safe.
+
+    ``theta``, ``beta`` : float or array (rad). Returns (3,) or (3, ...) array.
+    """
+    ct = xp.cos(theta)
+    return _stack(xp, xp.sin(beta) * ct, -xp.sin(theta), xp.cos(beta) * ct)
+
+
+def joint_angles_from_direction(direction: np.ndarray) -> tuple[float, float]:
+    """Closed-form inverse of :func:`tip_direction`: ``(theta, beta)`` in rad.
+
+    ``direction`` : (3,) float in frame {2}, any length > 0 (normalised here).
+    ``theta = -asin(d_y)`` in [-pi/2, pi/2], ``beta = atan2(d_x, d_z)`` in (-pi, pi].
+    """
+    d = as_direction(direction)
+    theta = -math.asin(max(-1.0, min(1.0, d[1])))
+    beta = math.atan2(d[0], d[2]) if math.hypot(d[0], d[2]) > tol.length * 1e-6 else 0.0
+    return theta, beta
+
+
+def as_direction(direction: Any, name: str = "direction") -> np.ndarray:
+    """Validate and normalise a direction: (3,) finite, non-zero. Raises InvalidInputError."""
+    try:
+        d = np.asarray(direction, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(name, direction, "a 3-vector of numbers") from None
+    if d.shape != (3,):
+        raise InvalidInputError(name, direction, f"shape (3,), got shape {d.shape}")
+    if not np.all(np.isfinite(d)):
+        raise InvalidInputError(name, direction, "finite components (no NaN or infinity)")
+    n = float(np.linalg.norm(d))
+    if n <= 1e-12:
+        raise InvalidInputError(name, direction, "a non-zero vector")
+    return d / n
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle (rad) between two 3-vectors, accurate near 0 and pi (atan2 form)."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    return float(math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b))))
+
+
+# ----------------------------------------------------------------------------- soft joint
+def joint_angle_from_spool(robot: Robot, phi: Any) -> Any:
+    """Paper's soft-joint map, in magnitude: joint angle q (rad) for spool angle ``phi`` (rad).
+
+    ``q = atan(h/r) - asin((h - r_m phi) / sqrt(h^2 + r^2))``. Valid for
+    ``phi`` in :func:`spool_domain` (the asin argument within [-1, 1]); ``phi < 0`` is
+    tendon paid out beyond the calibrated straight pose (q < 0: the joint can bend the
+    other way without this tendon). Raises DomainError outside the domain.
+    """
+    h, r, rm = robot.h, robot.r, robot.r_m
+    phi_arr = np.asarray(phi, dtype=float)
+    lo, hi = spool_domain(robot)
+    if not np.all(np.isfinite(phi_arr)) or np.any(phi_arr < lo - 1e-12) or np.any(phi_arr > hi + 1e-12):
+        raise DomainError("phi", phi, f"spool angle in [{lo:.6g}, {hi:.6g}] rad (soft-joint map domain)")
+    arg = np.clip((h - rm * phi_arr) / math.hypot(h, r), -1.0, 1.0)
+    q = math.atan2(h, r) - np.arcsin(arg)
+    return float(q) if np.ndim(q) == 0 else q
+
+
+def spool_from_joint_angle(robot: Robot, q: Any) -> Any:
+    """Exact inverse of :func:`joint_angle_from_spool`: spool angle (rad) for joint angle q.
+
+    ``r_m phi = h - sqrt(h^2 + r^2) sin(atan(h/r) - q) = h (1 - cos q) + r sin q``.
+    Valid for q in :func:`joint_angle_domain`; raises DomainError outside it.
+    """
+    q_arr = np.asarray(q, dtype=float)
+    lo, hi = joint_angle_domain(robot)
+    if not np.all(np.isfinite(q_arr)) or np.any(q_arr < lo - 1e-12) or np.any(q_arr > hi + 1e-12):
+        raise DomainError("q", q, f"joint angle in [{lo:.6g}, {hi:.6g}] rad (soft-joint map domain)")
+    phi = (robot.h * (1.0 - np.cos(q_arr)) + robot.r * np.sin(q_arr)) / robot.r_m
+    return float(phi) if np.ndim(phi) == 0 else phi
+
+
+def joint_angle_domain(robot: Robot) -> tuple[float, float]:
+    """Joint angles (rad) where the soft-joint map is one-to-one: ``atan(h/r) -+ pi/2``."""
+    a0 = math.atan2(robot.h, robot.r)
+    return a0 - math.pi / 2, a0 + math.pi / 2
+
+
+def spool_domain(robot: Robot) -> tuple[float, float]:
+    """Spool angles (rad) where the map is defined: ``(h -+ sqrt(h^2+r^2)) / r_m``."""
+    rho = math.hypot(robot.h, robot.r)
+    return (robot.h - rho) / robot.r_m, (robot.h + rho) / robot.r_m
+
+
+def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Length (m) each tendon has been wound in, (3,), for joint angles (theta, beta). Symbolic-safe.
+
+    Generalises the paper's planar map to both angles: tendon j is anchored on the tip
+    container at ``p_j = (r u_j, h)`` (``u_j`` from :data:`TENDON_DIRECTIONS`) and runs
+    parallel to the axis through the proximal container, so its shortening is the axial
+    drop of its anchor, ``s_j = h - e_z . R_y(beta) R_x(theta) p_j``. On each axis this
+    is exactly the paper's ``r_m phi = h (1 - cos q) + r sin q`` (see tests).
+    """
+    h, r = robot.h, robot.r
+    ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
+    s0 = h - h * ct * cb + r * sb           # right tendon, anchor (+r, 0, h)
+    s1 = h - h * ct * cb - r * sb           # left tendon, anchor (-r, 0, h)
+    s2 = h - (r * st + h * ct) * cb         # up tendon, anchor (0, +r, h)
+    return _stack(xp, s0, s1, s2)
+
+
+def tendon_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """d s_j / d(theta, beta), (3, 2) m/rad: the tendons' moment arms (virtual work). Symbolic-safe."""
+    h, r = robot.h, robot.r
+    ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
+    rows = (
+        (h * st * cb, h * ct * sb + r * cb),
+        (h * st * cb, h * ct * sb - r * cb),
+        ((-r * ct + h * st) * cb, (r * st + h * ct) * sb),
+    )
+    if xp is np:
+        return np.array(rows, dtype=float)
+    return xp.vertcat(*[xp.horzcat(*row) for row in rows])
+
+
+def spool_angles(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Spool angles (rad), (3,), that keep every tendon exactly taut at (theta, beta).
+
+    Measured from the straight calibrated pose; negative means paid out. Symbolic-safe.
+    """
+    return tendon_shortening(robot, theta, beta, xp) / robot.r_m
+
+
+# ----------------------------------------------------------------------------- device frame
+def device_frame(heading: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """Rotation (3, 3) from frame {2} to the world for a device pointing along ``heading``.
+
+    Columns are the world coordinates of {2}'s x (right), y (up), z (forward) axes. The
+    brace keeps the device upright, so y is the part of the world's ``up`` orthogonal to
+    the heading; when the heading is (anti)parallel to ``up`` the world y axis stands in.
+    """
+    z = as_direction(heading, "heading")
+    u = np.asarray(up, dtype=float)
+    y = u - np.dot(u, z) * z
+    if np.linalg.norm(y) < 1e-9:
+        alt = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+        y = alt - np.dot(alt, z) * z
+    y /= np.linalg.norm(y)
+    x = np.cross(y, z)
+    return np.column_stack([x, y, z])
+
+
+def world_to_device(heading: np.ndarray, vector: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """Express a world (3,) vector in frame {2} of a device pointing along ``heading``."""
+    return device_frame(heading, up).T @ np.asarray(vector, dtype=float)
+
+
+def _stack(xp: Any, *items: Any) -> Any:
+    if xp is np:
+        return np.array(np.broadcast_arrays(*[np.asarray(i, dtype=float) for i in items]))
+    return xp.vertcat(*items)
