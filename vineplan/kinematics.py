@@ -242,11 +242,15 @@ def spool_angles(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
 
 # ----------------------------------------------------------------------------- device frame
 def device_frame(heading: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
-    """Rotation (3, 3) from frame {2} to the world for a device pointing along ``heading``.
+    """Axes (3, 3) of frame {2} in world coordinates for a device pointing along ``heading``.
 
-    Columns are the world coordinates of {2}'s x (right), y (up), z (forward) axes. The
-    brace keeps the device upright, so y is the part of the world's ``up`` orthogonal to
-    the heading; when the heading is (anti)parallel to ``up`` the world y axis stands in.
+    Columns are the world vectors of {2}'s x (right), y (up) and z (forward) axes, so
+    ``world = A @ v2`` and ``v2 = A.T @ world``. The brace keeps the device upright, so y
+    is the part of the world's ``up`` orthogonal to the heading (world y stands in when
+    the heading is vertical). x is the robot's right as seen from behind it,
+    ``x = z cross y``: frame {2} as the paper and the issue name its axes (x right,
+    y up, z forward) is *left-handed*, so ``det(A) = -1`` (docs/conventions.md). No
+    cross product is ever taken in {2}: the statics use virtual work.
     """
     z = as_direction(heading, "heading")
     u = np.asarray(up, dtype=float)
@@ -255,7 +259,7 @@ def device_frame(heading: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.nd
         alt = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
         y = alt - np.dot(alt, z) * z
     y /= np.linalg.norm(y)
-    x = np.cross(y, z)
+    x = np.cross(z, y)
     return np.column_stack([x, y, z])
 
 

@@ -1,0 +1,192 @@
+"""Forward kinematics, the soft-joint map and its inverse (paper Sec. IV-A)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vineplan import kinematics as k
+from vineplan.errors import DomainError, InvalidInputError
+from vineplan.robot import load_robot
+
+ROBOT = load_robot()
+Q = ROBOT.joint_limit
+angles = st.floats(-Q, Q, allow_nan=False)
+
+
+def test_tip_direction_formula_hand_case():
+    # theta = -30 deg (up), beta = 45 deg (right): [sin45 cos30, sin30, cos45 cos30]
+    d = k.tip_direction(math.radians(-30), math.radians(45))
+    expected = [math.sqrt(2) / 2 * math.sqrt(3) / 2, 0.5, math.sqrt(2) / 2 * math.sqrt(3) / 2]
+    np.testing.assert_allclose(d, expected, atol=1e-15)
+
+
+def test_tip_position_frame2_hand_case():
+    # straight tip: r_eff along z; 90 deg right would be r_eff along x
+    np.testing.assert_allclose(k.tip_position(ROBOT, 0.0, 0.0), [0, 0, 0.0883], atol=1e-12)
+    np.testing.assert_allclose(k.tip_position(ROBOT, 0.0, math.pi / 2), [0.0883, 0, 0], atol=1e-12)
+    np.testing.assert_allclose(k.tip_position(ROBOT, -math.pi / 2, 0.0), [0, 0.0883, 0], atol=1e-12)
+
+
+@given(angles, angles, st.floats(-1, 1))
+def test_chain_equals_papers_closed_form_for_p_t(theta, beta, gamma):
+    """{2}P_t from the transform chain equals the paper's printed expression."""
+    p = k.tip_position(ROBOT, theta, beta, gamma)
+    st3, ct3, sb, cb, sg, cg = (math.sin(theta), math.cos(theta), math.sin(beta), math.cos(beta),
+                                 math.sin(gamma), math.cos(gamma))
+    paper = ROBOT.r_eff * np.array([sg * st3 + cg * sb * ct3, sb * ct3 * sg - cg * st3, cb * ct3])
+    np.testing.assert_allclose(p, paper, atol=1e-14)
+
+
+def test_tip_position_in_lower_frames_adds_growth_and_segment():
+    p0 = k.tip_position(ROBOT, 0.0, 0.0, frame=0, growth=0.5)
+    assert p0[2] == pytest.approx(0.5 + ROBOT.joint_spacing + ROBOT.r_eff)
+    # bending the proximal joint by 90 deg right swings everything onto +x
+    p1 = k.tip_position(ROBOT, 0.0, 0.0, frame=1, proximal=(0.0, math.pi / 2, 0.0))
+    np.testing.assert_allclose(p1, [ROBOT.joint_spacing + ROBOT.r_eff, 0, 0], atol=1e-12)
+    p3 = k.tip_position(ROBOT, 0.3, 0.2, frame=3)
+    np.testing.assert_allclose(p3, [0, 0, ROBOT.r_eff])
+    with pytest.raises(InvalidInputError, match="frame"):
+        k.tip_position(ROBOT, 0, 0, frame=4)
+
+
+@given(st.floats(-1.5, 1.5), st.floats(-3.0, 3.0))
+def test_closed_form_inverse_of_direction(theta, beta):
+    d = k.tip_direction(theta, beta)
+    t2, b2 = k.joint_angles_from_direction(d * 3.7)  # any length > 0
+    assert k.angle_between(k.tip_direction(t2, b2), d) < 1e-9
+
+
+def test_rotations_are_right_handed():
+    np.testing.assert_allclose(k.rot_z(math.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(k.rot_x(math.pi / 2) @ [0, 1, 0], [0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(k.rot_y(math.pi / 2) @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(k.joint_rotation(0.1, 0.2, 0.3),
+                               k.rot_z(0.3) @ k.rot_y(0.2) @ k.rot_x(0.1))
+
+
+# ---------------------------------------------------------------- the soft-joint map
+def test_map_is_zero_at_the_calibrated_straight_pose():
+    assert k.joint_angle_from_spool(ROBOT, 0.0) == pytest.approx(0.0, abs=1e-15)
+    assert k.spool_from_joint_angle(ROBOT, 0.0) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_map_hand_case():
+    # q = atan(h/r) - asin((h - r_m phi)/sqrt(h^2+r^2)) at phi = 5 rad
+    h, r, rm = ROBOT.h, ROBOT.r, ROBOT.r_m
+    expected = math.atan(h / r) - math.asin((h - rm * 5.0) / math.hypot(h, r))
+    assert k.joint_angle_from_spool(ROBOT, 5.0) == pytest.approx(expected, rel=1e-14)
+
+
+lo_phi, hi_phi = k.spool_domain(ROBOT)
+
+
+@settings(max_examples=500)
+@given(st.floats(lo_phi, hi_phi, allow_nan=False))
+def test_round_trip_spool_angle_spool_over_whole_domain(phi):
+    q = k.joint_angle_from_spool(ROBOT, phi)
+    back = k.spool_from_joint_angle(ROBOT, q)
+    # near the ends of the domain asin is ill-conditioned: compare the tendon length
+    assert back * ROBOT.r_m == pytest.approx(phi * ROBOT.r_m, abs=1e-9)
+
+
+lo_q, hi_q = k.joint_angle_domain(ROBOT)
+
+
+@settings(max_examples=500)
+@given(st.floats(lo_q, hi_q, allow_nan=False))
+def test_round_trip_angle_spool_angle_over_whole_domain(q):
+    phi = k.spool_from_joint_angle(ROBOT, q)
+    assert k.joint_angle_from_spool(ROBOT, phi) == pytest.approx(q, abs=2e-7)
+
+
+def test_round_trip_is_tight_inside_the_joint_limits():
+    q = np.linspace(-Q, Q, 2001)
+    np.testing.assert_allclose(k.joint_angle_from_spool(ROBOT, k.spool_from_joint_angle(ROBOT, q)), q, atol=1e-12)
+
+
+def test_map_is_monotonic_on_its_domain():
+    phi = np.linspace(lo_phi, hi_phi, 5001)
+    assert np.all(np.diff(k.joint_angle_from_spool(ROBOT, phi)) > 0)
+
+
+@pytest.mark.parametrize("bad", [hi_phi + 0.01, lo_phi - 0.01, float("nan"), float("inf")])
+def test_spool_outside_domain_is_a_clear_error(bad):
+    with pytest.raises(DomainError, match="phi") as err:
+        k.joint_angle_from_spool(ROBOT, bad)
+    assert "soft-joint map domain" in str(err.value)
+
+
+@pytest.mark.parametrize("bad", [hi_q + 0.01, lo_q - 0.01, float("nan")])
+def test_joint_angle_outside_domain_is_a_clear_error(bad):
+    with pytest.raises(DomainError, match="q="):
+        k.spool_from_joint_angle(ROBOT, bad)
+
+
+@given(st.floats(0.0, Q))
+def test_3d_tendon_map_reduces_to_the_papers_map_on_each_axis(q):
+    phi = k.spool_from_joint_angle(ROBOT, q)
+    right = k.spool_angles(ROBOT, 0.0, q)       # beta > 0: motor 0
+    left = k.spool_angles(ROBOT, 0.0, -q)       # beta < 0: motor 1
+    up = k.spool_angles(ROBOT, -q, 0.0)         # theta < 0: motor 2
+    assert right[0] == pytest.approx(phi, abs=1e-12)
+    assert left[1] == pytest.approx(phi, abs=1e-12)
+    assert up[2] == pytest.approx(phi, abs=1e-12)
+
+
+@given(angles, angles)
+def test_tendon_jacobian_matches_finite_differences(theta, beta):
+    eps = 1e-6
+    jac = k.tendon_jacobian(ROBOT, theta, beta)
+    fd_t = (k.tendon_shortening(ROBOT, theta + eps, beta) - k.tendon_shortening(ROBOT, theta - eps, beta)) / (2 * eps)
+    fd_b = (k.tendon_shortening(ROBOT, theta, beta + eps) - k.tendon_shortening(ROBOT, theta, beta - eps)) / (2 * eps)
+    np.testing.assert_allclose(jac, np.column_stack([fd_t, fd_b]), atol=1e-9)
+
+
+def test_moment_arm_at_straight_pose_is_the_tendon_radius():
+    jac = k.tendon_jacobian(ROBOT, 0.0, 0.0)
+    np.testing.assert_allclose(jac, [[0, ROBOT.r], [0, -ROBOT.r], [-ROBOT.r, 0]], atol=1e-15)
+
+
+def test_symbolic_and_numeric_paths_agree():
+    import casadi as ca
+
+    t, b = ca.SX.sym("t"), ca.SX.sym("b")
+    f = ca.Function("f", [t, b], [k.tendon_shortening(ROBOT, t, b, xp=ca), k.tip_direction(t, b, xp=ca)])
+    s, d = f(-0.4, 0.3)
+    np.testing.assert_allclose(np.array(s).ravel(), k.tendon_shortening(ROBOT, -0.4, 0.3), atol=1e-15)
+    np.testing.assert_allclose(np.array(d).ravel(), k.tip_direction(-0.4, 0.3), atol=1e-15)
+
+
+# ---------------------------------------------------------------- inputs and frames
+@pytest.mark.parametrize("bad", [[0, 0, 0], [np.nan, 0, 1], [np.inf, 0, 1], [1, 2], [[1, 0, 0]], "abc"])
+def test_bad_directions_are_rejected(bad):
+    with pytest.raises(InvalidInputError, match="direction"):
+        k.as_direction(bad)
+
+
+@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+def test_device_frame_is_orthonormal_left_handed_with_z_along_heading(x, y, z):
+    heading = np.array([x, y, z])
+    if np.linalg.norm(heading) < 1e-3:
+        return
+    r = k.device_frame(heading)
+    np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-12)
+    assert np.linalg.det(r) == pytest.approx(-1.0)  # x right, y up, z forward
+    np.testing.assert_allclose(r[:, 2], heading / np.linalg.norm(heading), atol=1e-12)
+    if abs(heading[2]) / np.linalg.norm(heading) < 0.99:
+        assert r[2, 1] > 0  # frame {2}'s y (up) points up in the world
+
+
+def test_horizontal_device_sees_gravity_along_minus_y():
+    g = k.world_to_device([1.0, 0.0, 0.0], [0.0, 0.0, -9.81])
+    np.testing.assert_allclose(g, [0.0, -9.81, 0.0], atol=1e-12)
+    # heading +x, up +z: the robot's right (seen from behind) is -y in the world
+    np.testing.assert_allclose(k.device_frame([1.0, 0.0, 0.0])[:, 0], [0, -1, 0], atol=1e-12)
+    # a tip bent right (beta > 0, motor 0) points to the robot's right in the world
+    world = k.device_frame([1.0, 0.0, 0.0]) @ k.tip_direction(0.0, 0.5)
+    assert world[1] < 0 and world[0] > 0
