@@ -33,6 +33,15 @@ STANDARD_GRAVITY = 9.80665
 HORIZONTAL_GRAVITY = np.array([0.0, -STANDARD_GRAVITY, 0.0])
 
 
+def tendon_moment_arm(robot: Robot, q: Any) -> Any:
+    """Moment arm (m) of a tendon about its own joint axis, by virtual work: ``dl/dq``.
+
+    From the soft-joint map ``l(q) = r_m phi = h (1 - cos q) + r sin q``:
+    ``dl/dq = h sin q + r cos q``, so the joint torque is ``tau = F dl/dq``.
+    """
+    return robot.h * np.sin(q) + robot.r * np.cos(q)
+
+
 def tension_limit(robot: Robot, derating: float | None = None) -> float:
     """Largest holding tension (N) per tendon: ``stall_torque * derating / r_m``.
 

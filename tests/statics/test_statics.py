@@ -23,6 +23,17 @@ def test_blocked_force_from_stall_torque_is_the_papers():
     assert statics.motor_torques(ROBOT, [7.40, 0, 0])[0] == pytest.approx(13.0e-3, rel=1e-4)
 
 
+@given(st.floats(0.0, Q))
+def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
+    eps = 1e-6
+    fd = (kinematics.spool_from_joint_angle(ROBOT, q + eps)
+          - kinematics.spool_from_joint_angle(ROBOT, q - eps)) * ROBOT.r_m / (2 * eps)
+    arm = statics.tendon_moment_arm(ROBOT, q)
+    assert arm == pytest.approx(fd, abs=1e-9)
+    assert kinematics.tendon_jacobian(ROBOT, 0.0, q)[0, 1] == pytest.approx(arm, abs=1e-15)
+    assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
+
+
 def test_tension_limit_applies_the_derating():
     assert statics.tension_limit(ROBOT) == pytest.approx(0.8 * 7.40, rel=1e-4)
     assert statics.tension_limit(ROBOT, derating=1.0) == pytest.approx(statics.predicted_blocked_force(ROBOT))
