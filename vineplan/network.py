@@ -256,7 +256,7 @@ class PipeNetwork:
         bad = ~np.isfinite(positions).all(axis=1)
         if bad.any():
             i = int(np.argmax(bad))
-            raise NetworkValidationError(node_ids[i], f"position {positions[i].tolist()} is not "
+            raise _invalid("node", node_ids[i], f"position {positions[i].tolist()} is not "
                                          "finite (expected 3 finite numbers, m)")
         self._node_kind = _kinds(node_kinds, n, NODE_KINDS, node_ids, "node")
         self._pipe_kind = _kinds(pipe_kinds, m, PIPE_KINDS, pipe_ids, "pipe")
@@ -536,16 +536,23 @@ def near_ids(ident: str, ids: tuple[str, ...] | list[str], n: int = 3) -> list[s
     return difflib.get_close_matches(ident, list(pool), n=n, cutoff=0.6)
 
 
+def _invalid(kind: str, element: str, problem: str) -> NetworkValidationError:
+    """A validation error that also records whether a node or a pipe is at fault."""
+    err = NetworkValidationError(element, problem)
+    err.section = f"{kind}s"  # type: ignore[attr-defined]
+    return err
+
+
 def _index_of(ids: list, kind: str) -> dict[str, int]:
     for i in ids:
         if not isinstance(i, str) or not i:
-            raise NetworkValidationError(repr(i), f"{kind} id {i!r} is not a non-empty string")
+            raise _invalid(kind, repr(i), f"{kind} id {i!r} is not a non-empty string")
     index = {ident: k for k, ident in enumerate(ids)}
     if len(index) != len(ids):
         seen: set[str] = set()
         for ident in ids:
             if ident in seen:
-                raise NetworkValidationError(ident, f"duplicate {kind} id (each {kind} id must be unique)")
+                raise _invalid(kind, ident, f"duplicate {kind} id (each {kind} id must be unique)")
             seen.add(ident)
     return index
 
@@ -560,7 +567,7 @@ def _kinds(kinds: list | None, count: int, allowed: tuple[str, ...], ids: list, 
     bad = out < 0
     if bad.any():
         i = int(np.argmax(bad))
-        raise NetworkValidationError(ids[i], f"{what} kind {kinds[i]!r} is unknown "
+        raise _invalid(what, ids[i], f"{what} kind {kinds[i]!r} is unknown "
                                      f"(expected one of: {', '.join(allowed)})")
     return _readonly(out)
 
