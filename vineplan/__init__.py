@@ -44,22 +44,29 @@ _LAZY = {
     "BranchPlan": "vineplan.plan",
 }
 
-__all__ = sorted(
-    [
-        *_LAZY,
-        "VineplanError",
-        "InvalidInputError",
-        "DomainError",
-        "ModelFileError",
-        "NetworkFileError",
-        "NetworkValidationError",
-        "UnknownIdError",
-        "InfeasibleRouteError",
-        "SolverError",
-        "LinkError",
-        "ProtocolError",
-    ]
-)
+__all__ = [
+    "BranchPlan",
+    "DomainError",
+    "IKSolution",
+    "InfeasibleRouteError",
+    "InvalidInputError",
+    "LinkError",
+    "ModelFileError",
+    "NetworkFileError",
+    "NetworkValidationError",
+    "PipeNetwork",
+    "ProtocolError",
+    "Robot",
+    "SolverError",
+    "UnknownIdError",
+    "VineplanError",
+    "bundled_network_path",
+    "default_robot_path",
+    "load_network",
+    "load_robot",
+    "plan_route",
+    "solve_ik",
+]
 
 
 def __getattr__(name: str) -> Any:

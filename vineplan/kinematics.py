@@ -255,9 +255,11 @@ def device_frame(heading: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.nd
     z = as_direction(heading, "heading")
     u = np.asarray(up, dtype=float)
     y = u - np.dot(u, z) * z
-    if np.linalg.norm(y) < 1e-9:
+    if np.linalg.norm(y) < 1e-6 * max(1.0, float(np.linalg.norm(u))):  # heading (nearly) vertical
         alt = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
         y = alt - np.dot(alt, z) * z
+    y /= np.linalg.norm(y)
+    y -= np.dot(y, z) * z  # second Gram-Schmidt pass: orthogonal to round-off
     y /= np.linalg.norm(y)
     x = np.cross(z, y)
     return np.column_stack([x, y, z])

@@ -9,7 +9,7 @@ expected.
 >>> robot = load_robot()
 >>> round(robot.spool_radius * 1e3, 3)     # mm, from 13.0 N*mm / 7.40 N
 1.757
->>> round(float(np.degrees(robot.joint_limit)), 1)
+>>> round(math.degrees(robot.joint_limit), 1)
 52.5
 """
 
@@ -23,7 +23,6 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import numpy as np
 import yaml
 
 from vineplan.errors import ModelFileError
@@ -269,5 +268,11 @@ def robot_summary(robot: Robot) -> list[tuple[str, str, str]]:
     return rows
 
 
-__all__ = ["Robot", "load_robot", "robot_from_dict", "default_robot_path", "bundled_robot_path",
-           "robot_summary"]
+__all__ = [
+    "Robot",
+    "bundled_robot_path",
+    "default_robot_path",
+    "load_robot",
+    "robot_from_dict",
+    "robot_summary",
+]

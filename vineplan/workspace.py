@@ -143,6 +143,12 @@ def plot_workspace(robot: Robot, path: str | Path, n: int = 41) -> Path:
 
 
 __all__ = [
-    "WorkspaceSummary", "active_joint_bounds", "in_active_workspace", "sample_workspace",
-    "workspace_boundary", "workspace_summary", "plot_workspace", "fibonacci_sphere",
+    "WorkspaceSummary",
+    "active_joint_bounds",
+    "fibonacci_sphere",
+    "in_active_workspace",
+    "plot_workspace",
+    "sample_workspace",
+    "workspace_boundary",
+    "workspace_summary",
 ]
