@@ -281,10 +281,13 @@ class PipeNetwork:
         else:
             if len(vertices) != m:
                 raise InvalidInputError("vertices", f"{len(vertices)} lists", f"one per pipe ({m})")
-            arrays = [_vertices_array(v, f"pipe {pid!r}") for v, pid in zip(vertices, pipe_ids)]
-            counts = np.fromiter((len(a) for a in arrays), dtype=np.intp, count=m)
+            # None or empty: a straight pipe (the common case, kept cheap for big networks)
+            arrays = [None if v is None or (isinstance(v, list | tuple) and not v) else
+                      _vertices_array(v, f"pipe {pid!r}") for v, pid in zip(vertices, pipe_ids)]
+            counts = np.fromiter((0 if a is None else len(a) for a in arrays), dtype=np.intp, count=m)
             self._voff = np.concatenate(([0], np.cumsum(counts)))
-            self._vert = np.concatenate(arrays) if self._voff[-1] else np.zeros((0, 3))
+            used = [a for a in arrays if a is not None and len(a)]
+            self._vert = np.concatenate(used) if used else np.zeros((0, 3))
             bad_v = ~np.isfinite(self._vert).all(axis=1)
             if bad_v.any():
                 i = int(np.searchsorted(self._voff, int(np.argmax(bad_v)), side="right") - 1)

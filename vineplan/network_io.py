@@ -186,13 +186,84 @@ def _validator() -> Any:
 
 
 def _schema_error(data: Any) -> Any:
-    """The most relevant JSON Schema violation, or None."""
+    """The most relevant JSON Schema violation, or None.
+
+    :func:`fits_schema_fast` vouches for most files in a fraction of jsonschema's time
+    (which needs ~30 s for 100,000 pipes); whatever it does not vouch for goes to
+    jsonschema, the authority, which also words the error.
+    """
     import jsonschema
 
+    if fits_schema_fast(data):
+        return None
     validator = _validator()
     if validator.is_valid(data):
         return None
     return jsonschema.exceptions.best_match(validator.iter_errors(data))
+
+
+_TOP_KEYS = frozenset(("format", "version", "name", "description", "length_unit", "nodes", "pipes"))
+_NODE_KEYS = frozenset(("id", "position", "kind"))
+_PIPE_KEYS = frozenset(("id", "start", "end", "diameter", "length", "vertices", "friction", "kind"))
+_NODE_KIND_SET = frozenset(("junction", "entry", "tank", "reservoir"))
+_PIPE_KIND_SET = frozenset(("pipe", "pump", "valve"))
+_NUM = (int, float)
+
+
+def fits_schema_fast(data: Any) -> bool:
+    """True only if ``data`` certainly fits network.schema.json (a stricter, faster check).
+
+    May say False for a valid document (then jsonschema decides), never True for an
+    invalid one; tests/network/test_schema.py checks that against jsonschema.
+    """
+    if type(data) is not dict or not _TOP_KEYS.issuperset(data):
+        return False
+    nodes, pipes = data.get("nodes"), data.get("pipes")
+    if type(nodes) is not list or type(pipes) is not list:
+        return False
+    if "format" in data and data["format"] != "vineplan-network":
+        return False
+    if "version" in data and not (type(data["version"]) is int and data["version"] == 1):
+        return False
+    for key in ("name", "description"):
+        if key in data and type(data[key]) is not str:
+            return False
+    if "length_unit" in data and (type(data["length_unit"]) is not str
+                                  or data["length_unit"] not in LENGTH_UNITS):
+        return False
+
+    def is_id(v: Any) -> bool:
+        return (type(v) is str and v != "") or type(v) is int
+
+    def is_point(v: Any) -> bool:
+        return (type(v) is list and len(v) == 3 and type(v[0]) in _NUM and type(v[1]) in _NUM
+                and type(v[2]) in _NUM)
+
+    for n in nodes:
+        if (type(n) is not dict or not _NODE_KEYS.issuperset(n) or not is_id(n.get("id", None))
+                or not is_point(n.get("position"))):
+            return False
+        if "kind" in n and (type(n["kind"]) is not str or n["kind"] not in _NODE_KIND_SET):
+            return False
+    for p in pipes:
+        if (type(p) is not dict or not _PIPE_KEYS.issuperset(p) or not is_id(p.get("id", None))
+                or not is_id(p.get("start", None)) or not is_id(p.get("end", None))):
+            return False
+        d = p.get("diameter")
+        if type(d) not in _NUM or not d > 0:
+            return False
+        if len(p) > 4:  # optional keys present
+            if "length" in p and (type(p["length"]) not in _NUM or not p["length"] > 0):
+                return False
+            if "friction" in p and (type(p["friction"]) not in _NUM or not p["friction"] >= 0):
+                return False
+            if "kind" in p and (type(p["kind"]) is not str or p["kind"] not in _PIPE_KIND_SET):
+                return False
+            if "vertices" in p:
+                v = p["vertices"]
+                if type(v) is not list or not all(is_point(q) for q in v):
+                    return False
+    return True
 
 
 def _schema_message(error: Any) -> str:
@@ -401,5 +472,5 @@ def _fill_fittings(diameter: np.ndarray, length: np.ndarray, kinds: list, si: np
 
 
 __all__ = ["load_network", "save_network", "bundled_network_path", "bundled_networks",
-           "load_own", "load_epanet", "network_from_dict", "InvalidNetworkFileError",
+           "load_own", "load_epanet", "network_from_dict", "fits_schema_fast", "InvalidNetworkFileError",
            "OWN_EXTENSIONS", "EPANET_EXTENSIONS", "LENGTH_UNITS"]
