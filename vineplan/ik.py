@@ -1,0 +1,529 @@
+"""Inverse kinematics and tendon allocation: a wanted tip direction -> spool angles.
+
+The problem (one per robot, built once, see :func:`ik_problem`): decision variables
+``x = [theta, beta, F0/Fmax, F1/Fmax, F2/Fmax]``,
+parameters ``p = [d_target (3), M g (3)]`` with ``M`` the tip's first mass moment
+(kg*m, payload included) and ``g`` gravity in frame {2}. Constraints: joint bounds,
+tendons only pull and stay below the motors' holding limit, the quasi-static torque
+balance of the tip section (:func:`vineplan.statics.equilibrium_residual`) and the
+antagonist rule ``F0 F1 <= P^2``.
+Objective: ``|d(theta, beta) - d_target|^2`` first, then least tendon effort (the
+lexicographic order is explained in docs/ik.md).
+
+Two solvers for the same problem: ``"ipopt"`` (the default) and ``"fast"`` (CasADi's
+``sqpmethod`` with the ``qrqp`` QP solver, generated as C, compiled once per robot with
+the machine's C compiler and cached on disk). :func:`solve_ik` returns an
+:class:`IKSolution`; an unreachable target is a result (``reachable=False`` and
+``limiting`` says why), a solve that did not converge says so in ``status``.
+
+>>> import vineplan
+>>> sol = vineplan.solve_ik(vineplan.load_robot(), [0.3, 0.2, 1.0])
+>>> sol.reachable, sol.error < 1e-6, sol.limiting
+(True, True, ())
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field, fields, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vineplan.errors import InvalidInputError, SolverError
+from vineplan.kinematics import (
+    angle_between,
+    as_direction,
+    joint_angles_from_direction,
+    spool_angles,
+    tendon_jacobian,
+    tip_direction,
+)
+from vineplan.robot import Robot
+from vineplan.statics import equilibrium_residual, gravity_moment, tension_limit, validate_gravity
+from vineplan.tolerances import tol
+
+#: the solver backends of :func:`solve_ik`
+BACKENDS = ("ipopt", "fast")
+
+#: weight of the effort term against the direction term (see docs/ik.md): small enough
+#: that it moves the angles by far less than tol.angle, the exact least-effort tensions
+#: are then recovered by :func:`least_effort_tensions` at the solved angles
+EFFORT_WEIGHT = 1e-8
+#: primal (scaled torque, rad) and dual feasibility accepted as converged
+PRIMAL_TOL = 1e-8
+DUAL_TOL = 1e-6
+#: a tension (as a fraction of the limit) this close to a bound is "at the bound"
+TENSION_ACTIVE = 1e-6
+#: an angle (rad) this close to the joint limit is "at the limit"
+JOINT_ACTIVE = 1e-7
+#: bump when the formulation changes: part of the on-disk cache key of the fast backend
+FORMULATION_VERSION = "ik-1"
+
+_NX, _NP, _NG = 5, 6, 3
+
+
+# ----------------------------------------------------------------------------- result
+@dataclass(frozen=True, eq=False)
+class IKSolution:
+    """Result of :func:`solve_ik`. SI units, radians, arrays in frame {2} and motor order.
+
+    ``theta``, ``beta`` : joint angles (rad). ``spool_angles`` : (3,) rad from the straight
+    calibrated pose, the angles that keep each tendon exactly taut. ``tendon_tensions`` :
+    (3,) N, ``motor_torques`` : (3,) N*m holding torque at each spool. ``direction`` :
+    (3,) achieved unit tip direction, ``target`` : (3,) the normalised request, ``error``
+    : angle between them (rad). ``reachable`` : converged and ``error <= tol.angle``.
+    ``limiting`` : active limits among ``"joint"``, ``"torque"``, ``"gravity"`` (the up
+    tendon is slack and the tip cannot droop further). ``status`` :
+    the solver's status text, ``converged`` whether the KKT conditions hold,
+    ``solve_time`` : wall time of the call (s).
+    """
+
+    theta: float
+    beta: float
+    spool_angles: np.ndarray
+    tendon_tensions: np.ndarray
+    motor_torques: np.ndarray
+    direction: np.ndarray
+    target: np.ndarray
+    error: float
+    reachable: bool
+    converged: bool
+    limiting: tuple[str, ...]
+    status: str
+    backend: str
+    solve_time: float
+    #: solver state (x, lam_x, lam_g) for warm starts; not part of the public result
+    solver_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(
+        default=None, repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as plain JSON types (floats, lists, strings), SI units and radians."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            if f.name == "solver_state":
+                continue
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                value = [float(v) for v in value]
+            elif isinstance(value, tuple):
+                value = list(value)
+            elif isinstance(value, float | np.floating):
+                value = float(value)
+            out[f.name] = value
+        return out
+
+
+# ----------------------------------------------------------------------------- entry point
+def solve_ik(
+    robot: Robot,
+    direction: Any,
+    *,
+    gravity: Any = None,
+    payload: float = 0.0,
+    backend: str = "ipopt",
+    warm_start: IKSolution | None = None,
+) -> IKSolution:
+    """Joint angles, spool angles and least-effort tendon tensions for a tip direction.
+
+    ``direction`` : (3,) float in frame {2}, any length > 0 (normalised here).
+    ``gravity`` : (3,) m/s^2 in frame {2}, default device horizontal (along -y).
+    ``payload`` : extra mass (kg) at the tip, >= 0. ``backend`` : one of
+    :data:`BACKENDS`. ``warm_start`` : a previous :class:`IKSolution` to start from.
+
+    Never raises for an unreachable target (see ``reachable`` and ``limiting``); raises
+    :class:`~vineplan.errors.InvalidInputError` for malformed input.
+    """
+    start = time.perf_counter()
+    target = as_direction(direction)
+    g = validate_gravity(gravity)
+    if isinstance(payload, bool) or not isinstance(payload, int | float | np.number) \
+            or not math.isfinite(payload) or payload < 0:
+        raise InvalidInputError("payload", payload, "a finite mass >= 0 kg")
+    if backend not in BACKENDS:
+        raise InvalidInputError("backend", backend, f"one of: {', '.join(BACKENDS)}")
+    if warm_start is not None and not isinstance(warm_start, IKSolution):
+        raise InvalidInputError("warm_start", type(warm_start).__name__,
+                                "None or an IKSolution from an earlier solve_ik call")
+    engine = _engine(robot, backend)
+    p = np.concatenate([target, gravity_moment(robot, float(payload)) * g])
+    return engine.solve(target, p, warm_start, start)
+
+
+# ----------------------------------------------------------------------------- problem
+@dataclass(frozen=True)
+class IKProblem:
+    """The parametric NLP of one robot as CasADi expressions and numeric bounds.
+
+    ``nlp`` : dict(x, p, f, g) of SX. ``post`` : Function (x, p) -> (direction (3),
+    spool angles (3), tendon Jacobian (3, 2), tendon torque needed for balance (2,)),
+    ``kkt`` : Function (x, p, lam_x, lam_g) -> (primal infeasibility, dual infeasibility).
+    """
+
+    robot: Robot
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    f_max: float
+    torque_scale: float
+    post: Any
+    kkt: Any
+
+
+@lru_cache(maxsize=32)
+def ik_problem(robot: Robot) -> IKProblem:
+    """Build (once per robot) the IK problem from the kinematics and statics modules."""
+    import casadi as ca
+
+    f_max = tension_limit(robot)
+    torque_scale = f_max * robot.r  # largest torque one tendon can exert, N*m
+    # The statics functions are linear in the tip's mass moment M; evaluating them on a
+    # copy of the robot whose moment is 1 kg*m lets the parameter carry M g, so payload
+    # and gravity are parameters and one solver serves every call.
+    unit_moment = robot.with_(tip_mass=1.0, com_distance=1.0)
+    x = ca.SX.sym("x", _NX)
+    p = ca.SX.sym("p", _NP)
+    theta, beta, f_hat = x[0], x[1], x[2:5]
+    target, moment_gravity = p[0:3], p[3:6]
+    d = tip_direction(theta, beta, xp=ca)
+    residual = equilibrium_residual(unit_moment, theta, beta, f_max * f_hat,
+                                    gravity=moment_gravity, payload=0.0, xp=ca)
+    g = ca.vertcat(residual / torque_scale, f_hat[0] * f_hat[1])
+    f = ca.sumsqr(d - target) + EFFORT_WEIGHT * ca.sumsqr(f_hat)
+    lim = robot.joint_limit
+    pre = (robot.antagonist_pretension / f_max) ** 2
+    lbx = np.array([-lim, -lim, 0.0, 0.0, 0.0])
+    ubx = np.array([lim, lim, 1.0, 1.0, 1.0])
+    lbg = np.array([0.0, 0.0, -np.inf])
+    ubg = np.array([0.0, 0.0, pre])
+
+    needed = -equilibrium_residual(unit_moment, theta, beta, ca.DM.zeros(3),
+                                   gravity=moment_gravity, payload=0.0, xp=ca)
+    post = ca.Function("ik_post", [x, p], [ca.densify(e) for e in (d, spool_angles(robot, theta, beta, xp=ca),
+                                           tendon_jacobian(robot, theta, beta, xp=ca), needed)])
+    lam_x, lam_g = ca.SX.sym("lam_x", _NX), ca.SX.sym("lam_g", _NG)
+    lbx_dm, ubx_dm = ca.DM(lbx), ca.DM(ubx)
+    lbg_dm, ubg_dm = ca.DM(lbg), ca.DM(ubg)
+    primal = ca.vertcat(ca.fmax(0, g - ubg_dm), ca.fmax(0, lbg_dm - g),
+                        ca.fmax(0, x - ubx_dm), ca.fmax(0, lbx_dm - x))
+    dual = ca.gradient(f, x) + ca.jtimes(g, x, lam_g, True) + lam_x
+    kkt = ca.Function("ik_kkt", [x, p, lam_x, lam_g], [ca.mmax(primal), ca.mmax(ca.fabs(dual))])
+    return IKProblem(robot, dict(x=x, p=p, f=f, g=g), lbx, ubx, lbg, ubg, f_max, torque_scale,
+                     post, kkt)
+
+
+# ----------------------------------------------------------------------------- solvers
+class _Buffered:
+    """A CasADi Function called through numpy buffers: no DM conversion per call."""
+
+    def __init__(self, function: Any):
+        self.function = function
+        self.args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self.res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._buf, self._eval = function.buffer()
+        for i, a in enumerate(self.args):
+            self._buf.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res):
+            self._buf.set_res(i, memoryview(r))
+
+    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+        for a, v in zip(self.args, inputs, strict=False):
+            a[:] = v
+        self._eval()
+        return self.res
+
+    def stats(self) -> dict:
+        return self._buf.stats()
+
+
+class _Engine:
+    """One backend's solver for one robot: seeds, solves, polishes, builds the result."""
+
+    def __init__(self, problem: IKProblem, backend: str, cold: Any, warm: Any,
+                 fallback: _Engine | None = None):
+        self.problem = problem
+        self.fallback = fallback
+        self.backend = backend
+        self._cold = _Buffered(cold)
+        self._warm = _Buffered(warm) if warm is not cold else self._cold
+        self._stats = backend == "ipopt"
+        self._post = _Buffered(problem.post)
+        self._kkt = _Buffered(problem.kkt)
+        self._lock = threading.Lock()
+        lim = problem.robot.joint_limit
+        self._lim = lim
+        self._pre = problem.robot.antagonist_pretension
+
+    def solve(self, target: np.ndarray, p: np.ndarray, warm: IKSolution | None,
+              start: float) -> IKSolution:
+        with self._lock:
+            best = None
+            if warm is not None and warm.solver_state is not None:
+                best = self._run(self._warm, warm.solver_state, p, target)
+            # seed from the closed form clipped to the joint limits: always when cold, and
+            # as a second opinion when a warm start did not reach the target
+            if best is None or not best[0]:
+                seeded = self._run(self._cold, self._seed(target, p), p, target)
+                if best is None or _better(seeded, best):
+                    best = seeded
+        if not best[1] and self.fallback is not None:
+            # the SQP's QPs can fail far from a solution (e.g. no equilibrium at all):
+            # hand the case to the interior-point solver rather than return garbage
+            sol = self.fallback.solve(target, p, None, start)
+            return replace(sol, backend=self.backend, solver_state=None,
+                           status=f"{best[3]}; fell back to ipopt: {sol.status}")
+        return self._result(best, target, p, start)
+
+    def _seed(self, target: np.ndarray, p: np.ndarray):
+        theta, beta = joint_angles_from_direction(target)
+        x0 = np.zeros(_NX)
+        x0[0] = min(max(theta, -self._lim), self._lim)
+        x0[1] = min(max(beta, -self._lim), self._lim)
+        _, _, jac, needed = self._post(x0, p)
+        tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, self.problem.f_max, self._pre)
+        x0[2:5] = (0.0, 0.0, 0.1) if tensions is None else tensions / self.problem.f_max
+        return x0, np.zeros(_NX), np.zeros(_NG)
+
+    def _run(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
+        x0, lam_x0, lam_g0 = state
+        pr = self.problem
+        x, _, _, lam_x, lam_g, _ = solver(x0, p, pr.lbx, pr.ubx, pr.lbg, pr.ubg, lam_x0, lam_g0)
+        x, lam_x, lam_g = x.copy(), lam_x.copy(), lam_g.copy()
+        primal, dual = (float(v[0]) for v in self._kkt(x, p, lam_x, lam_g))
+        kkt_ok = primal <= PRIMAL_TOL and dual <= DUAL_TOL
+        if self._stats:
+            stats = solver.stats()
+            status = str(stats["return_status"])
+            converged = bool(stats["success"]) and kkt_ok
+        else:
+            converged = kkt_ok
+            status = "Solve_Succeeded" if kkt_ok else "Not_Converged"
+        if not kkt_ok:
+            status += f" (KKT: primal infeasibility {primal:.2g}, dual infeasibility {dual:.2g})"
+        d = tip_direction_fast(x[0], x[1])
+        error = angle_between(d, target)
+        return converged and error <= tol.angle, converged, error, status, (x, lam_x, lam_g)
+
+    def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
+        _, converged, _, status, state = best
+        pr = self.problem
+        x = np.clip(state[0], pr.lbx, pr.ubx)  # IPOPT may relax a bound by ~1e-8
+        theta, beta = float(x[0]), float(x[1])
+        direction, spool, jac, needed = (a.copy() for a in self._post(x, p))
+        tensions = pr.f_max * np.clip(x[2:5], 0.0, 1.0)
+        if converged:
+            # second level of the lexicographic objective, exactly: least effort at the
+            # angles the first level chose
+            polished = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
+            if polished is not None:
+                tensions = polished
+        error = angle_between(direction, target)
+        reachable = converged and error <= tol.angle
+        limiting = active_limits(
+            theta, beta, tensions, direction, target, joint_limit=self._lim,
+            f_max=pr.f_max, reached=reachable)
+        for a in (spool, tensions, direction):
+            a.setflags(write=False)
+        torques = pr.robot.spool_radius * tensions
+        torques.setflags(write=False)
+        tgt = target.copy()
+        tgt.setflags(write=False)
+        return IKSolution(
+            theta=theta, beta=beta, spool_angles=spool, tendon_tensions=tensions,
+            motor_torques=torques, direction=direction, target=tgt, error=error,
+            reachable=reachable, converged=converged, limiting=limiting,
+            status=status, backend=self.backend,
+            solve_time=time.perf_counter() - start, solver_state=state,
+        )
+
+
+def _better(a, b) -> bool:
+    """Whether run ``a`` beats run ``b``: converged first, then smaller angle error."""
+    return (a[1], -a[2]) > (b[1], -b[2])
+
+
+@lru_cache(maxsize=32)
+def _engine(robot: Robot, backend: str) -> _Engine:
+    problem = ik_problem(robot)
+    if backend == "ipopt":
+        return _Engine(problem, backend, _ipopt(problem, warm=False), _ipopt(problem, warm=True))
+    solver = _fast_solver(problem)
+    return _Engine(problem, backend, solver, solver, fallback=_engine(robot, "ipopt"))
+
+
+def _ipopt(problem: IKProblem, warm: bool) -> Any:
+    import casadi as ca
+
+    opts: dict[str, Any] = {
+        "expand": True, "print_time": False,
+        "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
+        "ipopt.max_iter": 200,
+    }
+    if warm:
+        opts.update({
+            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+            "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
+            "ipopt.warm_start_slack_bound_push": 1e-9,
+        })
+    return ca.nlpsol("vineplan_ik_ipopt", "ipopt", problem.nlp, opts)
+
+
+_SQP_OPTIONS: dict[str, Any] = {
+    "expand": True, "print_time": False, "print_header": False, "print_iteration": False,
+    "print_status": False, "qpsol": "qrqp", "tol_pr": 1e-10, "tol_du": 1e-9, "max_iter": 50,
+    "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
+                      "error_on_fail": False},
+}
+
+
+def _fast_solver(problem: IKProblem) -> Any:
+    """sqpmethod + qrqp generated as C, compiled, cached on disk by a hash of the robot."""
+    import casadi as ca
+
+    # the key covers the robot's parameters and the problem itself (its expressions and
+    # bounds), so a changed model or formulation never loads a stale library
+    key = hashlib.sha256(repr((
+        FORMULATION_VERSION, ca.__version__, sorted(_SQP_OPTIONS.items(), key=str),
+        [(f.name, getattr(problem.robot, f.name)) for f in fields(problem.robot) if f.compare],
+        str(problem.nlp["f"]), str(problem.nlp["g"]),
+        [b.tolist() for b in (problem.lbx, problem.ubx, problem.lbg, problem.ubg)],
+    )).encode()).hexdigest()[:20]
+    name = "vineplan_ik_fast"
+    library = cache_dir() / f"{name}_{key}.so"
+    if not library.is_file():
+        solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
+        _compile(solver, name, library)
+    return ca.external(name, str(library))
+
+
+def cache_dir() -> Path:
+    """Where compiled solvers live: $VINEPLAN_CACHE_DIR, else the user cache dir."""
+    env = os.environ.get("VINEPLAN_CACHE_DIR")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "vineplan" / "ik"
+
+
+def _compile(solver: Any, name: str, library: Path) -> None:
+    import casadi as ca
+
+    compiler = os.environ.get("CC", "gcc")
+    if shutil.which(compiler) is None:
+        raise SolverError(f"the 'fast' IK backend compiles generated C but the compiler "
+                          f"{compiler!r} was not found (install gcc or set CC), or use "
+                          f"backend='ipopt'")
+    library.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
+        cwd = os.getcwd()
+        try:
+            os.chdir(tmp)  # CodeGenerator names the C file after its (identifier) name
+            gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+            gen.add(solver)
+            gen.generate()
+        finally:
+            os.chdir(cwd)
+        out = Path(tmp) / library.name
+        cmd = [compiler, "-O2", "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        if done.returncode != 0:
+            raise SolverError(f"compiling the 'fast' IK backend failed ({' '.join(cmd)}): "
+                              f"{done.stderr.strip()[:500]}")
+        os.replace(out, library)  # atomic: a concurrent process sees all or nothing
+
+
+# ----------------------------------------------------------------------------- pure functions
+def tip_direction_fast(theta: float, beta: float) -> np.ndarray:
+    """:func:`vineplan.kinematics.tip_direction` for two floats, without array overhead."""
+    ct = math.cos(theta)
+    return np.array([math.sin(beta) * ct, -math.sin(theta), math.cos(beta) * ct])
+
+
+def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
+                          pretension: float) -> np.ndarray | None:
+    """Least-effort tendon tensions (3,) N that exert ``torque`` at fixed joint angles.
+
+    ``jacobian`` : (3, 2) tendon moment arms (m/rad), ``torque`` : (2,) N*m/rad wanted
+    from the tendons (``J^T F = torque``), ``f_max`` : tension limit (N), ``pretension``
+    : the antagonist rule ``F0 F1 <= pretension^2``. Returns None when no tensions in
+    ``[0, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
+    minimum-norm solution and ``n`` the null direction of ``J^T``; ``|F|^2`` is
+    ``|F_p|^2 + t^2 |n|^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or
+    an end of one of the feasible intervals.
+    """
+    jac = np.asarray(jacobian, dtype=float)
+    a, b = jac[:, 0], jac[:, 1]
+    gram = np.array([[a @ a, a @ b], [a @ b, b @ b]])
+    det = gram[0, 0] * gram[1, 1] - gram[0, 1] ** 2
+    if not det > 1e-18:
+        return None
+    coef = np.array([[gram[1, 1], -gram[0, 1]], [-gram[0, 1], gram[0, 0]]]) @ np.asarray(torque, float) / det
+    fp = jac @ coef
+    n = np.cross(a, b)
+    n /= np.linalg.norm(n)
+    slack = tol.force + 1e-12 * f_max
+    lo, hi = -np.inf, np.inf
+    ends = []
+    for fi, ni in zip(fp, n, strict=True):
+        if abs(ni) < 1e-14:
+            if fi < -slack or fi > f_max + slack:
+                return None
+            continue
+        t1, t2 = (0.0 - fi) / ni, (f_max - fi) / ni
+        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+    if lo > hi + 1e-12:
+        return None
+    ends = [min(max(0.0, lo), hi), lo, hi]
+    # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc
+    qa, qb = n[0] * n[1], fp[0] * n[1] + fp[1] * n[0]
+    qc = fp[0] * fp[1] - pretension**2
+    if abs(qa) > 1e-14:
+        disc = qb * qb - 4 * qa * qc
+        if disc >= 0:
+            r = math.sqrt(disc)
+            ends += [(-qb - r) / (2 * qa), (-qb + r) / (2 * qa)]
+    elif abs(qb) > 1e-14:
+        ends.append(-qc / qb)
+    best = None
+    for t in ends:
+        if not (lo - 1e-12 <= t <= hi + 1e-12) or not math.isfinite(t):
+            continue
+        f = np.clip(fp + t * n, 0.0, f_max)
+        if f[0] * f[1] <= pretension**2 * (1 + 1e-9) + slack * f_max and (best is None or abs(t) < abs(best[0])):
+            best = (t, f)
+    return None if best is None else best[1]
+
+
+def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np.ndarray,
+                  target: np.ndarray, *, joint_limit: float, f_max: float,
+                  reached: bool) -> tuple[str, ...]:
+    """Which limits bind at a solution: ``"joint"``, ``"torque"``, ``"gravity"``.
+
+    ``"joint"`` : a joint angle at its limit. ``"torque"`` : a tendon at the motors'
+    holding limit. ``"gravity"`` : the target was not reached, it lies lower (-y in frame
+    {2}) than the achieved direction and the up tendon is slack: the tip already hangs as
+    far as gravity and the joint's stiffness let it (there is no down tendon).
+    """
+    out = []
+    if max(abs(theta), abs(beta)) >= joint_limit - JOINT_ACTIVE:
+        out.append("joint")
+    if float(np.max(tensions)) >= f_max * (1.0 - TENSION_ACTIVE):
+        out.append("torque")
+    if not reached and tensions[2] <= f_max * TENSION_ACTIVE and target[1] < direction[1]:
+        out.append("gravity")
+    return tuple(out)
+
+
+__all__ = ["BACKENDS", "IKSolution", "IKProblem", "solve_ik", "ik_problem", "cache_dir",
+           "least_effort_tensions", "active_limits", "tip_direction_fast"]
