@@ -401,15 +401,15 @@ def _epanet_error(path: Path, exc: BaseException) -> NetworkFileError:
     where = f"line {match.group(1)}" if match else None
     token = re.search(r"could not convert string to float: '([^']*)'", " ".join(messages))
     if token:
-        expected = f"a number, got {token.group(1)!r}"
+        expected = f"expected a number, got {token.group(1)!r}"
         where = where or _inp_token_line(path, token.group(1))
     elif "undefined node" in detail:
         node = re.search(r"undefined node, '([^']*)'", detail)
-        expected = (f"a node defined in [JUNCTIONS], [RESERVOIRS] or [TANKS], got "
-                    f"{node.group(1) if node else '?'!r}")
+        expected = (f"link refers to undefined node {node.group(1) if node else '?'!r} (expected "
+                    "a node defined in [JUNCTIONS], [RESERVOIRS] or [TANKS])")
     else:
         reason = re.sub(r", at line \d+", "", detail)
-        expected = f"a valid EPANET input file ({reason})"
+        expected = f"{reason} (expected a valid EPANET input file)"
     return NetworkFileError(path, where, expected)
 
 
