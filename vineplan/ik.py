@@ -41,7 +41,6 @@ import numpy as np
 
 from vineplan.errors import InvalidInputError, SolverError
 from vineplan.kinematics import (
-    angle_between,
     as_direction,
     joint_angles_from_direction,
     spool_angles,
@@ -272,8 +271,8 @@ class _Engine:
             if warm is not None and warm.solver_state is not None:
                 best = self._run(self._warm, warm.solver_state, p, target)
             # seed from the closed form clipped to the joint limits: always when cold, and
-            # as a second opinion when a warm start did not reach the target
-            if best is None or not best[0]:
+            # when a warm start did not converge
+            if best is None or not best[1]:
                 seeded = self._run(self._cold, self._seed(target, p), p, target)
                 if best is None or _better(seeded, best):
                     best = seeded
@@ -312,7 +311,7 @@ class _Engine:
         if not kkt_ok:
             status += f" (KKT: primal infeasibility {primal:.2g}, dual infeasibility {dual:.2g})"
         d = tip_direction_fast(x[0], x[1])
-        error = angle_between(d, target)
+        error = angle_between_unit(d, target)
         return converged and error <= tol.angle, converged, error, status, (x, lam_x, lam_g)
 
     def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
@@ -328,7 +327,7 @@ class _Engine:
             polished = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
             if polished is not None:
                 tensions = polished
-        error = angle_between(direction, target)
+        error = angle_between_unit(direction, target)
         reachable = converged and error <= tol.angle
         limiting = active_limits(
             theta, beta, tensions, direction, target, joint_limit=self._lim,
@@ -367,7 +366,7 @@ def _ipopt(problem: IKProblem, warm: bool) -> Any:
 
     opts: dict[str, Any] = {
         "expand": True, "print_time": False,
-        "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-9,
+        "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
         "ipopt.max_iter": 200,
     }
     if warm:
@@ -458,34 +457,34 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     from the tendons (``J^T F = torque``), ``f_max`` : tension limit (N), ``pretension``
     : the antagonist rule ``F0 F1 <= pretension^2``. Returns None when no tensions in
     ``[0, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
-    minimum-norm solution and ``n`` the null direction of ``J^T``; ``|F|^2`` is
-    ``|F_p|^2 + t^2 |n|^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or
-    an end of one of the feasible intervals.
+    minimum-norm solution and ``n`` the unit null direction of ``J^T``; ``|F|^2`` is
+    ``|F_p|^2 + t^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or an
+    end of one of the feasible intervals. Plain floats: it runs once per IK call.
     """
-    jac = np.asarray(jacobian, dtype=float)
-    a, b = jac[:, 0], jac[:, 1]
-    gram = np.array([[a @ a, a @ b], [a @ b, b @ b]])
-    det = gram[0, 0] * gram[1, 1] - gram[0, 1] ** 2
-    if not det > 1e-18:
+    (a0, b0), (a1, b1), (a2, b2) = ((float(u), float(v)) for u, v in np.asarray(jacobian))
+    t0, t1 = float(torque[0]), float(torque[1])
+    gaa, gab, gbb = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, b0 * b0 + b1 * b1 + b2 * b2
+    det = gaa * gbb - gab * gab
+    if not det > 1e-18 * max(gaa * gbb, 1e-300):
         return None
-    coef = np.array([[gram[1, 1], -gram[0, 1]], [-gram[0, 1], gram[0, 0]]]) @ np.asarray(torque, float) / det
-    fp = jac @ coef
-    n = np.cross(a, b)
-    n /= np.linalg.norm(n)
+    ca_, cb_ = (gbb * t0 - gab * t1) / det, (gaa * t1 - gab * t0) / det
+    fp = (a0 * ca_ + b0 * cb_, a1 * ca_ + b1 * cb_, a2 * ca_ + b2 * cb_)
+    n = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+    norm = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+    n = (n[0] / norm, n[1] / norm, n[2] / norm)
     slack = tol.force + 1e-12 * f_max
-    lo, hi = -np.inf, np.inf
-    ends = []
+    lo, hi = -math.inf, math.inf
     for fi, ni in zip(fp, n, strict=True):
         if abs(ni) < 1e-14:
             if fi < -slack or fi > f_max + slack:
                 return None
             continue
-        t1, t2 = (0.0 - fi) / ni, (f_max - fi) / ni
-        lo, hi = max(lo, min(t1, t2)), min(hi, max(t1, t2))
+        e1, e2 = (0.0 - fi) / ni, (f_max - fi) / ni
+        lo, hi = max(lo, min(e1, e2)), min(hi, max(e1, e2))
     if lo > hi + 1e-12:
         return None
     ends = [min(max(0.0, lo), hi), lo, hi]
-    # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc
+    # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc: ends of its sublevel set
     qa, qb = n[0] * n[1], fp[0] * n[1] + fp[1] * n[0]
     qc = fp[0] * fp[1] - pretension**2
     if abs(qa) > 1e-14:
@@ -495,14 +494,23 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
             ends += [(-qb - r) / (2 * qa), (-qb + r) / (2 * qa)]
     elif abs(qb) > 1e-14:
         ends.append(-qc / qb)
-    best = None
+    limit = pretension**2 + 1e-9 * max(pretension**2, tol.force)
+    best_t, best = math.inf, None
     for t in ends:
-        if not (lo - 1e-12 <= t <= hi + 1e-12) or not math.isfinite(t):
+        if not (math.isfinite(t) and lo - 1e-12 <= t <= hi + 1e-12) or abs(t) >= abs(best_t):
             continue
-        f = np.clip(fp + t * n, 0.0, f_max)
-        if f[0] * f[1] <= pretension**2 * (1 + 1e-9) + slack * f_max and (best is None or abs(t) < abs(best[0])):
-            best = (t, f)
-    return None if best is None else best[1]
+        f = [min(max(fi + t * ni, 0.0), f_max) for fi, ni in zip(fp, n, strict=True)]
+        if f[0] * f[1] <= limit:
+            best_t, best = t, f
+    return None if best is None else np.array(best)
+
+
+def angle_between_unit(a: np.ndarray, b: np.ndarray) -> float:
+    """:func:`vineplan.kinematics.angle_between` for two (3,) vectors, in plain floats."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    c = math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
+    return math.atan2(c, a0 * b0 + a1 * b1 + a2 * b2)
 
 
 def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np.ndarray,
@@ -526,4 +534,4 @@ def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np
 
 
 __all__ = ["BACKENDS", "IKSolution", "IKProblem", "solve_ik", "ik_problem", "cache_dir",
-           "least_effort_tensions", "active_limits", "tip_direction_fast"]
+           "least_effort_tensions", "active_limits", "tip_direction_fast", "angle_between_unit"]
