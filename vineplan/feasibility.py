@@ -1,0 +1,431 @@
+"""Feasibility of the robot's moves through a pipe network: pure functions of arrays.
+
+What the robot can do at each *transition* (incoming pipe -> outgoing pipe at a node)
+and along a route, from the robot model's limits alone (docs/planner.md):
+
+* **Entry.** A pipe narrower than the device's ``outer_diameter`` cannot be entered;
+  pumps and valves cannot be grown through; a bend inside a pipe sharper than the
+  tip's passive conformance (``joint_limit + proximal_joint_limit``) blocks it.
+* **Passive or active.** At an elbow (one way on) and on the straightest way on at a
+  junction the tip follows the wall passively if the turn is within the passive
+  conformance. Every other way on at a junction needs an *active steer*: the target tip
+  direction ``d`` in frame {2} of the incoming heading must lie in the steerable
+  workspace (left/right and up within ``joint_limit``; down only passively, as far as
+  gravity against the joint stiffness lets the tip droop). A sharper turn (T-branch)
+  is possible when the tip steered to its workspace edge leaves a residual turn within
+  ``proximal_joint_limit`` (the passive proximal joint conforms) and the geometry check
+  passes.
+* **Geometry.** For a turn sharper than the active joint limit the rigid sections must
+  fit through the junction (:mod:`vineplan.manoeuvre`, python-fcl and an OMPL sampling
+  planner, cached by key); gentler turns are the paper's demonstrated cases.
+* **Brace.** Needed for an active steer up (against gravity) or out of the horizontal
+  plane; possible only where the pipe the robot is in is no wider than
+  ``brace_diameter``.
+* **Route.** Capstan tail tension ``T0 exp(sum mu phi)`` and its growth pressure against
+  ``max_pressure``; total length against ``tail_length``.
+
+Everything is vectorised over transitions (numpy) so a 100,000-pipe network is checked
+in well under a second; reasons for error messages are formatted only when needed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vineplan.growth import growth_pressure, max_total_turn, tail_tension
+from vineplan.kinematics import device_frame, joint_angles_from_direction, tip_direction
+from vineplan.robot import Robot
+from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
+from vineplan.tolerances import tol
+
+#: a steering plane tilted more than this from the horizontal needs the brace
+#: (convention, docs/planner.md: the paper braces "in a non-horizontal plane")
+HORIZONTAL_TOLERANCE = math.radians(5.0)
+#: two ways on whose turns differ by less than this are equally straight: neither is
+#: taken passively (the unsteered tip could go either way)
+AMBIGUITY_TOLERANCE = math.radians(1.0)
+#: an up component of the steer (|theta|) below this is "level", not against gravity
+LEVEL_TOLERANCE = math.radians(1.0)
+
+# transition kinds
+PASSIVE, ACTIVE, COMPLIANT = 0, 1, 2
+KIND_NAMES = ("passive", "active", "compliant")
+
+# reason codes (one per blocking rule); formatted by transition_reason / pipe_reason
+OK = 0
+R_TURN = 1          # turn beyond passive conformance (passive move)
+R_WORKSPACE = 2     # active steer beyond workspace + compliance
+R_BRACE = 3         # brace needed but the pipe is wider than the brace reach
+R_GEOMETRY = 4      # rigid sections do not fit through the junction
+R_UTURN = 5         # reversal into the same pipe
+P_NARROW = 1        # pipe narrower than the device
+P_FITTING = 2       # pump or valve
+P_BEND = 3          # internal bend beyond passive conformance
+
+
+@dataclass(frozen=True)
+class PipeTable:
+    """Per-pipe arrays, pipe index order (the network's file order).
+
+    ``length`` (M,) m real length; ``diameter`` (M,) m; ``friction`` (M,) capstan
+    coefficient (the robot's ``wall_friction`` where the pipe has none);
+    ``internal_turn`` (M,) rad, sum of the bends inside the pipe; ``max_bend`` (M,) rad,
+    its sharpest inside bend; ``blocked`` (M,) int reason code (0: passable).
+    """
+
+    ids: tuple[str, ...]
+    length: np.ndarray
+    diameter: np.ndarray
+    friction: np.ndarray
+    internal_turn: np.ndarray
+    max_bend: np.ndarray
+    blocked: np.ndarray
+
+
+@dataclass(frozen=True)
+class TransitionTable:
+    """Every transition of a network, as arrays of length T (no per-edge objects).
+
+    States are directed pipes: pipe ``i`` travelled start -> end is state ``2 i``, end ->
+    start is ``2 i + 1``. Transition ``t`` goes from state ``src[t]`` (entering node
+    ``node[t]``) to state ``dst[t]`` (leaving it), sorted by ``src``.
+
+    ``turn`` (T,) rad between the headings; ``kind`` PASSIVE/ACTIVE/COMPLIANT;
+    ``direction`` (T, 3) target tip direction in frame {2} of the incoming heading (the
+    steer command: clipped to the workspace edge for a compliant move); ``theta``,
+    ``beta`` (T,) its joint angles (rad); ``brace`` (T,) bool; ``capstan`` (T,) the
+    capstan exponent ``mu phi`` the turn adds; ``geometry_key`` (T,) int index into
+    ``keys`` (turn deg, incoming mm, outgoing mm) of the junction-fit check, -1 where the
+    fit is trivial; ``blocked`` (T,) reason code (0: feasible by the closed-form rules,
+    the geometry check still to come).
+    """
+
+    node: np.ndarray
+    src: np.ndarray
+    dst: np.ndarray
+    turn: np.ndarray
+    kind: np.ndarray
+    direction: np.ndarray
+    theta: np.ndarray
+    beta: np.ndarray
+    brace: np.ndarray
+    capstan: np.ndarray
+    geometry_key: np.ndarray
+    keys: tuple[tuple[int, int, int], ...]
+    blocked: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.src)
+
+
+# --------------------------------------------------------------------------- network data
+def network_arrays(network: Any) -> dict[str, np.ndarray]:
+    """The flat arrays of a :class:`~vineplan.network.PipeNetwork` this module works on.
+
+    Keys: ``positions`` (N, 3) m, ``start``/``end`` (M,) node indices, ``points``/``off``
+    (flattened centrelines), ``length``, ``diameter``, ``friction`` (NaN: none) (M,),
+    ``kind`` (M,) 0 pipe / 1 pump / 2 valve, ``degree`` (N,).
+    """
+    from vineplan.network import polyline_points
+
+    pos, start, end = network._pos, network._start, network._end
+    points, off = polyline_points(pos, start, end, network._voff, network._vert)
+    return {"positions": pos, "start": start, "end": end, "points": points, "off": off,
+            "length": network._len, "diameter": network._diam, "friction": network._fric,
+            "kind": network._pipe_kind, "degree": np.diff(network._aoff)}
+
+
+def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) unit headings leaving each pipe's start node and leaving its end node."""
+    m = len(off) - 1
+    first, last = off[:-1], off[1:] - 1
+    lead = points[first + 1] - points[first]
+    tail = points[last - 1] - points[last]
+    for vec, base, step in ((lead, first, 1), (tail, last, -1)):
+        norm = np.linalg.norm(vec, axis=1)
+        for i in np.flatnonzero(norm <= tol.length):  # degenerate first segment: walk on
+            k = base[i] + step
+            while 0 <= k + step < len(points) and off[i] <= k + step < off[i + 1] and \
+                    np.linalg.norm(points[k + step] - points[base[i]]) <= tol.length:
+                k += step
+            vec[i] = points[min(max(k + step, off[i]), off[i + 1] - 1)] - points[base[i]]
+        norm = np.linalg.norm(vec, axis=1)
+        vec /= np.where(norm > 0, norm, 1.0)[:, None]
+    return lead.reshape(m, 3), tail.reshape(m, 3)
+
+
+def _internal_bends(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sum and maximum of the bend angles (rad) inside each polyline, (M,) each."""
+    m = len(off) - 1
+    seg = np.diff(points, axis=0)
+    n = np.linalg.norm(seg, axis=1)
+    u = seg / np.where(n > tol.length, n, 1.0)[:, None]
+    # bend at interior point k between segments k-1 and k, both inside one pipe
+    owner = np.repeat(np.arange(m), np.diff(off))
+    k = np.arange(1, len(points) - 1)
+    inside = (owner[k] == owner[k - 1]) & (owner[k] == owner[k + 1]) if len(k) else k.astype(bool)
+    k = k[inside]
+    k = k[(n[k - 1] > tol.length) & (n[k] > tol.length)]
+    ang = np.arctan2(np.linalg.norm(np.cross(u[k - 1], u[k]), axis=1),
+                     np.einsum("ij,ij->i", u[k - 1], u[k]))
+    total = np.bincount(owner[k], weights=ang, minlength=m) if len(k) else np.zeros(m)
+    peak = np.zeros(m)
+    if len(k):
+        np.maximum.at(peak, owner[k], ang)
+    return total, peak
+
+
+def passive_limit(robot: Robot) -> float:
+    """Largest turn (rad) the compliant tip conforms to passively: both soft joints bent."""
+    return robot.joint_limit + robot.proximal_joint_limit
+
+
+def pipe_table(network: Any, robot: Robot) -> PipeTable:
+    """Per-pipe feasibility and route data (see :class:`PipeTable`)."""
+    a = network_arrays(network)
+    total, peak = _internal_bends(a["points"], a["off"])
+    friction = np.where(np.isnan(a["friction"]), robot.wall_friction, a["friction"])
+    blocked = np.zeros(len(a["length"]), dtype=np.int8)
+    blocked[peak > passive_limit(robot) + tol.angle] = P_BEND
+    blocked[a["diameter"] < robot.outer_diameter - tol.length] = P_NARROW
+    blocked[a["kind"] != 0] = P_FITTING
+    return PipeTable(tuple(network.pipes), a["length"], a["diameter"], friction, total, peak,
+                     blocked)
+
+
+# --------------------------------------------------------------------------- steering
+def droop_ok(robot: Robot, theta: np.ndarray, beta: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    """Whether a down steer (theta > 0) is held passively: (T,) bool.
+
+    With no down tendon the up tendon can only hold the tip back; the pose is reachable
+    while gravity and the joint's stiffness together still push theta positive
+    (net generalised torque >= 0), i.e. up to the passive droop. ``gravity`` (3, T) m/s^2
+    in frame {2}.
+    """
+    q = gravity_torque(robot, theta, beta, gravity) + stiffness_torque(robot, theta, beta)
+    return q[0] >= -tol.force
+
+
+def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Closed-form workspace test of target directions, vectorised.
+
+    ``direction`` (T, 3) unit, frame {2}; ``gravity`` (T, 3) m/s^2 in frame {2}.
+    Returns ``(theta, beta, reached, residual)``: the commanded joint angles (rad) —
+    the target's own where it is in the workspace, else clipped to the workspace edge —,
+    whether the target itself is reached, and the residual angle (rad) between the
+    commanded tip direction and the target (what the passive proximal joint must take).
+    """
+    uniq, inverse = np.unique(np.round(direction, 12), axis=0, return_inverse=True)
+    angles = np.array([joint_angles_from_direction(d) for d in uniq]).reshape(-1, 2)
+    theta, beta = angles[inverse.ravel(), 0], angles[inverse.ravel(), 1]
+    q = robot.joint_limit
+    g = gravity.T
+    # down is passive: as far as the droop allows (and the joint's limit)
+    down_ok = (theta <= q + tol.angle) & droop_ok(robot, theta, beta, g)
+    reached = (np.abs(beta) <= q + tol.angle) & (theta >= -q - tol.angle) & ((theta <= 0) | down_ok)
+    tc = np.clip(theta, -q, q)
+    bc = np.clip(beta, -q, q)
+    # a down steer beyond the droop: hold the droop itself (found by bisection on theta)
+    over = (tc > 0) & ~droop_ok(robot, tc, bc, g)
+    if over.any():
+        lo, hi = np.zeros(over.sum()), tc[over]
+        go = g[:, over]
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            ok = droop_ok(robot, mid, bc[over], go)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        tc[over] = lo
+    tc = np.where(reached, theta, tc)
+    bc = np.where(reached, beta, bc)
+    cmd = tip_direction(tc, bc).T
+    residual = np.arctan2(np.linalg.norm(np.cross(cmd, direction), axis=1),
+                          np.einsum("ij,ij->i", cmd, direction))
+    return tc, bc, reached, residual
+
+
+def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
+                     *, trivial_fit: float | None = None) -> TransitionTable:
+    """All transitions of ``network`` with the closed-form feasibility rules applied.
+
+    ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
+    without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+    """
+    from vineplan.manoeuvre import trivial_fit_diameter
+
+    pipes = pipe_table(network, robot) if pipes is None else pipes
+    a = network_arrays(network)
+    start, end, degree = a["start"], a["end"], a["degree"]
+    m = len(start)
+    lead, tail = _end_headings(a["points"], a["off"])
+    # pipe ends: node, pipe, state leaving the node, state entering it, heading leaving
+    e_node = np.concatenate((start, end))
+    e_pipe = np.concatenate((np.arange(m), np.arange(m)))
+    e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
+    e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
+    e_head = np.concatenate((lead, tail))
+    order = np.argsort(e_node, kind="stable")
+    e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
+    counts = np.bincount(e_node, minlength=len(degree))
+    first = np.concatenate(([0], np.cumsum(counts)))[:-1]
+    # all ordered pairs (in-end, out-end) at each node, in != out
+    d_of = counts[e_node]
+    ia = np.repeat(np.arange(len(e_node)), d_of)
+    rank = np.arange(len(ia)) - np.repeat(np.cumsum(d_of) - d_of, d_of)
+    ib = first[e_node[ia]] + rank
+    keep = ia != ib
+    ia, ib = ia[keep], ib[keep]
+    node = e_node[ia]
+    src, dst = e_enter[ia], e_leave[ib]
+    p_in, p_out = e_pipe[ia], e_pipe[ib]
+    h_in = -e_head[ia]
+    h_out = e_head[ib]
+    cosang = np.clip(np.einsum("ij,ij->i", h_in, h_out), -1.0, 1.0)
+    turn = np.arctan2(np.linalg.norm(np.cross(h_in, h_out), axis=1), cosang)
+    t = len(src)
+    # straightest way on per incoming end: passive there, active elsewhere (at junctions)
+    kind = np.full(t, ACTIVE, dtype=np.int8)
+    if t:
+        o = np.lexsort((turn, ia))
+        grp_first = np.r_[True, ia[o][1:] != ia[o][:-1]]
+        best = np.flatnonzero(grp_first)
+        nxt = best + 1
+        has_next = (nxt < t) & ~np.r_[grp_first, True][np.minimum(nxt, t)]
+        second = np.full(len(best), np.inf)
+        second[has_next] = turn[o][nxt[has_next]]
+        unique_best = second - turn[o][best] >= AMBIGUITY_TOLERANCE
+        kind[o[best[unique_best]]] = PASSIVE
+    kind[degree[node] == 2] = PASSIVE  # elbow or connector: one way on
+    # steering, for active transitions: target direction in frame {2} of the incoming heading
+    act = np.flatnonzero(kind == ACTIVE)
+    direction = np.tile([0.0, 0.0, 1.0], (t, 1))
+    gravity2 = np.zeros((t, 3))
+    frames = _frames_for(h_in[act])
+    direction[act] = np.einsum("tji,tj->ti", frames, h_out[act])
+    gravity2[act] = np.einsum("tji,j->ti", frames, np.array([0.0, 0.0, -STANDARD_GRAVITY]))
+    theta = np.zeros(t)
+    beta = np.zeros(t)
+    blocked = np.zeros(t, dtype=np.int8)
+    brace = np.zeros(t, dtype=bool)
+    plim = passive_limit(robot)
+    blocked[(kind == PASSIVE) & (turn > plim + tol.angle)] = R_TURN
+    if len(act):
+        tc, bc, reached, residual = steer_command(robot, direction[act], gravity2[act])
+        theta[act], beta[act] = tc, bc
+        compliant = ~reached & (residual <= robot.proximal_joint_limit + tol.angle)
+        kind[act[compliant]] = COMPLIANT
+        blocked[act[~reached & ~compliant]] = R_WORKSPACE
+        cmd = tip_direction(tc, bc).T
+        direction[act] = np.where(reached[:, None], direction[act], cmd)
+        # brace: steering up (against gravity) or in a plane tilted from the horizontal
+        normal = np.cross(h_in[act], h_out[act])
+        nn = np.linalg.norm(normal, axis=1)
+        tilted = (nn > 1e-9) & (np.abs(normal[:, 2]) < np.cos(HORIZONTAL_TOLERANCE) * nn)
+        up = tc < -LEVEL_TOLERANCE
+        brace[act] = up | tilted
+    brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
+    blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
+    blocked[p_in == p_out] = R_UTURN
+    # capstan exponent of the bend at the node: the larger friction of the two pipes
+    capstan = np.maximum(pipes.friction[p_in], pipes.friction[p_out]) * turn
+    # geometry keys (turn deg, incoming mm, outgoing mm); trivially wide junctions skip it
+    wide = trivial_fit_diameter(robot) if trivial_fit is None else trivial_fit
+    d_in_mm = np.rint(pipes.diameter[p_in] * 1e3).astype(np.int64)
+    d_out_mm = np.rint(pipes.diameter[p_out] * 1e3).astype(np.int64)
+    turn_deg = np.rint(np.degrees(turn)).astype(np.int64)
+    # turns within the active joint limit are the paper's demonstrated cases (45 deg
+    # connectors in 50 mm pipes, 45 deg branches in 53 mm pipes) and are taken as fitting
+    needs = (np.minimum(pipes.diameter[p_in], pipes.diameter[p_out]) < wide) & (blocked == OK) \
+        & (turn > robot.joint_limit + tol.angle)
+    geometry_key = np.full(t, -1, dtype=np.int64)
+    keys: tuple[tuple[int, int, int], ...] = ()
+    if needs.any():
+        triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs]))
+        uniq, inverse = np.unique(triple, axis=0, return_inverse=True)
+        geometry_key[needs] = inverse.ravel()
+        keys = tuple(tuple(int(v) for v in row) for row in uniq)
+    o = np.argsort(src, kind="stable")
+    return TransitionTable(node[o], src[o], dst[o], turn[o], kind[o], direction[o], theta[o],
+                           beta[o], brace[o], capstan[o], geometry_key[o], keys, blocked[o])
+
+
+def _frames_for(headings: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) :func:`~vineplan.kinematics.device_frame` of each heading (deduplicated)."""
+    if not len(headings):
+        return np.zeros((0, 3, 3))
+    rounded = np.round(headings, 12)
+    uniq, inverse = np.unique(rounded, axis=0, return_inverse=True)
+    frames = np.array([device_frame(h) for h in uniq])
+    return frames[inverse.ravel()]
+
+
+# --------------------------------------------------------------------------- along a route
+def route_limits(robot: Robot) -> tuple[float, float]:
+    """``(tail_length m, max capstan exponent sum(mu phi))`` the robot can grow through."""
+    return robot.tail_length, max_total_turn(robot, friction=1.0)
+
+
+def route_tension(robot: Robot, capstan_exponent: float) -> tuple[float, float]:
+    """Tail tension (N) and growth pressure (Pa) after bends of ``sum(mu phi)`` = exponent."""
+    tension = tail_tension(robot, capstan_exponent, friction=1.0)
+    return tension, growth_pressure(robot, tension)
+
+
+def route_reasons(robot: Robot, length: float, capstan_exponent: float) -> list[str]:
+    """Why a route of this length (m) and capstan exponent is out of the robot's reach."""
+    out = []
+    if length > robot.tail_length + tol.length:
+        out.append(f"route length {length:.3g} m > tail length {robot.tail_length:.3g} m")
+    _, pressure = route_tension(robot, capstan_exponent)
+    if pressure > robot.max_pressure * (1 + 1e-12):
+        out.append(f"growth pressure {pressure / 1e3:.3g} kPa > max pressure "
+                   f"{robot.max_pressure / 1e3:.3g} kPa (capstan exponent {capstan_exponent:.3g})")
+    return out
+
+
+# --------------------------------------------------------------------------- reasons
+def pipe_reason(robot: Robot, pipes: PipeTable, i: int) -> str | None:
+    """Why pipe ``i`` cannot be entered, e.g. ``"40 mm < device 44 mm"``; None if it can."""
+    code = int(pipes.blocked[i])
+    if code == OK:
+        return None
+    if code == P_NARROW:
+        return f"{pipes.diameter[i] * 1e3:.3g} mm < device {robot.outer_diameter * 1e3:.3g} mm"
+    if code == P_FITTING:
+        return "pump or valve, not a pipe the robot can grow through"
+    return (f"{math.degrees(pipes.max_bend[i]):.3g} deg bend inside the pipe exceeds passive "
+            f"conformance {math.degrees(passive_limit(robot)):.3g} deg")
+
+
+def transition_reason(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int,
+                      geometry_detail: str = "") -> str | None:
+    """Why transition ``t`` is infeasible, e.g. ``"90 deg turn exceeds 52.5 deg + compliance
+    52.5 deg"``; None if it is feasible by the closed-form rules."""
+    code = int(table.blocked[t])
+    turn = math.degrees(table.turn[t])
+    q, qp = math.degrees(robot.joint_limit), math.degrees(robot.proximal_joint_limit)
+    p_in, p_out = pipes.ids[table.src[t] // 2], pipes.ids[table.dst[t] // 2]
+    if code == OK:
+        return None
+    if code == R_TURN:
+        return f"{turn:.3g} deg turn {p_in}->{p_out} exceeds passive conformance {q + qp:.3g} deg"
+    if code == R_WORKSPACE:
+        return f"{turn:.3g} deg turn {p_in}->{p_out} exceeds {q:.3g} deg + compliance {qp:.3g} deg"
+    if code == R_BRACE:
+        d = pipes.diameter[table.src[t] // 2] * 1e3
+        return (f"brace needed to steer {p_in}->{p_out} but {p_in} is {d:.3g} mm > brace reach "
+                f"{robot.brace_diameter * 1e3:.3g} mm")
+    if code == R_GEOMETRY:
+        return f"rigid sections do not fit through the {turn:.3g} deg turn {p_in}->{p_out}" + \
+            (f" ({geometry_detail})" if geometry_detail else "")
+    return f"reversal {p_in}->{p_in}"
+
+
+__all__ = ["PipeTable", "TransitionTable", "network_arrays", "pipe_table", "transition_table",
+           "passive_limit", "steer_command", "droop_ok", "route_limits", "route_tension",
+           "route_reasons", "pipe_reason", "transition_reason", "PASSIVE", "ACTIVE", "COMPLIANT",
+           "KIND_NAMES", "HORIZONTAL_TOLERANCE", "AMBIGUITY_TOLERANCE", "LEVEL_TOLERANCE"]
