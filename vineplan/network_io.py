@@ -136,13 +136,15 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
                       name: str | None = None) -> PipeNetwork:
     """Build a network from parsed own-format data; ``text`` (YAML source) locates lines."""
     shown = Path(path) if path is not None else Path("<network>")
-    error = _schema_error(data)
-    if error is not None:
-        where = _element_path(data, list(error.absolute_path))
-        line = _yaml_line(text, list(error.absolute_path)) if text is not None else None
+    errors = _schema_error(data)
+    if errors:
+        at = list(errors[0].absolute_path)
+        where = _element_path(data, at)
+        line = _yaml_line(text, at) if text is not None else None
         if line is not None:
             where = f"line {line}, {where}"
-        raise NetworkFileError(shown, where, f"{_schema_message(error)} (schema: "
+        messages = list(dict.fromkeys(_schema_message(e) for e in errors))
+        raise NetworkFileError(shown, where, "; ".join(messages[:3]) + " (layout: docs/networks.md, "
                                "vineplan/schemas/network.schema.json)")
     scale = LENGTH_UNITS[data.get("length_unit", "m")]
     nodes, pipes = data["nodes"], data["pipes"]
@@ -185,8 +187,8 @@ def _validator() -> Any:
     return cls(schema)
 
 
-def _schema_error(data: Any) -> Any:
-    """The most relevant JSON Schema violation, or None.
+def _schema_error(data: Any) -> list[Any] | None:
+    """The JSON Schema violations at the most relevant place (best first), or None.
 
     :func:`fits_schema_fast` vouches for most files in a fraction of jsonschema's time
     (which needs ~30 s for 100,000 pipes); whatever it does not vouch for goes to
@@ -197,9 +199,12 @@ def _schema_error(data: Any) -> Any:
     if fits_schema_fast(data):
         return None
     validator = _validator()
-    if validator.is_valid(data):
+    errors = list(validator.iter_errors(data))
+    if not errors:
         return None
-    return jsonschema.exceptions.best_match(validator.iter_errors(data))
+    best = jsonschema.exceptions.best_match(errors)
+    # every violation at the same place, best first (a misspelt key is missing and unexpected)
+    return [best] + [e for e in errors if e.absolute_path == best.absolute_path and e is not best]
 
 
 _TOP_KEYS = frozenset(("format", "version", "name", "description", "length_unit", "nodes", "pipes"))
@@ -279,7 +284,7 @@ def _schema_message(error: Any) -> str:
                f"{', '.join(map(str, error.validator_value))})"
     if error.validator in ("minItems", "maxItems") and error.schema.get("minItems") == 3:
         return f"{error.instance!r} is not a point (expected 3 numbers x, y, z)"
-    return f"{error.message} (expected the layout in docs/networks.md)"
+    return str(error.message)
 
 
 def _element_path(data: Any, path: list) -> str:
@@ -319,10 +324,10 @@ def _yaml_line(text: str, path: list) -> int | None:
 def _locate_id(data: dict, text: str | None, section: str, ident: str) -> tuple[str, int | None]:
     """Where the element ``ident`` of ``section`` is: (``pipes[3] (id 'P4')``, line)."""
     for sec in (section, "nodes" if section == "pipes" else "pipes"):
-        for i, item in enumerate(data.get(sec, ())):
-            if str(item.get("id")) == ident:
-                path = [sec, i]
-                return _element_path(data, path), _yaml_line(text, path) if text else None
+        hits = [i for i, item in enumerate(data.get(sec, ())) if str(item.get("id")) == ident]
+        if hits:
+            path = [sec, hits[-1]]  # the last: for a duplicate id, the second occurrence
+            return _element_path(data, path), _yaml_line(text, path) if text else None
     return f"element {ident!r}", None
 
 
@@ -387,7 +392,10 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
     except NetworkValidationError as exc:
         line = _inp_line(path, exc.element)
         where = f"line {line}, element {exc.element!r}" if line else f"element {exc.element!r}"
-        raise InvalidNetworkFileError(path, where, exc.element, exc.problem) from None
+        problem = exc.problem
+        if problem.startswith("zero length"):  # wntr puts nodes missing from [COORDINATES] at 0, 0
+            problem += "; is each of its nodes in [COORDINATES]?"
+        raise InvalidNetworkFileError(path, where, exc.element, problem) from None
 
 
 def _epanet_error(path: Path, exc: BaseException) -> NetworkFileError:
