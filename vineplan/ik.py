@@ -58,6 +58,8 @@ BACKENDS = ("ipopt", "fast")
 #: that it moves the angles by far less than tol.angle, the exact least-effort tensions
 #: are then recovered by :func:`least_effort_tensions` at the solved angles
 EFFORT_WEIGHT = 1e-8
+#: a converged answer this close (rad) to the target is polished to the closed form
+POLISH_RADIUS = 1e-4
 #: primal (scaled torque, rad) and dual feasibility accepted as converged
 PRIMAL_TOL = 1e-8
 DUAL_TOL = 1e-6
@@ -317,34 +319,50 @@ class _Engine:
     def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
         _, converged, _, status, state = best
         pr = self.problem
-        x = np.clip(state[0], pr.lbx, pr.ubx)  # IPOPT may relax a bound by ~1e-8
+        x = np.minimum(np.maximum(state[0], pr.lbx), pr.ubx)  # IPOPT relaxes bounds by ~1e-8
         theta, beta = float(x[0]), float(x[1])
-        direction, spool, jac, needed = (a.copy() for a in self._post(x, p))
-        tensions = pr.f_max * np.clip(x[2:5], 0.0, 1.0)
-        if converged:
+        tensions = None
+        if converged and best[2] <= POLISH_RADIUS:
+            # polish: next to the target, the exact answer is the closed-form inverse of
+            # the direction formula if those angles hold in equilibrium (an interior-point
+            # solve stops ~1e-5 rad short where a tension sits at a degenerate bound)
+            theta_c, beta_c = _closed_form(target)
+            if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim:
+                x_c = x.copy()
+                x_c[0], x_c[1] = theta_c, beta_c
+                _, _, jac, needed = self._post(x_c, p)
+                tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
+                if tensions is not None:
+                    x, theta, beta = x_c, theta_c, beta_c
+        direction, spool, jac, needed = self._post(x, p)
+        direction, spool = direction.copy(), spool.copy()
+        if converged and tensions is None:
             # second level of the lexicographic objective, exactly: least effort at the
             # angles the first level chose
-            polished = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
-            if polished is not None:
-                tensions = polished
+            tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
+        if tensions is None:
+            tensions = pr.f_max * x[2:5]
         error = angle_between_unit(direction, target)
         reachable = converged and error <= tol.angle
-        limiting = active_limits(
-            theta, beta, tensions, direction, target, joint_limit=self._lim,
-            f_max=pr.f_max, reached=reachable)
-        for a in (spool, tensions, direction):
-            a.setflags(write=False)
+        limiting = active_limits(theta, beta, tensions, direction, target,
+                                 joint_limit=self._lim, f_max=pr.f_max, reached=reachable)
         torques = pr.robot.spool_radius * tensions
-        torques.setflags(write=False)
-        tgt = target.copy()
-        tgt.setflags(write=False)
+        target = target.copy()
+        for a in (spool, tensions, direction, torques, target):
+            a.setflags(write=False)
         return IKSolution(
             theta=theta, beta=beta, spool_angles=spool, tendon_tensions=tensions,
-            motor_torques=torques, direction=direction, target=tgt, error=error,
+            motor_torques=torques, direction=direction, target=target, error=error,
             reachable=reachable, converged=converged, limiting=limiting,
             status=status, backend=self.backend,
             solve_time=time.perf_counter() - start, solver_state=state,
         )
+
+
+def _closed_form(d: np.ndarray) -> tuple[float, float]:
+    """:func:`vineplan.kinematics.joint_angles_from_direction` for a unit vector, in floats."""
+    d0, d1, d2 = d.tolist()
+    return -math.asin(min(1.0, max(-1.0, d1))), math.atan2(d0, d2) if d0 or d2 else 0.0
 
 
 def _better(a, b) -> bool:
@@ -461,8 +479,8 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     ``|F_p|^2 + t^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or an
     end of one of the feasible intervals. Plain floats: it runs once per IK call.
     """
-    (a0, b0), (a1, b1), (a2, b2) = ((float(u), float(v)) for u, v in np.asarray(jacobian))
-    t0, t1 = float(torque[0]), float(torque[1])
+    (a0, b0), (a1, b1), (a2, b2) = np.asarray(jacobian, dtype=float).tolist()
+    t0, t1 = np.asarray(torque, dtype=float).tolist()
     gaa, gab, gbb = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, b0 * b0 + b1 * b1 + b2 * b2
     det = gaa * gbb - gab * gab
     if not det > 1e-18 * max(gaa * gbb, 1e-300):
@@ -526,7 +544,7 @@ def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np
     out = []
     if max(abs(theta), abs(beta)) >= joint_limit - JOINT_ACTIVE:
         out.append("joint")
-    if float(np.max(tensions)) >= f_max * (1.0 - TENSION_ACTIVE):
+    if max(tensions.tolist()) >= f_max * (1.0 - TENSION_ACTIVE):
         out.append("torque")
     if not reached and tensions[2] <= f_max * TENSION_ACTIVE and target[1] < direction[1]:
         out.append("gravity")

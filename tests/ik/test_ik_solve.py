@@ -1,0 +1,360 @@
+"""solve_ik: exact inside the workspace, nearest boundary outside, limits always held."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import FrozenInstanceError
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import vineplan
+from vineplan.errors import InvalidInputError
+from vineplan.ik import BACKENDS, IKSolution, least_effort_tensions, solve_ik
+from vineplan.kinematics import joint_angles_from_direction, spool_angles, tendon_jacobian, tip_direction
+from vineplan.statics import (
+    HORIZONTAL_GRAVITY,
+    equilibrium_residual,
+    gravity_torque,
+    stiffness_torque,
+    tension_limit,
+)
+
+ROBOT = vineplan.load_robot()
+LIM = ROBOT.joint_limit
+F_MAX = tension_limit(ROBOT)
+ANGLE_TOL = 1e-6
+angles = st.floats(-LIM, LIM, allow_nan=False)
+unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
+    lambda v: np.linalg.norm(v) > 1e-3)
+
+
+def fixture_ok(max_examples: int):
+    """Hypothesis settings for tests that also take (read-only) pytest fixtures."""
+    return settings(max_examples=max_examples, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+# ----------------------------------------------------------------------------- oracles
+def feasible_tensions(robot, theta, beta, gravity=None, payload=0.0):
+    """Least-effort tensions holding (theta, beta) in equilibrium, or None: the oracle."""
+    needed = -(gravity_torque(robot, theta, beta, gravity, payload) + stiffness_torque(robot, theta, beta))
+    return least_effort_tensions(tendon_jacobian(robot, theta, beta), needed,
+                                 tension_limit(robot), robot.antagonist_pretension)
+
+
+class ReachableSample:
+    """Joint angles on a dense grid of the joint box where a tendon equilibrium exists."""
+
+    def __init__(self, robot, n: int = 241, gravity=None):
+        lim = robot.joint_limit
+        grid = np.linspace(-lim, lim, n)
+        self.spacing = float(grid[1] - grid[0])
+        keep = [(t, b) for t in grid for b in grid
+                if feasible_tensions(robot, t, b, gravity) is not None]
+        self.angles = np.array(keep)
+        self.directions = tip_direction(self.angles[:, 0], self.angles[:, 1]).T
+
+    def nearest_error(self, target) -> float:
+        """Smallest angle (rad) from ``target`` to any sampled reachable direction."""
+        c = np.clip(self.directions @ np.asarray(target, float), -1.0, 1.0)
+        return float(np.min(np.arccos(c)))
+
+
+def horizontal_gravity_moment(robot) -> float:
+    """|M g| of the bare tip (N*m): the torque gravity exerts on the straight tip."""
+    return robot.tip_mass * robot.com_distance * float(np.linalg.norm(HORIZONTAL_GRAVITY))
+
+
+@pytest.fixture(scope="session")
+def reachable(robot) -> ReachableSample:
+    return ReachableSample(robot)
+
+
+def inside(theta: float, beta: float, margin: float = 2e-3) -> bool:
+    """(theta, beta) holds with tendons and so do its neighbours: clear of the boundary."""
+    return all(feasible_tensions(ROBOT, theta + dt, beta + db) is not None
+               for dt in (-margin, 0.0, margin) for db in (-margin, 0.0, margin)
+               if abs(theta + dt) <= LIM and abs(beta + db) <= LIM) \
+        and abs(theta) < LIM - margin and abs(beta) < LIM - margin
+
+
+def assert_physical(sol: IKSolution, gravity=None, payload=0.0) -> None:
+    """Joint limits, tension bounds, motor torques, antagonist rule, and (when converged)
+    the torque balance and the taut-tendon spool angles."""
+    assert abs(sol.theta) <= LIM + 1e-12 and abs(sol.beta) <= LIM + 1e-12
+    assert np.all(sol.tendon_tensions >= 0.0)
+    assert np.all(sol.tendon_tensions <= F_MAX * (1 + 1e-12))
+    assert np.all(sol.motor_torques <= ROBOT.stall_torque * ROBOT.torque_derating * (1 + 1e-12))
+    np.testing.assert_allclose(sol.motor_torques, ROBOT.spool_radius * sol.tendon_tensions)
+    f0, f1 = sol.tendon_tensions[:2]
+    assert f0 * f1 <= ROBOT.antagonist_pretension**2 * (1 + 1e-6) + 1e-12
+    np.testing.assert_allclose(sol.direction, tip_direction(sol.theta, sol.beta), atol=1e-15)
+    np.testing.assert_allclose(sol.spool_angles, spool_angles(ROBOT, sol.theta, sol.beta), atol=1e-12)
+    if sol.reachable:
+        assert sol.converged and sol.error <= ANGLE_TOL
+    if sol.converged:
+        res = equilibrium_residual(ROBOT, sol.theta, sol.beta, sol.tendon_tensions, gravity, payload)
+        assert np.max(np.abs(res)) <= 1e-9 * F_MAX * ROBOT.r
+
+
+# ----------------------------------------------------------------------------- analytic cases
+def test_straight_ahead_is_held_by_the_up_tendon_alone(backend):
+    sol = solve_ik(ROBOT, [0.0, 0.0, 2.0], backend=backend)
+    assert sol.reachable and sol.limiting == ()
+    assert sol.theta == pytest.approx(0.0, abs=1e-9) and sol.beta == pytest.approx(0.0, abs=1e-9)
+    # straight tip: gravity's torque M g is carried by the up tendon on its arm r
+    expected = horizontal_gravity_moment(ROBOT) / ROBOT.r
+    np.testing.assert_allclose(sol.tendon_tensions, [0.0, 0.0, expected], atol=1e-9)
+    np.testing.assert_allclose(sol.spool_angles, 0.0, atol=1e-9)
+    assert_physical(sol)
+
+
+def test_without_gravity_straight_needs_no_tension(backend):
+    sol = solve_ik(ROBOT, [0, 0, 1], gravity=[0, 0, 0], backend=backend)
+    assert sol.reachable
+    np.testing.assert_allclose(sol.tendon_tensions, 0.0, atol=1e-9)
+
+
+def test_joint_limit_right_is_reached_exactly(backend):
+    d = tip_direction(0.0, LIM)
+    sol = solve_ik(ROBOT, d, backend=backend)
+    assert sol.reachable and "joint" in sol.limiting
+    assert sol.beta == pytest.approx(LIM, abs=1e-9)
+
+
+@pytest.mark.parametrize("d, why", [
+    ([1.0, 0.0, 0.0], "joint"),        # 90 deg right: beyond the 52.5 deg limit
+    ([0.0, 1.0, 0.0], "joint"),        # straight up
+    ([0.0, -1.0, 0.3], "gravity"),     # steeply down: there is no down tendon
+])
+def test_unreachable_targets_say_why(backend, d, why):
+    sol = solve_ik(ROBOT, d, backend=backend)
+    assert sol.converged and not sol.reachable and why in sol.limiting
+    assert sol.error > 1e-3
+    assert_physical(sol)
+
+
+def test_down_is_passive_and_needs_the_up_tendon_slack(backend):
+    """A little down is reached by letting the tip droop: up tendon partly paid out."""
+    d = tip_direction(math.radians(20.0), 0.0)
+    sol = solve_ik(ROBOT, d, backend=backend)
+    assert sol.reachable and sol.theta == pytest.approx(math.radians(20.0), abs=ANGLE_TOL)
+    assert 0.0 < sol.tendon_tensions[2] < F_MAX
+    # the passive droop limit: with the up tendon slack, gravity holds the tip lower still
+    # only as far as co-contraction within the pretension allows
+    lowest = solve_ik(ROBOT, [0.0, -1.0, 0.0], backend=backend)
+    assert "gravity" in lowest.limiting
+    assert lowest.tendon_tensions[2] == pytest.approx(0.0, abs=1e-6)
+    assert math.radians(30.0) < lowest.theta < LIM
+
+
+def test_device_pointing_down_hangs_straight_and_cannot_go_down(backend):
+    """Gravity along +z (device pointing down): the tip hangs on the axis, so down in
+    frame {2} is reached only by co-contraction within the pretension: barely."""
+    g = [0.0, 0.0, 9.80665]
+    assert solve_ik(ROBOT, tip_direction(-0.5, 0.3), gravity=g, backend=backend).reachable
+    sol = solve_ik(ROBOT, tip_direction(0.3, 0.0), gravity=g, backend=backend)
+    assert not sol.reachable and "gravity" in sol.limiting
+    assert 0.0 < sol.theta < 0.05
+    assert_physical(sol, gravity=g)
+
+
+def test_device_pointing_up_lets_the_tip_fall_over(backend):
+    """Gravity along -z: an inverted pendulum, down is held by the up tendon."""
+    g = [0.0, 0.0, -9.80665]
+    sol = solve_ik(ROBOT, tip_direction(0.3, 0.0), gravity=g, backend=backend)
+    assert sol.reachable and sol.tendon_tensions[2] > 0.0
+
+
+def test_heavy_payload_that_the_up_tendon_cannot_lift_is_reported(backend):
+    """0.15 kg: straight ahead needs more than the stall torque; the answer says so."""
+    sol = solve_ik(ROBOT, [0, 0, 1], payload=0.15, backend=backend)
+    assert sol.converged and not sol.reachable
+    assert "torque" in sol.limiting
+    assert sol.tendon_tensions[2] == pytest.approx(F_MAX, rel=1e-6)
+    assert_physical(sol, payload=0.15)
+
+
+def test_payload_beyond_any_equilibrium_is_not_converged_and_says_torque(backend):
+    """0.5 kg: no pose inside the joint limits can be held; never a silent answer."""
+    sol = solve_ik(ROBOT, [0, 0, 1], payload=0.5, backend=backend)
+    assert not sol.converged and not sol.reachable
+    assert "torque" in sol.limiting
+    assert "Infeasible" in sol.status
+    assert_physical(sol, payload=0.5)
+
+
+# ----------------------------------------------------------------------------- properties
+@fixture_ok(150)
+@given(theta=angles, beta=angles)
+def test_inside_fk_of_ik_is_identity_and_equals_closed_form(backend, theta, beta):
+    assume(inside(theta, beta))
+    d = tip_direction(theta, beta)
+    sol = solve_ik(ROBOT, d, backend=backend)
+    assert sol.reachable, sol
+    assert sol.error <= ANGLE_TOL
+    t_cf, b_cf = joint_angles_from_direction(d)
+    assert sol.theta == pytest.approx(t_cf, abs=ANGLE_TOL)
+    assert sol.beta == pytest.approx(b_cf, abs=ANGLE_TOL)
+    assert_physical(sol)
+
+
+@fixture_ok(100)
+@given(v=unit_vectors)
+def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
+    sol = solve_ik(ROBOT, v, backend=backend)
+    assert sol.converged
+    assert_physical(sol)
+    # no sampled reachable direction is closer than the answer
+    assert sol.error <= reachable.nearest_error(sol.target) + 1e-9
+    if not sol.reachable:
+        assert sol.limiting, "an unreachable target must name a limit"
+
+
+@fixture_ok(60)
+@given(v=unit_vectors, g=st.tuples(*[st.floats(-9.81, 9.81)] * 3))
+def test_left_right_mirror_symmetry(backend, v, g):
+    x, y, z = v
+    a = solve_ik(ROBOT, [x, y, z], gravity=list(g), backend=backend)
+    b = solve_ik(ROBOT, [-x, y, z], gravity=[-g[0], g[1], g[2]], backend=backend)
+    assert a.converged == b.converged
+    assume(a.converged)
+    assert b.error == pytest.approx(a.error, abs=1e-7)
+    if a.error > 1e-3:  # a unique nearest point
+        assert b.theta == pytest.approx(a.theta, abs=1e-6)
+        assert b.beta == pytest.approx(-a.beta, abs=1e-6)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-5)
+    assert a.limiting == b.limiting
+
+
+@fixture_ok(100)
+@given(v=unit_vectors, payload=st.floats(0.0, 0.12))
+def test_backends_agree(v, payload):
+    a = solve_ik(ROBOT, v, payload=payload, backend="ipopt")
+    b = solve_ik(ROBOT, v, payload=payload, backend="fast")
+    assert a.converged and b.converged
+    assert b.error == pytest.approx(a.error, abs=1e-7)
+    assert a.reachable == b.reachable
+    if a.reachable or a.error > 1e-3:
+        assert b.theta == pytest.approx(a.theta, abs=1e-6)
+        assert b.beta == pytest.approx(a.beta, abs=1e-6)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-5)
+
+
+@pytest.mark.slow
+def test_thousands_of_random_directions(backend, reachable):
+    """Seeded sweep: 2000 uniformly random directions, every property at once."""
+    rng = np.random.default_rng(20261213)
+    vs = rng.normal(size=(2000, 3))
+    for v in vs:
+        sol = solve_ik(ROBOT, v, backend=backend)
+        assert sol.converged, (v, sol.status)
+        assert_physical(sol)
+        assert sol.error <= reachable.nearest_error(sol.target) + 1e-9, v
+        t, b = joint_angles_from_direction(v)
+        if abs(t) < LIM and abs(b) < LIM and inside(t, b):
+            assert sol.reachable and sol.error <= ANGLE_TOL, v
+            assert (sol.theta, sol.beta) == pytest.approx((t, b), abs=ANGLE_TOL)
+
+
+@pytest.mark.slow
+def test_dense_sweep_outside_lands_on_the_boundary(backend, reachable):
+    """Targets all around the workspace: the answer is as close as any boundary point."""
+    rng = np.random.default_rng(7)
+    for _ in range(800):
+        t, b = rng.uniform(-1.5, 1.5), rng.uniform(-2.5, 2.5)
+        d = tip_direction(t, b)
+        sol = solve_ik(ROBOT, d, backend=backend)
+        if sol.reachable:
+            continue
+        assert sol.limiting
+        assert sol.error <= reachable.nearest_error(d) + 1e-9, (t, b, sol)
+
+
+# ----------------------------------------------------------------------------- warm start
+def test_warm_started_sweep_matches_cold_solves(backend):
+    s = np.linspace(0, 2 * np.pi, 60)
+    targets = tip_direction(0.8 * np.sin(2 * s), 1.0 * np.cos(3 * s)).T
+    sol = None
+    for d in targets:
+        sol = solve_ik(ROBOT, d, backend=backend, warm_start=sol)
+        cold = solve_ik(ROBOT, d, backend=backend)
+        assert sol.converged
+        assert sol.error == pytest.approx(cold.error, abs=1e-7)
+        assert sol.reachable == cold.reachable
+        np.testing.assert_allclose(sol.tendon_tensions, cold.tendon_tensions, atol=1e-5)
+
+
+def test_warm_start_from_the_other_backend_is_accepted():
+    a = solve_ik(ROBOT, [0.1, 0.1, 1], backend="ipopt")
+    b = solve_ik(ROBOT, [0.12, 0.1, 1], backend="fast", warm_start=a)
+    assert b.reachable
+
+
+# ----------------------------------------------------------------------------- result object
+def test_result_is_frozen_and_read_only():
+    sol = solve_ik(ROBOT, [0.2, 0.1, 1])
+    with pytest.raises(FrozenInstanceError):
+        sol.theta = 0.0  # type: ignore[misc]
+    for arr in (sol.spool_angles, sol.tendon_tensions, sol.motor_torques, sol.direction):
+        assert arr.shape == (3,)
+        with pytest.raises(ValueError):
+            arr[0] = 1.0
+    assert sol.solve_time > 0.0
+    assert sol.backend == "ipopt"
+    assert sol.status == "Solve_Succeeded"
+
+
+def test_to_dict_is_plain_json_in_si_units():
+    sol = solve_ik(ROBOT, [0.2, 0.1, 1], payload=0.01)
+    data = json.loads(json.dumps(sol.to_dict()))
+    assert data["theta"] == sol.theta and data["reachable"] is True
+    assert data["spool_angles"] == sol.spool_angles.tolist()
+    assert data["limiting"] == []
+    assert "solver_state" not in data
+    expected = {"theta", "beta", "spool_angles", "tendon_tensions", "motor_torques", "direction",
+                "target", "error", "reachable", "converged", "limiting", "status", "backend",
+                "solve_time"}
+    assert set(data) == expected
+
+
+# ----------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("direction, fragment", [
+    ([0, 0, 0], "non-zero"),
+    ([np.nan, 0, 1], "finite"),
+    ([np.inf, 0, 1], "finite"),
+    ([1, 0], "shape (3,)"),
+    ("up", "3-vector"),
+])
+def test_bad_direction_raises_naming_the_input(direction, fragment):
+    with pytest.raises(InvalidInputError, match="direction") as info:
+        solve_ik(ROBOT, direction)
+    assert fragment in str(info.value)
+
+
+@pytest.mark.parametrize("payload", [-0.1, math.nan, math.inf, "1", True])
+def test_bad_payload_raises(payload):
+    with pytest.raises(InvalidInputError, match="payload"):
+        solve_ik(ROBOT, [0, 0, 1], payload=payload)
+
+
+@pytest.mark.parametrize("gravity", [[0, 0], [0, np.nan, 0], "down"])
+def test_bad_gravity_raises(gravity):
+    with pytest.raises(InvalidInputError, match="gravity"):
+        solve_ik(ROBOT, [0, 0, 1], gravity=gravity)
+
+
+def test_unknown_backend_names_it_and_the_available_ones():
+    with pytest.raises(InvalidInputError) as info:
+        solve_ik(ROBOT, [0, 0, 1], backend="ipop")
+    assert "'ipop'" in str(info.value) and "ipopt, fast" in str(info.value)
+    assert BACKENDS == ("ipopt", "fast")
+
+
+def test_bad_warm_start_raises():
+    with pytest.raises(InvalidInputError, match="warm_start"):
+        solve_ik(ROBOT, [0, 0, 1], warm_start={"theta": 0.0})
