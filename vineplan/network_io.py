@@ -64,6 +64,12 @@ def load_network(path: str | Path, **options: Any) -> PipeNetwork:
     if not path.exists() and not path.suffix and path.name in bundled_networks():
         path = bundled_network_path(path.name)
     suffix = path.suffix.lower()
+    if not suffix and not path.exists():
+        near = near_ids(path.name, bundled_networks())
+        hint = f"did you mean: {', '.join(near)}? " if near else ""
+        raise NetworkFileError(path, None, f"no such file and no bundled network {path.name!r} "
+                               f"({hint}expected a .yaml, .yml, .json or .inp file, or one of: "
+                               f"{', '.join(bundled_networks())})")
     if suffix not in OWN_EXTENSIONS + EPANET_EXTENSIONS:
         raise NetworkFileError(path, None, f"unknown file type {path.suffix or '(no extension)'!r} "
                                f"(expected one of: {', '.join(OWN_EXTENSIONS + EPANET_EXTENSIONS)}, "
