@@ -76,7 +76,7 @@ def test_missing_file(tmp_path):
     assert err.value.path == tmp_path / "nowhere.yaml"
 
 
-@pytest.mark.parametrize("name", ["net.txt", "net", "net.yaml.bak"])
+@pytest.mark.parametrize("name", ["net.txt", "net", "net.yaml.bak"])  # "net" exists: a file
 def test_unknown_extension(tmp_path, name):
     path = tmp_path / name
     path.write_text(GOOD)
