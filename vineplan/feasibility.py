@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
-from vineplan.kinematics import device_frame, joint_angles_from_direction, tip_direction
+from vineplan.kinematics import tip_direction
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
 from vineplan.tolerances import tol
@@ -220,9 +220,7 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     whether the target itself is reached, and the residual angle (rad) between the
     commanded tip direction and the target (what the passive proximal joint must take).
     """
-    uniq, inverse = np.unique(np.round(direction, 12), axis=0, return_inverse=True)
-    angles = np.array([joint_angles_from_direction(d) for d in uniq]).reshape(-1, 2)
-    theta, beta = angles[inverse.ravel(), 0], angles[inverse.ravel(), 1]
+    theta, beta = _joint_angles(direction)
     q = robot.joint_limit
     g = gravity.T
     # down is passive: as far as the droop allows (and the joint's limit)
@@ -268,6 +266,10 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
     e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
     e_head = np.concatenate((lead, tail))
+    # a pipe drawn with no extent (EPANET pumps, valves) has no heading: it is blocked
+    # anyway (pipe_table), give it a placeholder so the frames stay defined
+    flat = np.linalg.norm(e_head, axis=1) < 0.5
+    e_head[flat] = (0.0, 0.0, 1.0)
     order = np.argsort(e_node, kind="stable")
     e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
     counts = np.bincount(e_node, minlength=len(degree))
@@ -330,6 +332,8 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
     blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
     blocked[p_in == p_out] = R_UTURN
+    no_heading = flat[ia] | flat[ib]
+    blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
     # capstan exponent of the bend at the node: the larger friction of the two pipes
     capstan = np.maximum(pipes.friction[p_in], pipes.friction[p_out]) * turn
     # geometry keys (turn deg, incoming mm, outgoing mm); trivially wide junctions skip it
@@ -354,13 +358,35 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
 
 
 def _frames_for(headings: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) :func:`~vineplan.kinematics.device_frame` of each heading (deduplicated)."""
+    """(T, 3, 3) :func:`~vineplan.kinematics.device_frame` of each (T, 3) unit heading.
+
+    The batched form of ``device_frame`` (same steps, arrays instead of one vector; a
+    test holds the two equal), because one call per transition would dominate the
+    planning time of a large network.
+    """
     if not len(headings):
         return np.zeros((0, 3, 3))
-    rounded = np.round(headings, 12)
-    uniq, inverse = np.unique(rounded, axis=0, return_inverse=True)
-    frames = np.array([device_frame(h) for h in uniq])
-    return frames[inverse.ravel()]
+    z = headings / np.linalg.norm(headings, axis=1)[:, None]
+    up = np.array([0.0, 0.0, 1.0])
+    y = up - z[:, 2:3] * z
+    vertical = np.linalg.norm(y, axis=1) < 1e-6
+    if vertical.any():
+        alt = np.where((np.abs(z[vertical, 1]) < 0.9)[:, None], [[0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0]])
+        y[vertical] = alt - np.einsum("ij,ij->i", alt, z[vertical])[:, None] * z[vertical]
+    y /= np.linalg.norm(y, axis=1)[:, None]
+    y -= np.einsum("ij,ij->i", y, z)[:, None] * z
+    y /= np.linalg.norm(y, axis=1)[:, None]
+    x = np.cross(z, y)
+    return np.stack((x, y, z), axis=2)
+
+
+def _joint_angles(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched :func:`~vineplan.kinematics.joint_angles_from_direction`, (T, 3) -> (T,), (T,)."""
+    d = direction / np.linalg.norm(direction, axis=1)[:, None]
+    theta = -np.arcsin(np.clip(d[:, 1], -1.0, 1.0))
+    flat = np.hypot(d[:, 0], d[:, 2]) > tol.length * 1e-6
+    beta = np.where(flat, np.arctan2(d[:, 0], d[:, 2]), 0.0)
+    return theta, beta
 
 
 # --------------------------------------------------------------------------- along a route

@@ -37,7 +37,7 @@ from vineplan.robot import Robot
 
 #: planning time budget per junction shape (s), and collision-checking resolution
 #: (fraction of the space's extent)
-TIME_BUDGET = 1.0
+TIME_BUDGET = 0.25
 RESOLUTION = 0.005
 
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 import heapq
 import math
 import time
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,6 +64,17 @@ class CostWeights:
 
 
 COSTS = {"default": CostWeights(), "length": CostWeights(0.0, 0.0, 0.0)}
+
+
+class UnknownCostError(InvalidInputError):
+    """A cost name that :func:`plan_route` does not know."""
+
+    def __init__(self, cost: object):
+        super().__init__("cost", cost, f"one of: {', '.join(COSTS)}")
+        self.args = (f"Unknown cost {cost!r}. Available: {', '.join(COSTS)}.",)
+
+    def __str__(self) -> str:
+        return self.args[0]
 
 
 # ----------------------------------------------------------------------------- the graph
@@ -166,31 +178,41 @@ class _Search:
         return status == 1
 
     def dijkstra(self) -> tuple[list[int] | None, list[float], list[int]]:
-        """Cheapest path start -> goal (edge list), ignoring the route-wide limits."""
+        """Cheapest path start -> goal (edge list), ignoring the route-wide limits.
+
+        Junction-fit checks are lazy (as in LazyPRM): an edge that needs one is pushed
+        unchecked and checked only when its label is popped, i.e. only if it can lie on
+        a cheapest route; a label that fails is dropped and the state stays open.
+        """
         n = self.g.n_states
         dist = [math.inf] * n
         via = [-1] * n
         s, goal = self.g.start_state, self.g.goal_state
         dist[s] = 0.0
-        heap = [(0.0, s)]
+        heap: list[tuple[float, int, int]] = [(0.0, s, -1)]
         done = [False] * n
-        dst, cost, off = self.dst, self.cost, self.off
+        dst, cost, off, key = self.dst, self.cost, self.off, self.key
         while heap:
-            d, u = heapq.heappop(heap)
+            d, u, e_in = heapq.heappop(heap)
             if done[u]:
                 continue
+            if e_in >= 0 and key[e_in] >= 0:
+                if not self.edge_ok(e_in):
+                    continue
             done[u] = True
+            dist[u] = d
+            via[u] = e_in
             if u == goal:
                 break
             for e in range(off[u], off[u + 1]):
                 v = dst[e]
                 nd = d + cost[e]
-                if nd < dist[v] and not done[v] and self.edge_ok(e):
-                    dist[v] = nd
-                    via[v] = e
-                    heapq.heappush(heap, (nd, v))
+                if nd < dist[v] and not done[v]:
+                    if key[e] < 0:
+                        dist[v] = nd  # an unchecked label never lowers the bound
+                    heapq.heappush(heap, (nd, v, e))
         if not done[goal]:
-            return None, dist, via
+            return None, [d if ok else math.inf for d, ok in zip(dist, done)], via
         edges = []
         u = goal
         while u != s:
@@ -284,8 +306,9 @@ class OmplRouteProblem:
         passable = (graph.pipes.blocked == 0).tolist()
         m2 = 2 * len(passable)
         self.si.setStateValidityChecker(lambda st: st.value >= m2 or passable[st.value // 2])
-        self._edges: dict[tuple[int, int], int] | None = None
-        problem = self
+        # OMPL holds the Python subclasses below through shared pointers: they must not
+        # refer back to this object strongly, or the cycle outlives the interpreter
+        problem = weakref.proxy(self)
 
         class TransitionMotionValidator(ob.MotionValidator):
             """A motion is valid iff it is a feasible transition."""
@@ -320,11 +343,15 @@ class OmplRouteProblem:
         self.pdef.setOptimizationObjective(self.objective)
 
     def edge(self, a: int, b: int) -> int:
-        """Edge index of the transition a -> b, or -1."""
-        if self._edges is None:
-            g = self.graph
-            self._edges = {(int(x), int(y)): i for i, (x, y) in enumerate(zip(g.src, g.dst))}
-        return self._edges.get((int(a), int(b)), -1)
+        """Edge index of the transition a -> b, or -1 (a scan of a's few out-edges)."""
+        off, dst = self.search.off, self.search.dst
+        a = int(a)
+        if not 0 <= a < len(off) - 1:
+            return -1
+        for e in range(off[a], off[a + 1]):
+            if dst[e] == b:
+                return e
+        return -1
 
     def path_states(self) -> list[int]:
         """The state sequence of the problem definition's solution path."""
@@ -396,7 +423,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     unknown cost, :class:`InfeasibleRouteError` listing what blocked when no route exists.
     """
     if cost not in COSTS:
-        raise InvalidInputError("cost", cost, f"one of: {', '.join(COSTS)}")
+        raise UnknownCostError(cost)
     s_idx = network.nodes.index(start)
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
@@ -605,5 +632,5 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     return results
 
 
-__all__ = ["plan_route", "compare_with_ompl", "build_graph", "RouteGraph", "CostWeights", "COSTS",
+__all__ = ["plan_route", "compare_with_ompl", "UnknownCostError", "build_graph", "RouteGraph", "CostWeights", "COSTS",
            "OmplRouteProblem", "planner_class", "blocked_reasons"]

@@ -1,0 +1,117 @@
+# Long-reach variant of the externally steered vine robot, for planning on real water
+# mains (the EPANET networks wntr ships) in benchmarks and tests. HYPOTHETICAL: the same
+# tip device as default.yaml (paper device) with a field base station. Only these
+# parameters differ from default.yaml, each marked "estimate (long-reach variant)":
+#   tail_length         5 m    -> 100 km  (mains are km long; a reel of thin LDPE tube)
+#   max_pressure        15 kPa -> 200 kPa (a reinforced body tube for long tails)
+#   wall_friction       0.3    -> 0.05    (lubricated body, wet pipe interior)
+#   brace extended      61 mm  -> 1.2 m   (telescopic bracing legs reaching a main's wall)
+# Every other parameter: value, unit, source as in default.yaml.
+name: qin2025-long-reach
+description: "Long-reach variant (hypothetical) of the paper device for water mains - long tail, high pressure, low friction, telescopic brace"
+
+geometry:
+  joint_radius:          # r in the paper: rigid cylinder container radius = tendon offset from the joint axis
+    value: 20.0
+    unit: mm
+    source: "estimate: the device passes 50 mm pipes (Sec. VI-A) and its retracted brace has the segment's outer diameter; 20 mm container radius inside a 44 mm shell"
+  joint_half_height:     # h in the paper: half height of the silicone soft joint
+    value: 9.863
+    unit: mm
+    source: "derived: the joint limit is reached when the rigid sections touch (Sec. IV-A, Fig. 4a): q_max = 2 atan(h/r) -> h = r tan(52.5 deg / 2)"
+  tip_length:            # L2 in the paper: length of the tip (distal) container
+    value: 58.437
+    unit: mm
+    source: "derived: r_eff = h + L2 + r = 88.3 mm (Sec. VI-A; the paper prints 88.3 cm, but the device fits 5 cm pipes so it is mm)"
+  proximal_length:       # rigid segment 2 (motors, brace) between the two soft joints
+    value: 70.0
+    unit: mm
+    source: "estimate: holds three Pololu micro gearmotors, the brace and the MCU (Sec. V-A, Fig. 5)"
+  outer_diameter:        # device shell, also the brace's retracted diameter
+    value: 44.0
+    unit: mm
+    source: "estimate: fits the 50 mm lab pipes and the 53 mm maze with clearance (Sec. VI); retracted brace has the segment's diameter (Sec. V-A)"
+  joint_limit:           # theta_max = alpha_max, each joint angle
+    value: 52.5
+    unit: deg
+    source: "paper Sec. IV-A: maximum rotation when the two rigid sections intersect, 52.5 deg"
+  proximal_joint_limit:  # the passive (proximal) soft joint, same geometry
+    value: 52.5
+    unit: deg
+    source: "paper Sec. IV-A: theta_i,max = 52.5 deg for the soft joints i (same moulded joint)"
+
+actuation:
+  spool_radius:          # r_m
+    value: 1.75676
+    unit: mm
+    source: "derived: blocked-force test, tau_m = r_m F_t (Eq. blockedforce): 13.0 N*mm / 7.40 N"
+  stall_torque:          # at the spool (after the gearbox)
+    value: 13.0
+    unit: N*mm
+    source: "paper Sec. VI-B: measured at 3.3 V from the blocked-force test; the datasheet value is 3.20 % off"
+  blocked_force:         # peak tendon force along z in the blocked-force test
+    value: 7.40
+    unit: N
+    source: "paper Sec. VI-B, Fig. 7: peak 7.40 N along z (0.650 N x, 0.640 N y)"
+  gear_ratio:
+    value: 700
+    unit: "1"
+    source: "paper Sec. V-A: Pololu 700:1 plastic planetary gearmotor"
+  torque_derating:       # fraction of stall torque the planner may use for holding
+    value: 0.8
+    unit: "1"
+    source: "estimate: the paper saw the blocked force decay over repeated trials (plastic gearbox wear, Sec. VI-B); keep 20 % margin"
+  antagonist_pretension: # largest tension both tendons of the left/right pair may hold at once
+    value: 0.1
+    unit: N
+    source: "estimate: enough to keep the slack tendon on its spool, small against the 7.4 N capacity"
+
+tip:
+  mass:                  # distal rigid section with camera, IMU, wiring
+    value: 30.0
+    unit: g
+    source: "estimate: 3D-printed container (~15 g), BNO055 breakout, Nicla Vision camera, wiring (Sec. V-B)"
+  com_distance:          # centre of mass from the distal joint centre, along the tip axis
+    value: 39.08
+    unit: mm
+    source: "estimate: mid-length of the tip container, h + L2/2"
+  joint_stiffness:       # rotational stiffness k_theta = k_beta of the silicone joint
+    value: 0.012
+    unit: N*m/rad
+    source: "estimate: Ecoflex 00-50 joint, 'low bending stiffness' (Sec. III); chosen so the horizontal tip droops ~41 deg under its own weight; the paper neglects it for force limits (Sec. IV-B)"
+
+brace:
+  extended_diameter:
+    value: 1.2
+    unit: m
+    source: "estimate (long-reach variant): telescopic bracing legs reaching the wall of mains up to 1.2 m; the paper's brace reaches 61 mm (Sec. V-A)"
+
+growth:
+  body_diameter:
+    value: 50.0
+    unit: mm
+    source: "paper Sec. VI-A: 5 cm pipes, radius as small as 2.5 cm (abstract)"
+  operating_pressure:
+    value: 5.5
+    unit: kPa
+    source: "paper Sec. VI-A/B: constant 5.5 kPa via the QB3 regulator"
+  max_pressure:
+    value: 200.0
+    unit: kPa
+    source: "estimate (long-reach variant): reinforced body tube; the paper ran 5.5 kPa"
+  yield_pressure:        # pressure needed to evert with no tail tension
+    value: 1.5
+    unit: kPa
+    source: "estimate: typical eversion threshold of thin LDPE vine bodies"
+  tail_base_tension:     # tail tension at the base, before any bend
+    value: 0.3
+    unit: N
+    source: "estimate: spool and feed friction of the base station"
+  tail_length:
+    value: 100000.0
+    unit: m
+    source: "estimate (long-reach variant): field reel for water mains; the lab spool is 5 m"
+  wall_friction:         # default tail/body friction coefficient for the capstan model
+    value: 0.05
+    unit: 1
+    source: "estimate (long-reach variant): lubricated body in a wet main; 0.3 for LDPE on dry PVC"
