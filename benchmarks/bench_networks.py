@@ -32,7 +32,7 @@ def timed(fn, repeat: int = REPEAT) -> tuple[float, float, object]:
 
 def main() -> int:
     t0 = time.perf_counter()
-    import wntr  # noqa: F401 - imported up front so it is not timed as loading
+    import wntr
 
     from vineplan.generators import grid_network_with_pipes
     from vineplan.network_io import load_network

@@ -32,10 +32,10 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -133,7 +133,7 @@ class Pipe:
 class _ElementView(Mapping):
     """Read-only mapping id -> element, built lazily from the network's arrays."""
 
-    __slots__ = ("_kind", "_ids", "_index", "_build", "_cache")
+    __slots__ = ("_build", "_cache", "_ids", "_index", "_kind")
 
     def __init__(self, kind: str, ids: tuple[str, ...], index: dict[str, int],
                  build: Callable[[int], Any]):
@@ -155,7 +155,8 @@ class _ElementView(Mapping):
         return element
 
     def get(self, key: str, default: Any = None) -> Any:
-        return self[key] if key in self else default
+        """The element, or ``default`` (without the near-id search of a failed lookup)."""
+        return self[key] if key in self else default  # noqa: SIM401
 
     def __contains__(self, key: object) -> bool:
         return key in self._index
@@ -398,7 +399,7 @@ class PipeNetwork:
 
         Taken from the first centreline segment of non-zero length at that node.
         """
-        i, at_start = self._end_check(pipe_id, node_id)
+        _, at_start = self._end_check(pipe_id, node_id)
         line = self.centreline(pipe_id)
         return first_direction(line if at_start else line[::-1], pipe_id)
 
@@ -694,5 +695,15 @@ def tube_mesh(points: np.ndarray, off: np.ndarray, radius: np.ndarray, start: np
     return verts.reshape(-1, 3), faces.reshape(-1, 3).astype(np.int64)
 
 
-__all__ = ["Node", "Pipe", "PipeNetwork", "NODE_KINDS", "PIPE_KINDS", "near_ids",
-           "polyline_points", "polyline_lengths", "first_direction", "tube_mesh"]
+__all__ = [
+    "NODE_KINDS",
+    "PIPE_KINDS",
+    "Node",
+    "Pipe",
+    "PipeNetwork",
+    "first_direction",
+    "near_ids",
+    "polyline_lengths",
+    "polyline_points",
+    "tube_mesh",
+]

@@ -128,7 +128,7 @@ def load_own(path: str | Path, *, name: str | None = None) -> PipeNetwork:
         raise NetworkFileError(path, None, "not a UTF-8 text file") from None
     is_json = path.suffix.lower() == ".json"
     try:
-        data = json.loads(text) if is_json else yaml.load(text, Loader=_YAML_LOADER)  # noqa: S506
+        data = json.loads(text) if is_json else yaml.load(text, Loader=_YAML_LOADER)
     except json.JSONDecodeError as exc:
         raise NetworkFileError(path, f"line {exc.lineno}", f"not valid JSON ({exc.msg})") from None
     except yaml.YAMLError as exc:
@@ -485,6 +485,17 @@ def _fill_fittings(diameter: np.ndarray, length: np.ndarray, kinds: list, si: np
             length[k] = drawn if drawn > 0 else diameter[k]
 
 
-__all__ = ["load_network", "save_network", "bundled_network_path", "bundled_networks",
-           "load_own", "load_epanet", "network_from_dict", "fits_schema_fast", "InvalidNetworkFileError",
-           "OWN_EXTENSIONS", "EPANET_EXTENSIONS", "LENGTH_UNITS"]
+__all__ = [
+    "EPANET_EXTENSIONS",
+    "LENGTH_UNITS",
+    "OWN_EXTENSIONS",
+    "InvalidNetworkFileError",
+    "bundled_network_path",
+    "bundled_networks",
+    "fits_schema_fast",
+    "load_epanet",
+    "load_network",
+    "load_own",
+    "network_from_dict",
+    "save_network",
+]

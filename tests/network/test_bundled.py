@@ -41,7 +41,7 @@ def test_lab3d_six_pipes_five_45deg_connectors_in_different_planes(bundled):
         assert turn_angle(net, node, inbound, outbound) == pytest.approx(45 * DEG, abs=1e-4)
         axis = np.cross(net.heading_entering(inbound, node), net.heading_leaving(outbound, node))
         axes.append(axis / np.linalg.norm(axis))
-    for a, b in zip(axes, axes[1:]):  # consecutive turns in different planes
+    for a, b in itertools.pairwise(axes):  # consecutive turns in different planes
         assert abs(float(a @ b)) < 0.99
     lo, hi = net.bounds
     assert (hi - lo).min() > 0.1  # the path is three-dimensional

@@ -36,14 +36,14 @@ def format_summary(summary: dict[str, Any]) -> str:
                                      else f"{dmin * 1e3:.4g} .. {dmax * 1e3:.4g} mm")
     return "\n".join([
         f"Pipe network {summary['name']!r}:",
-        f"  nodes          : {summary['nodes']} ({summary['junctions']} junctions of degree >= 3, "
-        f"{summary['end_points']} end points)",
+        (f"  nodes          : {summary['nodes']} ({summary['junctions']} junctions of degree >= 3, "
+         f"{summary['end_points']} end points)"),
         f"  pipes          : {summary['pipes']} ({kinds})",
-        f"  total length   : {summary['total_length_m']:.6g} m real, "
-        f"{summary['drawn_length_m']:.6g} m drawn",
+        (f"  total length   : {summary['total_length_m']:.6g} m real, "
+         f"{summary['drawn_length_m']:.6g} m drawn"),
         f"  inner diameter : {diam}",
-        f"  bounding box   : x {x0:.4g} .. {x1:.4g} m, y {y0:.4g} .. {y1:.4g} m, "
-        f"z {z0:.4g} .. {z1:.4g} m",
+        (f"  bounding box   : x {x0:.4g} .. {x1:.4g} m, y {y0:.4g} .. {y1:.4g} m, "
+         f"z {z0:.4g} .. {z1:.4g} m"),
     ])
 
 
