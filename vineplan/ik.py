@@ -32,7 +32,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -58,6 +58,10 @@ BACKENDS = ("ipopt", "fast")
 #: that it moves the angles by far less than tol.angle, the exact least-effort tensions
 #: are then recovered by :func:`least_effort_tensions` at the solved angles
 EFFORT_WEIGHT = 1e-8
+#: points per axis of the joint grid that seeds targets outside the workspace
+GRID_SEEDS = 15
+#: how many of its poses nearest the target start a solve
+GRID_STARTS = 3
 #: a converged answer this close (rad) to the target is polished to the closed form
 POLISH_RADIUS = 1e-4
 #: primal (scaled torque, rad) and dual feasibility accepted as converged
@@ -264,6 +268,9 @@ class _Engine:
         self._lock = threading.Lock()
         lim = problem.robot.joint_limit
         self._lim = lim
+        axis = np.linspace(-lim, lim, GRID_SEEDS)
+        self._grid = np.array([(t, b) for t in axis for b in axis])
+        self._grid_directions = np.array([tip_direction_fast(t, b) for t, b in self._grid])
         self._pre = problem.robot.antagonist_pretension
 
     def solve(self, target: np.ndarray, p: np.ndarray, warm: IKSolution | None,
@@ -271,20 +278,51 @@ class _Engine:
         with self._lock:
             best = None
             if warm is not None and warm.solver_state is not None:
-                best = self._run(self._warm, warm.solver_state, p, target)
+                best = self._attempt(self._warm, warm.solver_state, p, target)
             # seed from the closed form clipped to the joint limits: always when cold, and
             # when a warm start did not converge
             if best is None or not best[1]:
-                seeded = self._run(self._cold, self._seed(target, p), p, target)
+                seeded = self._attempt(self._cold, self._seed(target, p), p, target)
                 if best is None or _better(seeded, best):
                     best = seeded
-        if not best[1] and self.fallback is not None:
-            # the SQP's QPs can fail far from a solution (e.g. no equilibrium at all):
-            # hand the case to the interior-point solver rather than return garbage
-            sol = self.fallback.solve(target, p, None, start)
-            return replace(sol, backend=self.backend, solver_state=None,
-                           status=f"{best[3]}; fell back to ipopt: {sol.status}")
-        return self._result(best, target, p, start)
+            if warm is None and not best[0]:
+                # outside the workspace the problem is non-convex (the droop boundary
+                # bends, targets behind the tip have saddles): also start from the
+                # reachable grid poses nearest the target
+                for seed in self._grid_seeds(target, p):
+                    gridded = self._attempt(self._cold, seed, p, target)
+                    if _better(gridded, best):
+                        best = gridded
+            return self._result(best, target, p, start)
+
+    def _attempt(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
+        """One solve; when the SQP fails (its QPs can, far from a solution), the
+        interior-point solver of the fallback engine retries from the same start."""
+        run = self._run(solver, state, p, target)
+        if run[1] or self.fallback is None:
+            return run
+        fb = self.fallback
+        with fb._lock:
+            alt = fb._run(fb._cold, state, p, target)
+        return (*alt[:3], f"{run[3]}; ipopt from the same start: {alt[3]}", alt[4])
+
+    def _grid_seeds(self, target: np.ndarray, p: np.ndarray):
+        """The GRID_STARTS poses of a coarse joint grid that hold in equilibrium and point
+        nearest the target (several: ties and neighbouring basins, e.g. mirror images)."""
+        order = np.argsort(-(self._grid_directions @ target), kind="stable")
+        found = 0
+        for i in order:
+            x0 = np.zeros(_NX)
+            x0[0:2] = self._grid[i]
+            _, _, jac, needed = self._post(x0, p)
+            tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, self.problem.f_max,
+                                             self._pre)
+            if tensions is not None:
+                x0[2:5] = tensions / self.problem.f_max
+                yield x0, np.zeros(_NX), np.zeros(_NG)
+                found += 1
+                if found == GRID_STARTS:
+                    return
 
     def _seed(self, target: np.ndarray, p: np.ndarray):
         theta, beta = joint_angles_from_direction(target)
@@ -342,6 +380,11 @@ class _Engine:
             tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
         if tensions is None:
             tensions = pr.f_max * x[2:5]
+            f0, f1 = tensions[0], tensions[1]
+            if f0 * f1 > self._pre**2:
+                # a non-converged iterate may co-contract: never report tensions that
+                # break the antagonist rule (relax the weaker of the pair)
+                tensions[int(f0 > f1)] = self._pre**2 / max(f0, f1)
         error = angle_between_unit(direction, target)
         reachable = converged and error <= tol.angle
         limiting = active_limits(theta, beta, tensions, direction, target,
@@ -399,6 +442,8 @@ def _ipopt(problem: IKProblem, warm: bool) -> Any:
 _SQP_OPTIONS: dict[str, Any] = {
     "expand": True, "print_time": False, "print_header": False, "print_iteration": False,
     "print_status": False, "qpsol": "qrqp", "tol_pr": 1e-10, "tol_du": 1e-9, "max_iter": 50,
+    # the direction error is concave for targets behind the tip: convexify the QPs
+    "convexify_strategy": "regularize", "convexify_margin": 1e-6,
     "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False,
                       "error_on_fail": False},
 }
