@@ -100,6 +100,8 @@ class RouteGraph:
     goal_state: int
     table: TransitionTable
     pipes: PipeTable
+    start_node: int
+    goal_node: int
 
     @property
     def n_states(self) -> int:
@@ -143,7 +145,7 @@ def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: Cost
     src, dst, cost, length, capstan, key, trans = (a[order] for a in (src, dst, cost, length, capstan, key, trans))
     offsets = np.searchsorted(src, np.arange(g_state + 2)).astype(np.int64)
     return RouteGraph(src, dst, cost, length, capstan, key, trans, offsets, s_state, g_state,
-                      table, pipes)
+                      table, pipes, int(start), int(goal))
 
 
 # ----------------------------------------------------------------------------- the search
@@ -296,25 +298,49 @@ def _ompl():
 
 
 class OmplRouteProblem:
-    """The route problem in OMPL's terms (see the module docstring), built lazily."""
+    """The route problem in OMPL's terms (see the module docstring).
 
-    def __init__(self, graph: RouteGraph, search: _Search):
+    The state space is ``ob.RealVectorStateSpace(3)`` over the network's bounding box:
+    every graph state has a *site*, a point in space (a directed pipe: 60 % of the way
+    from its entry node to its exit node; the virtual start and goal: their nodes), and
+    every point of the box stands for the state of its nearest site (a Voronoi cell).
+    So OMPL's sampling planners sample and steer in space and the nearest-neighbour
+    structure they build is the network's own, while the graph planner's path is the
+    sequence of sites. A motion is valid iff the cells form a feasible transition.
+    """
+
+    def __init__(self, graph: RouteGraph, search: _Search, network: Any):
         ob, og = _ompl()
         self.graph, self.search = graph, search
-        self.space = ob.DiscreteStateSpace(0, graph.n_states - 1)
+        self.sites = _sites(network, graph)
+        self._tree = None
+        lo, hi = self.sites.min(axis=0), self.sites.max(axis=0)
+        pad = 0.01 * float(np.max(hi - lo)) + 1e-3
+        self.space = ob.RealVectorStateSpace(3)
+        bounds = ob.RealVectorBounds(3)
+        for i in range(3):
+            bounds.setLow(i, float(lo[i] - pad))
+            bounds.setHigh(i, float(hi[i] + pad))
+        self.space.setBounds(bounds)
         self.si = ob.SpaceInformation(self.space)
+        # OMPL holds the Python callbacks and subclasses below through shared pointers:
+        # they must not refer back to this object strongly, or the cycle outlives the
+        # interpreter (nanobind reports it as a leak at exit)
+        problem = weakref.proxy(self)
         passable = (graph.pipes.blocked == 0).tolist()
         m2 = 2 * len(passable)
-        self.si.setStateValidityChecker(lambda st: st.value >= m2 or passable[st.value // 2])
-        # OMPL holds the Python subclasses below through shared pointers: they must not
-        # refer back to this object strongly, or the cycle outlives the interpreter
-        problem = weakref.proxy(self)
+
+        def valid(st) -> bool:
+            k = problem.cell(st)
+            return k >= m2 or passable[k // 2]
+
+        self.si.setStateValidityChecker(valid)
 
         class TransitionMotionValidator(ob.MotionValidator):
-            """A motion is valid iff it is a feasible transition."""
+            """A motion is valid iff its end cells form a feasible transition."""
 
             def checkMotion(self, s1, s2, *rest):  # noqa: N802 - OMPL's name
-                e = problem.edge(s1.value, s2.value)
+                e = problem.edge(problem.cell(s1), problem.cell(s2))
                 return e >= 0 and problem.search.edge_ok(e)
 
         class RouteCostObjective(ob.OptimizationObjective):
@@ -324,8 +350,8 @@ class OmplRouteProblem:
                 return ob.Cost(0.0)
 
             def motionCost(self, s1, s2):  # noqa: N802
-                e = problem.edge(s1.value, s2.value)
-                return ob.Cost(problem.graph.cost[e] if e >= 0 else math.inf)
+                e = problem.edge(problem.cell(s1), problem.cell(s2))
+                return ob.Cost(float(problem.graph.cost[e]) if e >= 0 else math.inf)
 
             def motionCostHeuristic(self, s1, s2):  # noqa: N802
                 return ob.Cost(0.0)
@@ -335,17 +361,29 @@ class OmplRouteProblem:
         self.si.setup()
         self.objective = RouteCostObjective(self.si)
         self.pdef = ob.ProblemDefinition(self.si)
-        self.start = self.space.allocState()
-        self.start.value = graph.start_state
-        self.goal = self.space.allocState()
-        self.goal.value = graph.goal_state
+        self.start = self.state(graph.start_state)
+        self.goal = self.state(graph.goal_state)
         self.pdef.setStartAndGoalStates(self.start, self.goal)
         self.pdef.setOptimizationObjective(self.objective)
+
+    def state(self, k: int):
+        """A new OMPL state at the site of graph state ``k``."""
+        st = self.space.allocState()
+        for i, v in enumerate(self.sites[k].tolist()):
+            st[i] = v
+        return st
+
+    def cell(self, st) -> int:
+        """Graph state of an OMPL state: the nearest site."""
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(self.sites)
+        return int(self._tree.query((st[0], st[1], st[2]))[1])
 
     def edge(self, a: int, b: int) -> int:
         """Edge index of the transition a -> b, or -1 (a scan of a's few out-edges)."""
         off, dst = self.search.off, self.search.dst
-        a = int(a)
         if not 0 <= a < len(off) - 1:
             return -1
         for e in range(off[a], off[a + 1]):
@@ -354,11 +392,30 @@ class OmplRouteProblem:
         return -1
 
     def path_states(self) -> list[int]:
-        """The state sequence of the problem definition's solution path."""
+        """The graph-state sequence of the problem definition's solution path."""
         path = self.pdef.getSolutionPath()
         if path is None:
             return []
-        return [path.getState(i).value for i in range(path.getStateCount())]
+        return [self.cell(path.getState(i)) for i in range(path.getStateCount())]
+
+
+def _sites(network: Any, graph: RouteGraph) -> np.ndarray:
+    """(S, 3) site of every graph state (see :class:`OmplRouteProblem`), m.
+
+    Sites of pipes between the same two nodes would coincide: a tiny offset along z,
+    different for every state, keeps them apart.
+    """
+    pos = network._pos
+    start, end = network._start, network._end
+    m = len(start)
+    entry = np.empty((2 * m, 3))
+    exit_ = np.empty((2 * m, 3))
+    entry[0::2], exit_[0::2] = pos[start], pos[end]
+    entry[1::2], exit_[1::2] = pos[end], pos[start]
+    sites = np.vstack((entry + 0.6 * (exit_ - entry), pos[[graph.start_node, graph.goal_node]]))
+    extent = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 1.0
+    sites[:, 2] += 1e-7 * max(extent, 1.0) * (np.arange(len(sites)) % 1009)
+    return sites
 
 
 def _make_planner_class():
@@ -389,9 +446,7 @@ def _make_planner_class():
             path = og.PathGeometric(self.getSpaceInformation())
             states = [graph.start_state] + [int(graph.dst[e]) for e in edges]
             for v in states:
-                st = self.problem.space.allocState()
-                st.value = v
-                path.append(st)
+                path.append(self.problem.state(v))
             self.getProblemDefinition().addSolutionPath(path)
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
 
@@ -431,7 +486,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     t0 = time.perf_counter()
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
     search = _Search(graph, robot, fit_time)
-    problem = OmplRouteProblem(graph, search)
+    problem = OmplRouteProblem(graph, search, network)
     planner = planner_class()(problem.si, problem, route_limits(robot))
     planner.setProblemDefinition(problem.pdef)
     planner.setup()
@@ -473,7 +528,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: _Sear
     for st in np.flatnonzero(reached[: graph.start_state]):
         i = st // 2
         reached_nodes.add(int(end_node[i] if st % 2 == 0 else start_node[i]))
-    reached_nodes.add(int(graph.start_state and network.nodes.index(_node_of_start(network, graph))))
+    reached_nodes.add(graph.start_node)
     for i in np.flatnonzero(pipes.blocked != 0):
         if int(start_node[i]) in reached_nodes or int(end_node[i]) in reached_nodes:
             why = pipe_reason(robot, pipes, int(i))
@@ -500,16 +555,6 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: _Sear
     if not out:
         out.append(("network", "the goal is not connected to the start"))
     return out
-
-
-def _node_of_start(network: Any, graph: RouteGraph) -> str:
-    # the start node of the graph: the node the start edges leave from
-    e0, e1 = graph.offsets[graph.start_state], graph.offsets[graph.start_state + 1]
-    if e1 > e0:
-        st = int(graph.dst[e0])
-        i = st // 2
-        return list(network.nodes)[int(network._start[i] if st % 2 == 0 else network._end[i])]
-    return next(iter(network.nodes))
 
 
 def _reason_with(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int, code: int,
@@ -602,7 +647,7 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     s_idx, g_idx = network.nodes.index(start), network.nodes.index(goal)
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
     search = _Search(graph, robot, None)
-    problem = OmplRouteProblem(graph, search)
+    problem = OmplRouteProblem(graph, search, network)
     results: dict[str, dict[str, Any]] = {}
     level = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_NONE)
@@ -613,6 +658,9 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
                 planner = planner_class()(problem.si, problem, route_limits(robot))
             else:
                 planner = getattr(og, name)(problem.si)
+                if hasattr(planner, "setRange"):
+                    # a step is one transition to any state: no index-space steering
+                    planner.setRange(float(graph.n_states))
             planner.setProblemDefinition(problem.pdef)
             planner.setup()
             t0 = time.perf_counter()
