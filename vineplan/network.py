@@ -130,6 +130,46 @@ class Pipe:
         return hash((self._key(), self.vertices.tobytes()))
 
 
+@dataclass(frozen=True)
+class NetworkArrays:
+    """The network's flat, read-only arrays, for vectorised consumers (planner, feasibility).
+
+    Node ``i`` is ``node_ids[i]``, pipe ``j`` is ``pipe_ids[j]`` (file order).
+    ``positions`` (N, 3) m; ``node_kind`` (N,) codes into :data:`NODE_KINDS`;
+    ``start``/``end`` (M,) node indices; pipe j's interior vertices are
+    ``vertices[vertex_offsets[j]:vertex_offsets[j + 1]]`` ((V, 3) m); ``length`` (real),
+    ``drawn_length``, ``diameter`` (M,) m; ``friction`` (M,), NaN for none; ``pipe_kind``
+    (M,) codes into :data:`PIPE_KINDS`; the pipes at node i are
+    ``adjacency[adjacency_offsets[i]:adjacency_offsets[i + 1]]`` (pipe indices, file order).
+    """
+
+    node_ids: tuple[str, ...]
+    pipe_ids: tuple[str, ...]
+    positions: np.ndarray
+    node_kind: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    vertex_offsets: np.ndarray
+    vertices: np.ndarray
+    length: np.ndarray
+    drawn_length: np.ndarray
+    diameter: np.ndarray
+    friction: np.ndarray
+    pipe_kind: np.ndarray
+    adjacency_offsets: np.ndarray
+    adjacency: np.ndarray
+
+    @property
+    def degree(self) -> np.ndarray:
+        """(N,) number of pipes at each node."""
+        return np.diff(self.adjacency_offsets)
+
+    def centrelines(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every centreline flattened: ``(points, off)``, see :func:`polyline_points`."""
+        return polyline_points(self.positions, self.start, self.end, self.vertex_offsets,
+                               self.vertices)
+
+
 class _ElementView(Mapping):
     """Read-only mapping id -> element, built lazily from the network's arrays."""
 
@@ -362,6 +402,22 @@ class PipeNetwork:
                     PIPE_KINDS[self._pipe_kind[i]])
 
     # --- queries ------------------------------------------------------------------
+    @property
+    def arrays(self) -> NetworkArrays:
+        """The flat read-only arrays behind the network (see :class:`NetworkArrays`)."""
+        return NetworkArrays(
+            self._node_ids, self._pipe_ids, self._pos, self._node_kind, self._start, self._end,
+            self._voff, self._vert, self._len, self._drawn, self._diam, self._fric,
+            self._pipe_kind, self._aoff, self._adj)
+
+    def node_index(self, node_id: str) -> int:
+        """Index of a node in :attr:`arrays` (file order); unknown ids raise UnknownIdError."""
+        return self.nodes.index(node_id)  # type: ignore[attr-defined]
+
+    def pipe_index(self, pipe_id: str) -> int:
+        """Index of a pipe in :attr:`arrays` (file order); unknown ids raise UnknownIdError."""
+        return self.pipes.index(pipe_id)  # type: ignore[attr-defined]
+
     def degree(self, node_id: str) -> int:
         """Number of pipes meeting at the node."""
         k = self.nodes.index(node_id)  # type: ignore[attr-defined]

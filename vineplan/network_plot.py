@@ -52,10 +52,10 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
 
     route = list(route_pipes)
     for pid in route:
-        network.pipes.index(pid)  # type: ignore[attr-defined]  # unknown id -> UnknownIdError
+        network.pipe_index(pid)  # unknown id -> UnknownIdError
     marks = [_marker(m) for m in markers]
     for node_id, _, _ in marks:
-        network.nodes.index(node_id)  # type: ignore[attr-defined]
+        network.node_index(node_id)
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise InvalidInputError("path", str(path), "a .png file name")
@@ -91,7 +91,7 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
     kinds = network._pipe_kind[owner]
     widths = np.maximum(diam * points_per_m, MIN_LINEWIDTH)
     colours = np.array([_PIPE_COLOURS[PIPE_KINDS[k]] for k in kinds], dtype=object)
-    on = np.isin(owner, [network.pipes.index(p) for p in route])  # type: ignore[attr-defined]
+    on = np.isin(owner, [network.pipe_index(p) for p in route])
     ax.computed_zorder = False  # draw in the order added: pipes, route, markers, labels
     ax.add_collection3d(Line3DCollection(segs[~on], linewidths=widths[~on], colors=list(colours[~on]),
                                          alpha=0.75, capstyle="round", joinstyle="round"))

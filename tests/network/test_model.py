@@ -200,3 +200,20 @@ def test_flattened_polylines_match_per_pipe(net):
     for i, pid in enumerate(net.pipes):
         np.testing.assert_array_equal(points[off[i]:off[i + 1]], net.centreline(pid))
         assert lengths[i] == pytest.approx(net.drawn_length(pid))
+
+
+def test_arrays_view_matches_the_mappings():
+    net = small()
+    a = net.arrays
+    assert a.node_ids == ("a", "b", "c") and a.pipe_ids == ("p", "q")
+    assert net.node_index("c") == 2 and net.pipe_index("q") == 1
+    assert a.start.tolist() == [0, 1] and a.end.tolist() == [1, 2]
+    assert a.degree.tolist() == [1, 2, 1]
+    assert a.adjacency[a.adjacency_offsets[1]:a.adjacency_offsets[2]].tolist() == [0, 1]
+    assert a.length.tolist() == pytest.approx([1.0, 2.0]) and np.isnan(a.friction[0])
+    points, off = a.centrelines()
+    np.testing.assert_array_equal(points[off[1]:off[2]], net.centreline("q"))
+    with pytest.raises(ValueError):
+        a.diameter[0] = 1.0  # read-only
+    with pytest.raises(UnknownIdError):
+        net.pipe_index("z")
