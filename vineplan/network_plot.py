@@ -87,8 +87,9 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
     points_per_m = _points_per_metre(ax, centre, ranges, fig.dpi)
 
     segs, owner = _segments(network)
-    diam = network._diam[owner]
-    kinds = network._pipe_kind[owner]
+    arrays = network.arrays
+    diam = arrays.diameter[owner]
+    kinds = arrays.pipe_kind[owner]
     widths = np.maximum(diam * points_per_m, MIN_LINEWIDTH)
     colours = np.array([_PIPE_COLOURS[PIPE_KINDS[k]] for k in kinds], dtype=object)
     on = np.isin(owner, [network.pipe_index(p) for p in route])
@@ -140,7 +141,7 @@ def _marker(m: Sequence[str]) -> tuple[str, str, str]:
 
 def _segments(network: PipeNetwork) -> tuple[np.ndarray, np.ndarray]:
     """(S, 2, 3) centreline segments of every pipe and (S,) the owning pipe index."""
-    points, off = network._points()
+    points, off = network.arrays.centrelines()
     m = len(off) - 1
     first = np.delete(np.arange(len(points) - 1), off[1:-1] - 1) if m else np.zeros(0, np.intp)
     owner = np.repeat(np.arange(m), np.diff(off) - 1)
