@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vineplan.errors import NetworkFileError, NetworkValidationError
+from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
 from vineplan.network import PipeNetwork, near_ids
 
 #: own-format extensions and EPANET's
@@ -74,6 +74,11 @@ def load_network(path: str | Path, **options: Any) -> PipeNetwork:
         raise NetworkFileError(path, None, f"unknown file type {path.suffix or '(no extension)'!r} "
                                f"(expected one of: {', '.join(OWN_EXTENSIONS + EPANET_EXTENSIONS)}, "
                                f"or a bundled network name: {', '.join(bundled_networks())})")
+    allowed = ("xy_scale", "name") if suffix in EPANET_EXTENSIONS else ("name",)
+    for key, value in options.items():
+        if key not in allowed:
+            raise InvalidInputError(key, value, f"an option of the {suffix} reader: "
+                                    f"{', '.join(allowed)}")
     if not path.is_file():
         raise NetworkFileError(path, None, "file not found (expected a pipe-network file)")
     if suffix in EPANET_EXTENSIONS:

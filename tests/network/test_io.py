@@ -7,7 +7,7 @@ import json
 import pytest
 
 from tests.network.conftest import BUNDLED
-from vineplan.errors import NetworkFileError, NetworkValidationError
+from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
 from vineplan.network_io import (
     InvalidNetworkFileError,
     bundled_network_path,
@@ -81,6 +81,18 @@ def test_unknown_extension(tmp_path, name):
     path = tmp_path / name
     path.write_text(GOOD)
     with pytest.raises(NetworkFileError, match="unknown file type .*expected one of: .yaml"):
+        load_network(path)
+
+
+def test_unknown_reader_option():
+    with pytest.raises(InvalidInputError, match="xy_scale=2: expected an option of the .yaml reader: name"):
+        load_network("maze2d", xy_scale=2)
+
+
+def test_empty_file(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("")
+    with pytest.raises(NetworkFileError, match="top level: None is not of type object"):
         load_network(path)
 
 
