@@ -59,9 +59,10 @@ BACKENDS = ("ipopt", "fast")
 #: are then recovered by :func:`least_effort_tensions` at the solved angles
 EFFORT_WEIGHT = 1e-8
 #: points per axis of the joint grid that seeds targets outside the workspace
-GRID_SEEDS = 15
-#: how many of its poses nearest the target start a solve
+GRID_SEEDS = 25
+#: how many of its poses nearest the target start a solve, at least this far apart (rad)
 GRID_STARTS = 3
+GRID_SEPARATION = 0.2
 #: a converged answer this close (rad) to the target is polished to the closed form
 POLISH_RADIUS = 1e-4
 #: primal (scaled torque, rad) and dual feasibility accepted as converged
@@ -70,7 +71,7 @@ DUAL_TOL = 1e-6
 #: a tension (as a fraction of the limit) this close to a bound is "at the bound"
 TENSION_ACTIVE = 1e-6
 #: an angle (rad) this close to the joint limit is "at the limit"
-JOINT_ACTIVE = 1e-7
+JOINT_ACTIVE = 1e-6
 #: bump when the formulation changes: part of the on-disk cache key of the fast backend
 FORMULATION_VERSION = "ik-1"
 
@@ -293,7 +294,29 @@ class _Engine:
                     gridded = self._attempt(self._cold, seed, p, target)
                     if _better(gridded, best):
                         best = gridded
+            if best[1] and not best[0]:
+                # the tensions that hold a pose can form two intervals (the antagonist
+                # product): restart on the least-effort branch, which may slide further
+                restart = self._branch_restart(best[4][0], p)
+                if restart is not None:
+                    branched = self._attempt(self._cold, restart, p, target)
+                    if _better(branched, best):
+                        best = branched
             return self._result(best, target, p, start)
+
+    def _branch_restart(self, x: np.ndarray, p: np.ndarray):
+        """The same pose with the tensions of the other branch, if there is one."""
+        _, _, jac, needed = self._post(x, p)
+        found = tension_candidates(jac.reshape(2, 3).T, needed, self.problem.f_max, self._pre)
+        if not found:
+            return None
+        f_hat = max((f for _, f in found), key=lambda f: float(np.max(np.abs(f - x[2:5] * self.problem.f_max))))
+        f_hat = f_hat / self.problem.f_max
+        if np.max(np.abs(f_hat - x[2:5])) <= 1e-3:
+            return None
+        x0 = x.copy()
+        x0[2:5] = f_hat
+        return x0, np.zeros(_NX), np.zeros(_NG)
 
     def _attempt(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
         """One solve; when the SQP fails (its QPs can, far from a solution), the
@@ -310,8 +333,10 @@ class _Engine:
         """The GRID_STARTS poses of a coarse joint grid that hold in equilibrium and point
         nearest the target (several: ties and neighbouring basins, e.g. mirror images)."""
         order = np.argsort(-(self._grid_directions @ target), kind="stable")
-        found = 0
+        chosen: list[np.ndarray] = []
         for i in order:
+            if any(np.max(np.abs(self._grid[i] - c)) < GRID_SEPARATION for c in chosen):
+                continue
             x0 = np.zeros(_NX)
             x0[0:2] = self._grid[i]
             _, _, jac, needed = self._post(x0, p)
@@ -320,8 +345,8 @@ class _Engine:
             if tensions is not None:
                 x0[2:5] = tensions / self.problem.f_max
                 yield x0, np.zeros(_NX), np.zeros(_NG)
-                found += 1
-                if found == GRID_STARTS:
+                chosen.append(self._grid[i])
+                if len(chosen) == GRID_STARTS:
                     return
 
     def _seed(self, target: np.ndarray, p: np.ndarray):
@@ -522,14 +547,26 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     ``[0, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
     minimum-norm solution and ``n`` the unit null direction of ``J^T``; ``|F|^2`` is
     ``|F_p|^2 + t^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or an
-    end of one of the feasible intervals. Plain floats: it runs once per IK call.
+    end of one of the feasible intervals (see :func:`tension_candidates`).
+    """
+    found = tension_candidates(jacobian, torque, f_max, pretension)
+    return min(found, key=lambda c: abs(c[0]))[1] if found else None
+
+
+def tension_candidates(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
+                       pretension: float) -> list[tuple[float, np.ndarray]]:
+    """Feasible ``(t, F)`` at 0 and at the ends of the feasible intervals of ``F_p + t n``.
+
+    The set of tensions that hold a pose is a segment cut by ``[0, f_max]^3`` and by
+    ``F0 F1 <= P^2``; the product can split it in two intervals, so it has at most a
+    few ends, and each interval has one here. Plain floats: it runs once per IK call.
     """
     (a0, b0), (a1, b1), (a2, b2) = np.asarray(jacobian, dtype=float).tolist()
     t0, t1 = np.asarray(torque, dtype=float).tolist()
     gaa, gab, gbb = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, b0 * b0 + b1 * b1 + b2 * b2
     det = gaa * gbb - gab * gab
     if not det > 1e-18 * max(gaa * gbb, 1e-300):
-        return None
+        return []
     ca_, cb_ = (gbb * t0 - gab * t1) / det, (gaa * t1 - gab * t0) / det
     fp = (a0 * ca_ + b0 * cb_, a1 * ca_ + b1 * cb_, a2 * ca_ + b2 * cb_)
     n = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
@@ -540,12 +577,12 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     for fi, ni in zip(fp, n, strict=True):
         if abs(ni) < 1e-14:
             if fi < -slack or fi > f_max + slack:
-                return None
+                return []
             continue
         e1, e2 = (0.0 - fi) / ni, (f_max - fi) / ni
         lo, hi = max(lo, min(e1, e2)), min(hi, max(e1, e2))
     if lo > hi + 1e-12:
-        return None
+        return []
     ends = [min(max(0.0, lo), hi), lo, hi]
     # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc: ends of its sublevel set
     qa, qb = n[0] * n[1], fp[0] * n[1] + fp[1] * n[0]
@@ -558,14 +595,14 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     elif abs(qb) > 1e-14:
         ends.append(-qc / qb)
     limit = pretension**2 + 1e-9 * max(pretension**2, tol.force)
-    best_t, best = math.inf, None
+    out = []
     for t in ends:
-        if not (math.isfinite(t) and lo - 1e-12 <= t <= hi + 1e-12) or abs(t) >= abs(best_t):
+        if not (math.isfinite(t) and lo - 1e-12 <= t <= hi + 1e-12):
             continue
         f = [min(max(fi + t * ni, 0.0), f_max) for fi, ni in zip(fp, n, strict=True)]
         if f[0] * f[1] <= limit:
-            best_t, best = t, f
-    return None if best is None else np.array(best)
+            out.append((t, np.array(f)))
+    return out
 
 
 def angle_between_unit(a: np.ndarray, b: np.ndarray) -> float:
@@ -597,4 +634,4 @@ def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np
 
 
 __all__ = ["BACKENDS", "IKSolution", "IKProblem", "solve_ik", "ik_problem", "cache_dir",
-           "least_effort_tensions", "active_limits", "tip_direction_fast", "angle_between_unit"]
+           "least_effort_tensions", "tension_candidates", "active_limits", "tip_direction_fast", "angle_between_unit"]

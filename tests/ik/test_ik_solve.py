@@ -27,6 +27,8 @@ ROBOT = vineplan.load_robot()
 LIM = ROBOT.joint_limit
 F_MAX = tension_limit(ROBOT)
 ANGLE_TOL = 1e-6
+#: the solver stops within ~1e-9 rad of a bound; a sampled pose may sit on it exactly
+NEAREST_SLACK = 1e-7
 angles = st.floats(-LIM, LIM, allow_nan=False)
 unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
     lambda v: np.linalg.norm(v) > 1e-3)
@@ -214,7 +216,7 @@ def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
     assert sol.converged
     assert_physical(sol)
     # no sampled reachable direction is closer than the answer
-    assert sol.error <= reachable.nearest_error(sol.target) + 1e-9
+    assert sol.error <= reachable.nearest_error(sol.target) + NEAREST_SLACK
     if not sol.reachable:
         assert sol.limiting, "an unreachable target must name a limit"
 
@@ -245,7 +247,9 @@ def test_backends_agree(v, payload):
     assert a.reachable == b.reachable
     # straight up or down the error depends on theta alone: every beta on the limit is
     # equally near, so only compare the pose where it is unique
-    if a.reachable or (a.error > 1e-3 and math.hypot(v[0], v[2]) > 1e-3 * np.linalg.norm(v)):
+    # (and a target on the plane of symmetry may have two mirrored nearest poses)
+    unique = math.hypot(v[0], v[2]) > 1e-3 * np.linalg.norm(v) and abs(v[0]) > 1e-3
+    if a.reachable or (a.error > 1e-3 and unique):
         assert b.theta == pytest.approx(a.theta, abs=1e-6)
         assert b.beta == pytest.approx(a.beta, abs=1e-6)
         np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-5)
@@ -260,7 +264,7 @@ def test_thousands_of_random_directions(backend, reachable):
         sol = solve_ik(ROBOT, v, backend=backend)
         assert sol.converged, (v, sol.status)
         assert_physical(sol)
-        assert sol.error <= reachable.nearest_error(sol.target) + 1e-9, v
+        assert sol.error <= reachable.nearest_error(sol.target) + NEAREST_SLACK, v
         t, b = joint_angles_from_direction(v)
         if abs(t) < LIM and abs(b) < LIM and inside(t, b):
             assert sol.reachable and sol.error <= ANGLE_TOL, v
@@ -278,7 +282,7 @@ def test_dense_sweep_outside_lands_on_the_boundary(backend, reachable):
         if sol.reachable:
             continue
         assert sol.limiting
-        assert sol.error <= reachable.nearest_error(d) + 1e-9, (t, b, sol)
+        assert sol.error <= reachable.nearest_error(d) + NEAREST_SLACK, (t, b, sol)
 
 
 # ----------------------------------------------------------------------------- warm start
