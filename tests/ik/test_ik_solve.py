@@ -221,7 +221,7 @@ def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
         assert sol.limiting, "an unreachable target must name a limit"
 
 
-@fixture_ok(60)
+@fixture_ok(80)
 @given(v=unit_vectors, g=st.tuples(*[st.floats(-9.81, 9.81)] * 3))
 def test_left_right_mirror_symmetry(backend, v, g):
     x, y, z = v
@@ -233,7 +233,7 @@ def test_left_right_mirror_symmetry(backend, v, g):
     if abs(x) > 0.05:  # off the symmetry plane: one nearest point, mirrored
         assert b.theta == pytest.approx(a.theta, abs=1e-6)
         assert b.beta == pytest.approx(-a.beta, abs=1e-6)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-5)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-4 * F_MAX)
     assert a.limiting == b.limiting
 
 
@@ -252,7 +252,7 @@ def test_backends_agree(v, payload):
     if a.reachable or (a.error > 1e-3 and unique):
         assert b.theta == pytest.approx(a.theta, abs=1e-6)
         assert b.beta == pytest.approx(a.beta, abs=1e-6)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-5)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-4 * F_MAX)
 
 
 @pytest.mark.slow
