@@ -37,8 +37,8 @@ from vineplan.robot import Robot
 
 #: planning time budget per junction shape (s), and collision-checking resolution
 #: (fraction of the space's extent)
-TIME_BUDGET = 0.25
-RESOLUTION = 0.005
+TIME_BUDGET = 0.5
+RESOLUTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -129,6 +129,16 @@ def junction_checker(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int
         u = np.array([math.sin(ang), 0.0, math.cos(ang)])
         obj.setTransform(fcl.Transform(_rot_to(u), base + (offset + length / 2.0) * u))
 
+    r_in, r_out = d_in_mm * 5e-4, d_out_mm * 5e-4
+
+    def inside(x: np.ndarray) -> bool:
+        """Whether a point lies inside the pipes (either half-cylinder at the node); a
+        rigid section wholly outside the tubes would not touch their walls either."""
+        if x[2] <= 0.0 and math.hypot(x[0], x[1]) <= r_in:
+            return True
+        along = float(x @ out_dir)
+        return along >= 0.0 and float(np.linalg.norm(x - along * out_dir)) <= r_out
+
     def valid_q(s: float, e: float, a1: float, a2: float) -> bool:
         if abs(a1) > q_prox or abs(a2) > q_dist:
             return False
@@ -136,10 +146,15 @@ def junction_checker(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int
         p = p + e * np.array([math.cos(psi), 0.0, -math.sin(psi)])
         ang1 = psi + a1
         u1 = np.array([math.sin(ang1), 0.0, math.cos(ang1)])
+        distal = p + (2 * h + l_prox) * u1
+        ang2 = ang1 + a2
+        tip_end = distal + (h + l_tip) * np.array([math.sin(ang2), 0.0, math.cos(ang2)])
+        if not (inside(p) and inside(distal) and inside(tip_end)):
+            return False
         place(seg_prox, p, ang1, h, l_prox)
         if fcl.collide(seg_prox, wall, request, fcl.CollisionResult()):
             return False
-        place(seg_tip, p + (2 * h + l_prox) * u1, ang1 + a2, h, l_tip)
+        place(seg_tip, distal, ang2, h, l_tip)
         return not fcl.collide(seg_tip, wall, request, fcl.CollisionResult())
 
     s0 = leg - reach - r_dev

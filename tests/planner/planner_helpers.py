@@ -1,0 +1,102 @@
+"""Helpers for the planner tests: small networks built in code and the exact reference
+search (networkx), which shares no search code with the planner."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+
+from vineplan.feasibility import route_limits
+from vineplan.manoeuvre import junction_fits
+from vineplan.network import Node, Pipe, PipeNetwork
+from vineplan.planner import COSTS, build_graph
+from vineplan.robot import Robot
+
+EPANET = ("Net1", "Net2", "Net3", "ky4", "ky10", "Net6")
+BUNDLED = ("lab3d", "maze2d", "antigravity", "burrow")
+
+
+def epanet_path(name: str) -> Path:
+    """A network shipped inside the installed wntr package (never downloaded)."""
+    import wntr
+
+    return Path(wntr.__file__).parent / "library" / "networks" / f"{name}.inp"
+
+
+def star(branches: dict[str, tuple[tuple[float, float, float], float]], *,
+         feed_diameter: float = 0.053, feed: tuple[float, float, float] = (-1.0, 0.0, 0.0),
+         length: float = 0.3) -> PipeNetwork:
+    """A junction J at the origin fed by pipe F from node IN (``feed`` direction reversed),
+    with one branch pipe per entry ``name: (direction, diameter)`` to node ``name``."""
+    feed_dir = np.asarray(feed, float) / np.linalg.norm(feed)
+    nodes = [Node("IN", (length * feed_dir).tolist(), "entry"), Node("J", [0.0, 0.0, 0.0])]
+    pipes = [Pipe("F", "IN", "J", (), feed_diameter)]
+    for name, (direction, diameter) in branches.items():
+        d = np.asarray(direction, float) / np.linalg.norm(direction)
+        nodes.append(Node(name, (length * d).tolist()))
+        pipes.append(Pipe(f"P{name}", "J", name, (), diameter))
+    return PipeNetwork("star", nodes, pipes)
+
+
+def turn_direction(deg: float, plane: str = "left") -> tuple[float, float, float]:
+    """Direction of a branch turning ``deg`` from +x: to the left (+y), up (+z) or down (-z)."""
+    a = math.radians(deg)
+    axis = {"left": (0.0, 1.0, 0.0), "right": (0.0, -1.0, 0.0), "up": (0.0, 0.0, 1.0),
+            "down": (0.0, 0.0, -1.0)}[plane]
+    return tuple(math.cos(a) * np.array([1.0, 0.0, 0.0]) + math.sin(a) * np.array(axis))
+
+
+def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
+                      cost: str = "default", max_paths: int = 20000) -> float | None:
+    """Exact optimum by networkx on the same transition graph: Dijkstra (with the
+    junction-fit check as a hiding weight), then, if the cheapest path breaks the tail or
+    pressure limit, Yen's simple paths in cost order until one keeps both. None: no route.
+    """
+    g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
+                    COSTS[cost])
+    keys = g.table.keys
+    graph = nx.DiGraph()
+    for e, (u, v) in enumerate(zip(g.src.tolist(), g.dst.tolist())):
+        k = int(g.key[e])
+        if k >= 0 and not junction_fits(robot, *keys[k]).fits:
+            continue
+        graph.add_edge(u, v, cost=float(g.cost[e]), length=float(g.length[e]),
+                       capstan=float(g.capstan[e]))
+    if g.start_state not in graph or g.goal_state not in graph or \
+            not nx.has_path(graph, g.start_state, g.goal_state):
+        return None
+    max_length, max_capstan = route_limits(robot)
+    for n, path in enumerate(nx.shortest_simple_paths(graph, g.start_state, g.goal_state, "cost")):
+        edges = [graph.edges[u, v] for u, v in zip(path[:-1], path[1:])]
+        if sum(e["length"] for e in edges) <= max_length + 1e-6 and \
+                sum(e["capstan"] for e in edges) <= max_capstan + 1e-12:
+            return sum(e["cost"] for e in edges)
+        if n >= max_paths:
+            raise AssertionError("reference search: too many simple paths")
+    return None
+
+
+def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int = 3) -> list[str]:
+    """Up to ``count`` goal nodes reachable from ``start`` in the transition graph, the
+    farthest by reference cost first (networkx), for choosing test cases."""
+    s = network.nodes.index(start)
+    other = next(i for i in range(len(network.nodes)) if i != s)
+    g = build_graph(network, robot, s, other, COSTS["default"])
+    graph = nx.DiGraph()
+    graph.add_weighted_edges_from(zip(g.src.tolist(), g.dst.tolist(), g.cost.tolist()))
+    if g.start_state not in graph:
+        return []
+    dist = nx.single_source_dijkstra_path_length(graph, g.start_state)
+    ids = list(network.nodes)
+    best: dict[str, float] = {}
+    for state, d in dist.items():
+        if state >= g.start_state:
+            continue
+        i = state // 2
+        node = int(network._end[i] if state % 2 == 0 else network._start[i])
+        if node != s:
+            best[ids[node]] = max(best.get(ids[node], 0.0), d)
+    return [n for n, _ in sorted(best.items(), key=lambda kv: -kv[1])[:count]]

@@ -1,0 +1,162 @@
+"""Transition and route feasibility rules (vineplan.feasibility)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from tests.planner.planner_helpers import star, turn_direction
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vineplan import feasibility as fz
+from vineplan.growth import growth_pressure, max_total_turn, tail_tension
+from vineplan.kinematics import device_frame, joint_angles_from_direction
+from vineplan.network import Node, Pipe, PipeNetwork
+
+
+def from_feed(network, robot):
+    """{outgoing pipe id: transition row} for the transitions out of the feed pipe F."""
+    pipes = fz.pipe_table(network, robot)
+    table = fz.transition_table(network, robot, pipes)
+    rows = {pipes.ids[int(table.dst[i]) // 2]: i for i in range(len(table)) if table.src[i] == 0}
+    return table, pipes, rows
+
+
+unit = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array).filter(
+    lambda v: np.linalg.norm(v) > 1e-3)
+
+
+@settings(max_examples=200, deadline=None)
+@given(unit)
+def test_batched_device_frame_equals_kinematics(heading):
+    got = fz._frames_for((heading / np.linalg.norm(heading))[None, :])[0]
+    np.testing.assert_allclose(got, device_frame(heading), atol=1e-12)
+
+
+@pytest.mark.parametrize("heading", [(0, 0, 1), (0, 0, -1), (0, 1e-9, 1), (1, 0, 0), (0, -1, 0)])
+def test_batched_device_frame_vertical_and_axes(heading):
+    h = np.asarray(heading, float)
+    got = fz._frames_for((h / np.linalg.norm(h))[None, :])[0]
+    np.testing.assert_allclose(got, device_frame(h), atol=1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(unit)
+def test_batched_joint_angles_equal_kinematics(d):
+    theta, beta = fz._joint_angles(d[None, :])
+    np.testing.assert_allclose((theta[0], beta[0]), joint_angles_from_direction(d), atol=1e-12)
+
+
+def test_straight_on_is_passive_and_a_45_deg_branch_is_an_active_level_steer(robot):
+    net = star({"S": (turn_direction(0), 0.053), "L": (turn_direction(45), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    s, left = rows["PS"], rows["PL"]
+    assert table.kind[s] == fz.PASSIVE and table.blocked[s] == fz.OK
+    assert table.kind[left] == fz.ACTIVE and not table.brace[left]
+    # left is -x in frame {2} (x is the robot's right)
+    np.testing.assert_allclose(table.direction[left], [-math.sqrt(0.5), 0.0, math.sqrt(0.5)], atol=1e-12)
+    assert math.degrees(table.beta[left]) == pytest.approx(-45.0)
+
+
+def test_up_branch_needs_the_brace_and_steers_up(robot):
+    net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    up = rows["PU"]
+    assert table.brace[up] and table.blocked[up] == fz.OK
+    assert math.degrees(table.theta[up]) == pytest.approx(-45.0)  # theta < 0 is up
+    assert table.direction[up][1] == pytest.approx(math.sqrt(0.5))
+
+
+def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
+    net = star({"S": (turn_direction(0), 0.1), "U": (turn_direction(45, "up"), 0.1)},
+               feed_diameter=0.1)
+    table, pipes, rows = from_feed(net, robot)
+    up = rows["PU"]
+    assert table.blocked[up] == fz.R_BRACE
+    assert fz.transition_reason(robot, table, pipes, up) == \
+        "brace needed to steer F->PU but F is 100 mm > brace reach 61 mm"
+
+
+def test_down_is_passive_up_to_the_droop(robot):
+    net = star({"S": (turn_direction(0), 0.053), "D": (turn_direction(30, "down"), 0.053),
+                "E": (turn_direction(60, "down"), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    assert table.kind[rows["PD"]] == fz.ACTIVE            # 30 deg down: within the droop
+    assert math.degrees(table.theta[rows["PD"]]) == pytest.approx(30.0)
+    e = rows["PE"]                                          # 60 deg: beyond the droop
+    assert table.kind[e] == fz.COMPLIANT
+    droop = table.theta[e]
+    assert 0 < droop < robot.joint_limit
+    # at the commanded droop, gravity and stiffness balance (no down tendon)
+    assert fz.droop_ok(robot, np.array([droop]), np.array([0.0]),
+                       np.array([[0.0], [-9.80665], [0.0]]))[0]
+    assert not fz.droop_ok(robot, np.array([droop + 0.01]), np.array([0.0]),
+                           np.array([[0.0], [-9.80665], [0.0]]))[0]
+
+
+def test_sharp_turns_need_compliance_and_the_geometry_check(robot):
+    net = star({"S": (turn_direction(0), 0.053), "T": (turn_direction(90), 0.053),
+                "X": (turn_direction(130), 0.053)})
+    table, pipes, rows = from_feed(net, robot)
+    t, x = rows["PT"], rows["PX"]
+    assert table.kind[t] == fz.COMPLIANT and table.blocked[t] == fz.OK
+    assert table.keys[table.geometry_key[t]] == (90, 53, 53)  # junction fit still to check
+    assert table.blocked[x] == fz.R_WORKSPACE
+    assert fz.transition_reason(robot, table, pipes, x) == \
+        "130 deg turn F->PX exceeds 52.5 deg + compliance 52.5 deg"
+    # the compliant steer points the tip to the workspace edge toward the branch
+    assert math.degrees(abs(table.beta[t])) == pytest.approx(52.5)
+
+
+def test_wide_pipes_skip_the_geometry_search(robot):
+    net = star({"S": (turn_direction(0), 0.1), "T": (turn_direction(90), 0.1)}, feed_diameter=0.1)
+    table, _, rows = from_feed(net, robot)
+    assert table.geometry_key[rows["PT"]] == -1 and table.blocked[rows["PT"]] == fz.OK
+
+
+def test_elbow_is_passive_within_conformance_and_blocked_beyond(robot):
+    for deg, code in ((90, fz.OK), (120, fz.R_TURN)):
+        net = star({"B": (turn_direction(deg), 0.053)})
+        table, pipes, rows = from_feed(net, robot)
+        b = rows["PB"]
+        assert table.kind[b] == fz.PASSIVE and table.blocked[b] == code
+    assert fz.transition_reason(robot, table, pipes, b) == \
+        "120 deg turn F->PB exceeds passive conformance 105 deg"
+
+
+def test_narrow_pipe_cannot_be_entered(robot):
+    net = star({"S": (turn_direction(0), 0.040)})
+    pipes = fz.pipe_table(net, robot)
+    i = pipes.ids.index("PS")
+    assert pipes.blocked[i] == fz.P_NARROW
+    assert fz.pipe_reason(robot, pipes, i) == "40 mm < device 44 mm"
+    assert fz.pipe_reason(robot, pipes, pipes.ids.index("F")) is None
+
+
+def test_internal_bends_count_and_block(robot):
+    net = PipeNetwork("bends", [Node("a", [0, 0, 0]), Node("b", [0.2, 0.2, 0])],
+                      [Pipe("p", "a", "b", [[0.2, 0.0, 0.0]], 0.053),
+                       Pipe("q", "b", "a", [[0.1, 0.3, 0.0], [0.05, 0.0, 0.0]], 0.053)])
+    pipes = fz.pipe_table(net, robot)
+    assert pipes.internal_turn[0] == pytest.approx(math.pi / 2)
+    assert pipes.blocked[0] == fz.OK
+    assert pipes.max_bend[1] > fz.passive_limit(robot)
+    assert pipes.blocked[1] == fz.P_BEND
+
+
+def test_route_tension_uses_the_growth_model(robot):
+    exponent = 0.3 * math.pi
+    tension, pressure = fz.route_tension(robot, exponent)
+    assert tension == pytest.approx(tail_tension(robot, math.pi))  # mu = 0.3 default
+    assert pressure == pytest.approx(growth_pressure(robot, tension))
+    assert fz.route_limits(robot) == (robot.tail_length, pytest.approx(
+        max_total_turn(robot) * robot.wall_friction))
+
+
+def test_route_reasons_name_the_limits(robot):
+    assert fz.route_reasons(robot, 1.0, 0.1) == []
+    why = fz.route_reasons(robot, 7.2, 10.0)
+    assert why[0] == "route length 7.2 m > tail length 5 m"
+    assert why[1].startswith("growth pressure") and "> max pressure 15 kPa" in why[1]

@@ -1,0 +1,114 @@
+"""The planner's optimum equals an exact networkx reference on the same transition graph:
+every ordered node pair of the bundled networks, sampled pairs of wntr's EPANET networks."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import vineplan
+from tests.planner.planner_helpers import (
+    BUNDLED,
+    EPANET,
+    epanet_path,
+    reachable_goals,
+    reference_optimum,
+)
+from vineplan.network_io import load_network
+from vineplan.planner import plan_route
+
+
+def planned_cost(network, robot, start, goal, cost="default"):
+    try:
+        plan = plan_route(network, robot, start, goal, cost=cost, check_ik=False)
+    except vineplan.InfeasibleRouteError as exc:
+        assert exc.blocked, "an infeasible route must say what blocked it"
+        return None, None
+    return plan.cost, plan
+
+
+def assert_same_optimum(network, robot, start, goal, cost="default"):
+    got, plan = planned_cost(network, robot, start, goal, cost)
+    want = reference_optimum(network, robot, start, goal, cost)
+    if want is None:
+        assert got is None, f"{start}->{goal}: planner found {got}, reference none"
+        return None
+    assert got == pytest.approx(want, rel=1e-9, abs=1e-9), f"{start}->{goal}"
+    # the route is consistent: pipes chain from start to goal through the listed nodes
+    assert plan.nodes[0] == start and plan.nodes[-1] == goal
+    assert len(plan.nodes) == len(plan.pipes) + 1
+    for a, p, b in zip(plan.nodes[:-1], plan.pipes, plan.nodes[1:]):
+        assert network.other_end(p, a) == b
+    assert plan.length_m == pytest.approx(sum(network.pipes[p].length for p in plan.pipes))
+    assert plan.stats["ompl_path_cost"] == pytest.approx(plan.cost)   # OMPL's objective agrees
+    if cost == "length":
+        assert plan.cost == pytest.approx(plan.length_m)
+    return plan
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+@pytest.mark.parametrize("cost", ["default", "length"])
+def test_bundled_every_pair(robot, name, cost):
+    net = load_network(name)
+    found = 0
+    for start, goal in itertools.permutations(net.nodes, 2):
+        found += assert_same_optimum(net, robot, start, goal, cost) is not None
+    assert found > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", EPANET)
+def test_epanet_sampled_pairs_long_reach(long_reach, name):
+    net = load_network(epanet_path(name))
+    rng = np.random.default_rng(5)
+    ids = list(net.nodes)
+    feasible = 0
+    for start in rng.choice(ids, 3, replace=False).tolist():
+        goals = reachable_goals(net, long_reach, start, 2) + rng.choice(ids, 1).tolist()
+        for goal in goals:
+            if goal == start:
+                continue
+            feasible += assert_same_optimum(net, long_reach, start, goal) is not None
+    assert feasible > 0
+
+
+@pytest.mark.parametrize("name", ["Net1", "Net3"])
+def test_epanet_default_robot_agrees_with_the_reference(robot, name):
+    # the paper's device has a 5 m tail: on water mains the reference finds no route either
+    net = load_network(epanet_path(name))
+    ids = list(net.nodes)
+    for start, goal in [(ids[0], ids[-1]), (ids[1], ids[len(ids) // 2])]:
+        assert assert_same_optimum(net, robot, start, goal) is None
+
+
+def test_the_maze_route_of_the_paper(robot):
+    # Fig. 9: four 45 deg right turns in all; J1..J7 chain, right at J2, J4, J7 to GOAL
+    plan = plan_route(load_network("maze2d"), robot, "IN", "GOAL")
+    assert plan.nodes == ("IN", "J1", "J2", "J3", "J4", "J5", "J6", "J7", "GOAL")
+    assert [d.junction for d in plan.decisions] == ["J2", "J4", "J7"]
+    for d in plan.decisions:
+        assert d.turn_deg == pytest.approx(45.0) and not d.brace
+        assert d.tip_direction == pytest.approx((np.sqrt(0.5), 0.0, np.sqrt(0.5)), abs=1e-6)  # right
+    distances = [d.distance_m for d in plan.decisions]
+    assert distances == pytest.approx([0.3, 0.6, 1.05])
+    assert all(p1 < p2 for p1, p2 in zip([d.growth_pressure_pa for d in plan.decisions],
+                                         [d.growth_pressure_pa for d in plan.decisions][1:]))
+
+
+def test_the_anti_gravity_branch_braces_and_steers_up(robot):
+    plan = plan_route(load_network("antigravity"), robot, "IN", "UP_END")
+    (d,) = plan.decisions
+    assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", True)
+    assert d.tip_direction == pytest.approx((0.0, np.sqrt(0.5), np.sqrt(0.5)), abs=1e-6)
+    assert d.ik_status.startswith("reachable")
+
+
+def test_grid_network_against_the_reference(long_reach):
+    from vineplan.generators import grid_network
+
+    net = grid_network(6, 7, diameter=0.1)
+    for goal in ("n5_6", "n3_2", "n0_6"):
+        assert assert_same_optimum(net, long_reach, "n0_0", goal) is not None
+        assert assert_same_optimum(net, long_reach, "n2_3", goal, "length") is not None
