@@ -225,7 +225,7 @@ def ik_problem(robot: Robot) -> IKProblem:
                         ca.fmax(0, x - ubx_dm), ca.fmax(0, lbx_dm - x))
     dual = ca.gradient(f, x) + ca.jtimes(g, x, lam_g, True) + lam_x
     kkt = ca.Function("ik_kkt", [x, p, lam_x, lam_g], [ca.mmax(primal), ca.mmax(ca.fabs(dual))])
-    return IKProblem(robot, dict(x=x, p=p, f=f, g=g), lbx, ubx, lbg, ubg, f_max, torque_scale,
+    return IKProblem(robot, {"x": x, "p": p, "f": f, "g": g}, lbx, ubx, lbg, ubg, f_max, torque_scale,
                      post, kkt)
 
 
@@ -523,7 +523,7 @@ def _compile(solver: Any, name: str, library: Path) -> None:
             os.chdir(cwd)
         out = Path(tmp) / library.name
         cmd = [compiler, "-O2", "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
-        done = subprocess.run(cmd, capture_output=True, text=True)
+        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise SolverError(f"compiling the 'fast' IK backend failed ({' '.join(cmd)}): "
                               f"{done.stderr.strip()[:500]}")
@@ -633,5 +633,16 @@ def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np
     return tuple(out)
 
 
-__all__ = ["BACKENDS", "IKSolution", "IKProblem", "solve_ik", "ik_problem", "cache_dir",
-           "least_effort_tensions", "tension_candidates", "active_limits", "tip_direction_fast", "angle_between_unit"]
+__all__ = [
+    "BACKENDS",
+    "IKProblem",
+    "IKSolution",
+    "active_limits",
+    "angle_between_unit",
+    "cache_dir",
+    "ik_problem",
+    "least_effort_tensions",
+    "solve_ik",
+    "tension_candidates",
+    "tip_direction_fast",
+]

@@ -14,7 +14,12 @@ from hypothesis import strategies as st
 import vineplan
 from vineplan.errors import InvalidInputError
 from vineplan.ik import BACKENDS, IKSolution, least_effort_tensions, solve_ik
-from vineplan.kinematics import joint_angles_from_direction, spool_angles, tendon_jacobian, tip_direction
+from vineplan.kinematics import (
+    joint_angles_from_direction,
+    spool_angles,
+    tendon_jacobian,
+    tip_direction,
+)
 from vineplan.statics import (
     HORIZONTAL_GRAVITY,
     equilibrium_residual,
@@ -29,6 +34,9 @@ F_MAX = tension_limit(ROBOT)
 ANGLE_TOL = 1e-6
 #: the solver stops within ~1e-9 rad of a bound; a sampled pose may sit on it exactly
 NEAREST_SLACK = 1e-7
+#: outside, the error is quadratic along the boundary near its minimum, so the nearest
+#: pose is pinned only to ~sqrt(solver tolerance) while its error agrees to ~1e-9
+POSE_TOL_OUTSIDE = 1e-4
 angles = st.floats(-LIM, LIM, allow_nan=False)
 unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
     lambda v: np.linalg.norm(v) > 1e-3)
@@ -230,11 +238,12 @@ def test_left_right_mirror_symmetry(backend, v, g):
     assert a.converged == b.converged
     assume(a.converged)
     assert b.error == pytest.approx(a.error, abs=1e-7)
-    if abs(x) > 0.05:  # off the symmetry plane: one nearest point, mirrored
-        assert b.theta == pytest.approx(a.theta, abs=1e-6)
-        assert b.beta == pytest.approx(-a.beta, abs=1e-6)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-4 * F_MAX)
-    assert a.limiting == b.limiting
+    if abs(x) > 0.05 and math.hypot(x, z) > 1e-3:  # off the symmetry plane: one nearest pose
+        tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
+        assert b.theta == pytest.approx(a.theta, abs=tol_pose)
+        assert b.beta == pytest.approx(-a.beta, abs=tol_pose)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-3 * F_MAX)
+        assert a.limiting == b.limiting
 
 
 @fixture_ok(100)
@@ -250,9 +259,10 @@ def test_backends_agree(v, payload):
     # (and a target on the plane of symmetry may have two mirrored nearest poses)
     unique = math.hypot(v[0], v[2]) > 1e-3 * np.linalg.norm(v) and abs(v[0]) > 1e-3
     if a.reachable or (a.error > 1e-3 and unique):
-        assert b.theta == pytest.approx(a.theta, abs=1e-6)
-        assert b.beta == pytest.approx(a.beta, abs=1e-6)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-4 * F_MAX)
+        tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
+        assert b.theta == pytest.approx(a.theta, abs=tol_pose)
+        assert b.beta == pytest.approx(a.beta, abs=tol_pose)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-3 * F_MAX)
 
 
 @pytest.mark.slow

@@ -26,8 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def format_solution(sol: IKSolution) -> str:
     deg = math.degrees
     lines = [
-        f"IK ({sol.backend}): {'reachable' if sol.reachable else 'NOT reachable'}, "
-        f"error {deg(sol.error):.3g} deg, status {sol.status}",
+        (f"IK ({sol.backend}): {'reachable' if sol.reachable else 'NOT reachable'}, "
+        f"error {deg(sol.error):.3g} deg, status {sol.status}"),
         f"  joint angles theta / beta : {deg(sol.theta):.4f} / {deg(sol.beta):.4f} deg",
         f"  achieved direction        : [{', '.join(f'{v:.6f}' for v in sol.direction)}]",
         f"  limiting                  : {', '.join(sol.limiting) or 'none'}",
