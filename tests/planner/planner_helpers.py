@@ -51,29 +51,48 @@ def turn_direction(deg: float, plane: str = "left") -> tuple[float, float, float
 
 def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
                       cost: str = "default", max_paths: int = 20000) -> float | None:
-    """Exact optimum by networkx on the same transition graph: Dijkstra (with the
-    junction-fit check as a hiding weight), then, if the cheapest path breaks the tail or
-    pressure limit, Yen's simple paths in cost order until one keeps both. None: no route.
+    """Exact optimum by networkx on the same transition graph. None: no route.
+
+    Dijkstra first, with the junction-fit check as a weight function that hides an edge
+    (evaluated lazily, the same cached check as the planner's); if that cheapest path
+    breaks the tail or pressure limit, Yen's simple paths in cost order until one keeps
+    both (an optimal constrained route never repeats a state, every term being >= 0).
     """
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS[cost])
     keys = g.table.keys
     graph = nx.DiGraph()
     for e, (u, v) in enumerate(zip(g.src.tolist(), g.dst.tolist())):
-        k = int(g.key[e])
-        if k >= 0 and not junction_fits(robot, *keys[k]).fits:
-            continue
         graph.add_edge(u, v, cost=float(g.cost[e]), length=float(g.length[e]),
-                       capstan=float(g.capstan[e]))
-    if g.start_state not in graph or g.goal_state not in graph or \
-            not nx.has_path(graph, g.start_state, g.goal_state):
+                       capstan=float(g.capstan[e]), key=int(g.key[e]))
+
+    def fits(data: dict) -> bool:
+        return data["key"] < 0 or junction_fits(robot, *keys[data["key"]]).fits
+
+    def weight(u: int, v: int, data: dict) -> float | None:
+        return data["cost"] if fits(data) else None
+
+    if g.start_state not in graph or g.goal_state not in graph:
+        return None
+    try:
+        path = nx.dijkstra_path(graph, g.start_state, g.goal_state, weight=weight)
+    except nx.NetworkXNoPath:
         return None
     max_length, max_capstan = route_limits(robot)
-    for n, path in enumerate(nx.shortest_simple_paths(graph, g.start_state, g.goal_state, "cost")):
-        edges = [graph.edges[u, v] for u, v in zip(path[:-1], path[1:])]
-        if sum(e["length"] for e in edges) <= max_length + 1e-6 and \
-                sum(e["capstan"] for e in edges) <= max_capstan + 1e-12:
-            return sum(e["cost"] for e in edges)
+
+    def total(path: list[int], what: str) -> float:
+        return sum(graph.edges[u, v][what] for u, v in zip(path[:-1], path[1:]))
+
+    def within(path: list[int]) -> bool:
+        return total(path, "length") <= max_length + 1e-6 and \
+            total(path, "capstan") <= max_capstan + 1e-12
+
+    if within(path):
+        return total(path, "cost")
+    usable = graph.edge_subgraph([(u, v) for u, v, d in graph.edges(data=True) if fits(d)])
+    for n, path in enumerate(nx.shortest_simple_paths(usable, g.start_state, g.goal_state, "cost")):
+        if within(path):
+            return total(path, "cost")
         if n >= max_paths:
             raise AssertionError("reference search: too many simple paths")
     return None

@@ -1,0 +1,67 @@
+"""The route problem in OMPL's terms: the project's planner is an ompl.base.Planner, and
+OMPL's own sampling planners run on the same ProblemDefinition for comparison."""
+
+from __future__ import annotations
+
+import math
+
+import ompl.base as ob
+import pytest
+
+from tests.planner.planner_helpers import reference_optimum
+from vineplan.network_io import load_network
+from vineplan.planner import (
+    COSTS,
+    OmplRouteProblem,
+    _Search,
+    build_graph,
+    compare_with_ompl,
+    planner_class,
+    plan_route,
+)
+
+
+def test_planner_is_an_ompl_planner_and_writes_the_solution_path(robot):
+    net = load_network("maze2d")
+    graph = build_graph(net, robot, net.nodes.index("IN"), net.nodes.index("GOAL"), COSTS["default"])
+    problem = OmplRouteProblem(graph, _Search(graph, robot, None), net)
+    planner = planner_class()(problem.si, problem, (robot.tail_length, math.inf))
+    assert isinstance(planner, ob.Planner) and planner.getName() == "TransitionGraphPlanner"
+    planner.setProblemDefinition(problem.pdef)
+    planner.setup()
+    status = planner.solve(1.0)
+    assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    assert problem.pdef.hasExactSolution()
+    states = problem.path_states()
+    assert states[0] == graph.start_state and states[-1] == graph.goal_state
+    cost = problem.pdef.getSolutionPath().cost(problem.objective).value()
+    assert cost == pytest.approx(reference_optimum(net, robot, "IN", "GOAL"))
+
+
+def test_objective_and_motion_validator_encode_the_transition_graph(robot):
+    net = load_network("antigravity")
+    graph = build_graph(net, robot, net.nodes.index("IN"), net.nodes.index("UP_END"), COSTS["default"])
+    problem = OmplRouteProblem(graph, _Search(graph, robot, None), net)
+    for e in range(len(graph.src)):
+        a, b = problem.state(int(graph.src[e])), problem.state(int(graph.dst[e]))
+        assert problem.motion_validator.checkMotion(a, b)
+        assert problem.objective.motionCost(a, b).value() == pytest.approx(graph.cost[e])
+    # FEED travelled backwards (state 1) is not entered from the start node IN... from IN
+    # only FEED forwards (state 0) is
+    s, wrong = problem.state(graph.start_state), problem.state(1)
+    assert not problem.motion_validator.checkMotion(s, wrong)
+    assert math.isinf(problem.objective.motionCost(s, wrong).value())
+
+
+@pytest.mark.parametrize("name, start, goal", [("lab3d", "IN", "OUT"), ("maze2d", "IN", "X3"),
+                                                ("antigravity", "IN", "UP_END")])
+def test_ompl_planners_on_the_same_problem_never_beat_the_exact_planner(robot, name, start, goal):
+    results = compare_with_ompl(load_network(name), robot, start, goal,
+                                planners=("RRT", "RRTConnect", "RRTstar", "AORRTC"), time_limit=0.5)
+    exact = results["TransitionGraphPlanner"]
+    assert exact["solved"]
+    assert exact["cost"] == pytest.approx(plan_route(load_network(name), robot, start, goal).cost)
+    solved = [r for r in results.values() if r["solved"] and math.isfinite(r["cost"])]
+    assert len(solved) >= 2   # at least one OMPL planner found a route too
+    for r in solved:
+        assert r["cost"] >= exact["cost"] - 1e-9

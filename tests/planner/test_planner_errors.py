@@ -1,0 +1,86 @@
+"""Bad inputs and routes that do not exist: the project's own errors with useful messages;
+the route-wide limits (tail length, growth pressure) handled exactly."""
+
+from __future__ import annotations
+
+import pytest
+
+import vineplan
+from tests.planner.planner_helpers import reference_optimum, star, turn_direction
+from vineplan.network import Node, Pipe, PipeNetwork
+from vineplan.network_io import load_network
+from vineplan.planner import plan_route
+
+
+def test_unknown_start_and_goal_list_near_matches(robot):
+    net = load_network("maze2d")
+    with pytest.raises(vineplan.UnknownIdError) as exc:
+        plan_route(net, robot, "IN", "GOL")
+    assert exc.value.kind == "node" and "GOAL" in exc.value.suggestions
+    assert str(exc.value) == "unknown node 'GOL'; did you mean: GOAL?"
+    with pytest.raises(vineplan.UnknownIdError, match="did you mean: J1"):
+        plan_route(net, robot, "J01", "GOAL")
+
+
+def test_unknown_cost_names_the_choices(robot):
+    with pytest.raises(vineplan.InvalidInputError) as exc:
+        plan_route(load_network("maze2d"), robot, "IN", "GOAL", cost="lenght")
+    assert str(exc.value) == "Unknown cost 'lenght'. Available: default, length."
+
+
+def test_start_equal_to_goal_is_rejected(robot):
+    with pytest.raises(vineplan.InvalidInputError, match="a node other than the start"):
+        plan_route(load_network("maze2d"), robot, "J3", "J3")
+
+
+def test_no_route_lists_the_blocking_pipe_and_turn(robot):
+    net = star({"N": (turn_direction(0), 0.040), "X": (turn_direction(130), 0.053)})
+    for goal, element, reason in (
+            ("N", "PN", "40 mm < device 44 mm"),
+            ("X", "J", "130 deg turn F->PX exceeds 52.5 deg + compliance 52.5 deg")):
+        with pytest.raises(vineplan.InfeasibleRouteError) as exc:
+            plan_route(net, robot, "IN", goal)
+        assert (element, reason) in exc.value.blocked
+        assert f"{element}: {reason}" in str(exc.value)
+        assert reference_optimum(net, robot, "IN", goal) is None
+
+
+def test_no_route_because_of_the_tail_length(robot):
+    net = load_network("maze2d")
+    short = robot.with_(tail_length=1.0)
+    with pytest.raises(vineplan.InfeasibleRouteError) as exc:
+        plan_route(net, short, "IN", "GOAL")
+    (element, reason), *_ = exc.value.blocked
+    assert element == "route" and reason.startswith("route length 1.2 m > tail length 1 m")
+
+
+def test_no_route_because_of_the_growth_pressure(robot):
+    weak = robot.with_(max_pressure=robot.operating_pressure)  # 5.5 kPa: ~3 rad of bends
+    net = load_network("lab3d")                               # five 45 deg connectors
+    with pytest.raises(vineplan.InfeasibleRouteError) as exc:
+        plan_route(net, weak.with_(wall_friction=1.5), "IN", "OUT")
+    assert "growth pressure" in exc.value.blocked[0][1]
+
+
+def two_ways(long_side: float) -> PipeNetwork:
+    """IN -> A -> GOAL: a straight way (no steer) of length ``2 long_side`` via A, and a
+    short way with two active 45 deg steers via B, C (J: junction after the feed)."""
+    nodes = [Node("IN", [-0.2, 0, 0], "entry"), Node("J", [0, 0, 0]),
+             Node("A", [long_side, 0, 0]), Node("GOAL", [2 * long_side, 0, 0]),
+             Node("B", [0.2, 0.2, 0]), Node("C", [0.5, 0.2, 0])]
+    pipes = [Pipe("F", "IN", "J", (), 0.053), Pipe("S1", "J", "A", (), 0.053, length=long_side),
+             Pipe("S2", "A", "GOAL", (), 0.053, length=long_side),
+             Pipe("L1", "J", "B", (), 0.053, length=0.1), Pipe("L2", "B", "C", (), 0.053, length=0.1),
+             Pipe("L3", "C", "GOAL", (), 0.053, length=0.1)]
+    return PipeNetwork("two-ways", nodes, pipes)
+
+
+def test_tail_limit_picks_the_costlier_shorter_route_exactly(robot):
+    net = two_ways(0.5)
+    free = plan_route(net, robot, "IN", "GOAL")
+    assert free.pipes == ("F", "S1", "S2") and not free.stats["constrained_search"]
+    tight = robot.with_(tail_length=0.6)        # 0.2 + 1.0 m is too long; 0.2 + 0.3 m fits
+    plan = plan_route(net, tight, "IN", "GOAL")
+    assert plan.pipes == ("F", "L1", "L2", "L3") and plan.stats["constrained_search"]
+    assert plan.cost > free.cost
+    assert plan.cost == pytest.approx(reference_optimum(net, tight, "IN", "GOAL"))
