@@ -1,0 +1,180 @@
+"""Route-planning benchmark (issue 5).
+
+For EPANET's Net3, ky4, ky10, Net6 (shipped inside the installed wntr package) and a
+generated 100,000-pipe grid: load time, plan time (:func:`vineplan.plan_route`, all of
+it: feasibility tables, graph, OMPL problem, search) and the time of an exact reference
+search on the same transition graph (scipy's csgraph Dijkstra where no junction-fit
+check is pending, else networkx with the check as a lazy weight), whose optimum the
+plan must equal. Start: among the first candidate nodes, the one reaching the most
+states; goal: the farthest node it reaches.
+
+Robot: the paper's device (models/robots/default.yaml) first; where its limits (5 m tail,
+61 mm brace, 15 kPa) leave no route, the documented long-reach variant
+(models/robots/long_reach.yaml) is used and the output says so. Feasibility checks are
+never switched off. The grid has 100 mm pipes (at the default 53 mm the rigid sections
+cannot turn 90 deg, so no corner of a grid could be reached).
+
+Targets on a 2-core machine: Net6 planned in <= 0.5 s after loading, the grid in <= 10 s.
+The last lines are ``net6_plan_s: N`` and ``grid100k_plan_s: N``; exit status 1 if a
+target is missed or a cost differs from the reference.
+
+    .venv/bin/python benchmarks/bench_plan.py
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+NET6_TARGET_S = 0.5
+GRID_TARGET_S = 10.0
+CANDIDATE_STARTS = 8
+
+
+def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None, float]:
+    """(optimum or None, seconds): exact search on the same transition graph."""
+    import networkx as nx
+    import numpy as np
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from vineplan.feasibility import route_limits
+    from vineplan.manoeuvre import junction_fits
+    from vineplan.planner import COSTS, build_graph
+
+    t0 = time.perf_counter()
+    g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
+                    COSTS["default"])
+    if (g.key < 0).all():
+        # duplicate (src, dst) pairs cannot occur: one transition per ordered pipe pair
+        w = csr_matrix((g.cost + 1e-300, (g.src, g.dst)), shape=(g.n_states, g.n_states))
+        dist, pred = dijkstra(w, indices=g.start_state, return_predecessors=True)
+        best = float(dist[g.goal_state])
+        if not math.isfinite(best):
+            return None, time.perf_counter() - t0
+        path, v = [], g.goal_state
+        while v != g.start_state:
+            path.append((int(pred[v]), v))
+            v = int(pred[v])
+        # the edge of each (pred, state) step: searched in pred's CSR row
+        idx = []
+        for a, b in path:
+            row = np.arange(g.offsets[a], g.offsets[a + 1])
+            idx.append(int(row[g.dst[row] == b][0]))
+        length, cap = float(g.length[idx].sum()), float(g.capstan[idx].sum())
+    else:
+        graph = nx.DiGraph()
+        for e, (u, v) in enumerate(zip(g.src.tolist(), g.dst.tolist())):
+            graph.add_edge(u, v, cost=float(g.cost[e]), key=int(g.key[e]), e=e)
+
+        def weight(u, v, data):
+            k = data["key"]
+            return data["cost"] if k < 0 or junction_fits(robot, *g.table.keys[k]).fits else None
+
+        try:
+            nodes = nx.dijkstra_path(graph, g.start_state, g.goal_state, weight=weight)
+        except nx.NetworkXNoPath:
+            return None, time.perf_counter() - t0
+        idx = [graph.edges[a, b]["e"] for a, b in zip(nodes[:-1], nodes[1:])]
+        best = float(g.cost[idx].sum())
+        length, cap = float(g.length[idx].sum()), float(g.capstan[idx].sum())
+    max_len, max_cap = route_limits(robot)
+    if length > max_len + 1e-6 or cap > max_cap + 1e-12:
+        best = float("nan")  # the cheapest route breaks a route-wide limit: not comparable here
+    return best, time.perf_counter() - t0
+
+
+def pick_pair(network, robot) -> tuple[str, str]:
+    """Start reaching the most states among the first candidates; goal farthest from it."""
+    import numpy as np
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from vineplan.planner import COSTS, build_graph
+
+    ids = list(network.nodes)
+    best = (-1, ids[0], ids[-1])
+    step = max(1, len(ids) // CANDIDATE_STARTS)
+    for k in range(0, len(ids), step)[:CANDIDATE_STARTS]:
+        other = (k + 1) % len(ids)
+        g = build_graph(network, robot, k, other, COSTS["default"])
+        w = csr_matrix((g.cost + 1e-300, (g.src, g.dst)), shape=(g.n_states, g.n_states))
+        dist = dijkstra(w, indices=g.start_state)[: g.start_state]
+        reach = dist < math.inf
+        if reach.sum() > best[0]:
+            far = int(np.argmax(np.where(reach, dist, -1.0)))
+            pipe = far // 2
+            node = int(network._end[pipe] if far % 2 == 0 else network._start[pipe])
+            best = (int(reach.sum()), ids[k], ids[node])
+    return best[1], best[2]
+
+
+def main() -> int:
+    import wntr
+
+    import vineplan
+    from vineplan.generators import grid_network_with_pipes
+    from vineplan.network_io import load_network
+    from vineplan.planner import plan_route
+    from vineplan.robot import bundled_robot_path, load_robot
+
+    default = load_robot()
+    long_reach = load_robot(bundled_robot_path("long_reach"))
+    library = Path(wntr.__file__).parent / "library" / "networks"
+    cases = [(n, lambda n=n: load_network(library / f"{n}.inp")) for n in ("Net3", "ky4", "ky10", "Net6")]
+    cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
+    plan_times: dict[str, float] = {}
+    all_equal = True
+    for name, load in cases:
+        t0 = time.perf_counter()
+        net = load()
+        load_s = time.perf_counter() - t0
+        robot, note = default, "default robot (paper device)"
+        if name == "grid100k":
+            start, goal = "n0_0", list(net.nodes)[-1]
+        else:
+            start, goal = pick_pair(net, long_reach)
+        try:
+            plan_route(net, default, start, goal, check_ik=False)
+        except vineplan.InfeasibleRouteError as exc:
+            robot = long_reach
+            why = "; ".join(f"{el}: {r}" for el, r in exc.blocked[:2])
+            note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
+        t0 = time.perf_counter()
+        try:
+            plan = plan_route(net, robot, start, goal)
+            cost = plan.cost
+        except vineplan.InfeasibleRouteError as exc:
+            plan, cost = None, None
+            note += f"; no route for this robot either: {str(exc)[:150]}"
+        plan_s = time.perf_counter() - t0
+        ref, ref_s = reference_cost(net, robot, start, goal)
+        equal = (cost is None and ref is None) or (
+            cost is not None and ref is not None and math.isclose(cost, ref, rel_tol=1e-9, abs_tol=1e-9))
+        all_equal &= equal
+        plan_times[name] = plan_s
+        print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
+        print(f"  robot            : {note}")
+        print(f"  load             : {load_s:.3f} s")
+        if plan is not None:
+            print(f"  plan             : {plan_s:.3f} s (search {plan.time_s:.3f} s, "
+                  f"{len(plan.pipes)} pipes, {plan.length_m:.1f} m, {len(plan.decisions)} decisions, "
+                  f"{plan.braces} braces, {plan.stats['junction_fit_checks']} junction-fit searches)")
+        else:
+            print(f"  plan             : {plan_s:.3f} s (no route)")
+        print(f"  reference search : {ref_s:.3f} s")
+        print(f"  cost             : {cost} (reference {ref}): {'EQUAL' if equal else 'DIFFERENT'}")
+    net6_ok = plan_times["Net6"] <= NET6_TARGET_S
+    grid_ok = plan_times["grid100k"] <= GRID_TARGET_S
+    print(f"targets: Net6 <= {NET6_TARGET_S} s {'met' if net6_ok else 'MISSED'}, "
+          f"grid <= {GRID_TARGET_S} s {'met' if grid_ok else 'MISSED'}, "
+          f"costs {'all equal' if all_equal else 'NOT all equal'} to the reference")
+    print(f"net6_plan_s: {plan_times['Net6']:.4f}")
+    print(f"grid100k_plan_s: {plan_times['grid100k']:.4f}")
+    return 0 if (net6_ok and grid_ok and all_equal) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
