@@ -116,6 +116,7 @@ def main() -> int:
 
     import vineplan
     from vineplan.generators import grid_network_with_pipes
+    from vineplan.manoeuvre import _fits_cached
     from vineplan.network_io import load_network
     from vineplan.planner import plan_route
     from vineplan.robot import bundled_robot_path, load_robot
@@ -142,6 +143,7 @@ def main() -> int:
             robot = long_reach
             why = "; ".join(f"{el}: {r}" for el, r in exc.blocked[:2])
             note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
+        _fits_cached.cache_clear()  # time the junction-fit searches too, not the warm cache
         t0 = time.perf_counter()
         try:
             plan = plan_route(net, robot, start, goal)
@@ -164,7 +166,7 @@ def main() -> int:
                   f"{plan.braces} braces, {plan.stats['junction_fit_checks']} junction-fit searches)")
         else:
             print(f"  plan             : {plan_s:.3f} s (no route)")
-        print(f"  reference search : {ref_s:.3f} s")
+        print(f"  reference search : {ref_s:.3f} s (junction-fit results: the planner's cache)")
         print(f"  cost             : {cost} (reference {ref}): {'EQUAL' if equal else 'DIFFERENT'}")
     net6_ok = plan_times["Net6"] <= NET6_TARGET_S
     grid_ok = plan_times["grid100k"] <= GRID_TARGET_S
