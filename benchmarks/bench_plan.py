@@ -23,6 +23,7 @@ target is missed or a cost differs from the reference.
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 import time
@@ -77,7 +78,7 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
             nodes = nx.dijkstra_path(graph, g.start_state, g.goal_state, weight=weight)
         except nx.NetworkXNoPath:
             return None, time.perf_counter() - t0
-        idx = [graph.edges[a, b]["e"] for a, b in zip(nodes[:-1], nodes[1:])]
+        idx = [graph.edges[a, b]["e"] for a, b in itertools.pairwise(nodes)]
         best = float(g.cost[idx].sum())
         length, cap = float(g.length[idx].sum()), float(g.capstan[idx].sum())
     max_len, max_cap = route_limits(robot)

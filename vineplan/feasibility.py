@@ -451,7 +451,25 @@ def transition_reason(robot: Robot, table: TransitionTable, pipes: PipeTable, t:
     return f"reversal {p_in}->{p_in}"
 
 
-__all__ = ["PipeTable", "TransitionTable", "network_arrays", "pipe_table", "transition_table",
-           "passive_limit", "steer_command", "droop_ok", "route_limits", "route_tension",
-           "route_reasons", "pipe_reason", "transition_reason", "PASSIVE", "ACTIVE", "COMPLIANT",
-           "KIND_NAMES", "HORIZONTAL_TOLERANCE", "AMBIGUITY_TOLERANCE", "LEVEL_TOLERANCE"]
+__all__ = [
+    "ACTIVE",
+    "AMBIGUITY_TOLERANCE",
+    "COMPLIANT",
+    "HORIZONTAL_TOLERANCE",
+    "KIND_NAMES",
+    "LEVEL_TOLERANCE",
+    "PASSIVE",
+    "PipeTable",
+    "TransitionTable",
+    "droop_ok",
+    "network_arrays",
+    "passive_limit",
+    "pipe_reason",
+    "pipe_table",
+    "route_limits",
+    "route_reasons",
+    "route_tension",
+    "steer_command",
+    "transition_reason",
+    "transition_table",
+]

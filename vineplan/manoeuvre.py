@@ -172,7 +172,7 @@ def _fits_cached(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
     d_dev = geometry[3]
     q_dist, q_prox = geometry[4], geometry[5]
     valid_q, s0, s1, e_max = junction_checker(geometry, turn_deg, d_in_mm, d_out_mm)
-    common = dict(turn_deg=turn_deg, d_in_mm=d_in_mm, d_out_mm=d_out_mm, planner="RRTConnect")
+    common = {"turn_deg": turn_deg, "d_in_mm": d_in_mm, "d_out_mm": d_out_mm, "planner": "RRTConnect"}
     if not valid_q(s0, 0.0, 0.0, 0.0):
         return FitResult(False, detail=f"the straight device ({d_dev * 1e3:.3g} mm) does not fit "
                          f"the {d_in_mm} mm incoming pipe", **common)
@@ -216,4 +216,4 @@ def _fits_cached(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
                      f"{time_budget:g} s", **common)
 
 
-__all__ = ["FitResult", "junction_fits", "trivial_fit_diameter", "TIME_BUDGET"]
+__all__ = ["TIME_BUDGET", "FitResult", "junction_fits", "trivial_fit_diameter"]

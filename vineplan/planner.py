@@ -198,9 +198,8 @@ class _Search:
             d, u, e_in = heapq.heappop(heap)
             if done[u]:
                 continue
-            if e_in >= 0 and key[e_in] >= 0:
-                if not self.edge_ok(e_in):
-                    continue
+            if e_in >= 0 and key[e_in] >= 0 and not self.edge_ok(e_in):
+                continue
             done[u] = True
             dist[u] = d
             via[u] = e_in
@@ -310,7 +309,7 @@ class OmplRouteProblem:
     """
 
     def __init__(self, graph: RouteGraph, search: _Search, network: Any):
-        ob, og = _ompl()
+        ob, _og = _ompl()
         self.graph, self.search = graph, search
         self.sites = _sites(network, graph)
         self._tree = None
@@ -339,21 +338,21 @@ class OmplRouteProblem:
         class TransitionMotionValidator(ob.MotionValidator):
             """A motion is valid iff its end cells form a feasible transition."""
 
-            def checkMotion(self, s1, s2, *rest):  # noqa: N802 - OMPL's name
+            def checkMotion(self, s1, s2, *rest):
                 e = problem.edge(problem.cell(s1), problem.cell(s2))
                 return e >= 0 and problem.search.edge_ok(e)
 
         class RouteCostObjective(ob.OptimizationObjective):
             """motionCost(s1, s2): cost of the transition (infinite if there is none)."""
 
-            def stateCost(self, s):  # noqa: N802
+            def stateCost(self, s):
                 return ob.Cost(0.0)
 
-            def motionCost(self, s1, s2):  # noqa: N802
+            def motionCost(self, s1, s2):
                 e = problem.edge(problem.cell(s1), problem.cell(s2))
                 return ob.Cost(float(problem.graph.cost[e]) if e >= 0 else math.inf)
 
-            def motionCostHeuristic(self, s1, s2):  # noqa: N802
+            def motionCostHeuristic(self, s1, s2):
                 return ob.Cost(0.0)
 
         self.motion_validator = TransitionMotionValidator(self.si)
@@ -643,7 +642,6 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     import ompl.geometric as og
     import ompl.util as ou
 
-    ob, _ = _ompl()
     s_idx, g_idx = network.nodes.index(start), network.nodes.index(goal)
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
     search = _Search(graph, robot, None)
@@ -680,5 +678,15 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     return results
 
 
-__all__ = ["plan_route", "compare_with_ompl", "UnknownCostError", "build_graph", "RouteGraph", "CostWeights", "COSTS",
-           "OmplRouteProblem", "planner_class", "blocked_reasons"]
+__all__ = [
+    "COSTS",
+    "CostWeights",
+    "OmplRouteProblem",
+    "RouteGraph",
+    "UnknownCostError",
+    "blocked_reasons",
+    "build_graph",
+    "compare_with_ompl",
+    "plan_route",
+    "planner_class",
+]

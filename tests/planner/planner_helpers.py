@@ -3,6 +3,7 @@ search (networkx), which shares no search code with the planner."""
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -81,7 +82,7 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
     max_length, max_capstan = route_limits(robot)
 
     def total(path: list[int], what: str) -> float:
-        return sum(graph.edges[u, v][what] for u, v in zip(path[:-1], path[1:]))
+        return sum(graph.edges[u, v][what] for u, v in itertools.pairwise(path))
 
     def within(path: list[int]) -> bool:
         return total(path, "length") <= max_length + 1e-6 and \

@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from tests.planner.planner_helpers import star, turn_direction
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.planner.planner_helpers import star, turn_direction
 from vineplan import feasibility as fz
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
 from vineplan.kinematics import device_frame, joint_angles_from_direction

@@ -16,8 +16,8 @@ from vineplan.planner import (
     _Search,
     build_graph,
     compare_with_ompl,
-    planner_class,
     plan_route,
+    planner_class,
 )
 
 

@@ -33,12 +33,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def format_plan(plan: Any) -> str:
     """Human-readable lines of a :class:`~vineplan.plan.BranchPlan`."""
     lines = [
-        f"Route {plan.start} -> {plan.goal} ({plan.cost_name} cost {plan.cost:.6g}): "
+        (f"Route {plan.start} -> {plan.goal} ({plan.cost_name} cost {plan.cost:.6g}): "
         f"{plan.length_m:.6g} m, {len(plan.pipes)} pipes, {len(plan.decisions)} decisions, "
-        f"{plan.braces} braces",
+        f"{plan.braces} braces"),
         f"  pipes   : {' '.join(plan.pipes)}",
-        f"  growth  : tail tension {plan.tail_tension_n:.3g} N, pressure "
-        f"{plan.growth_pressure_pa / 1e3:.3g} kPa at the goal",
+        (f"  growth  : tail tension {plan.tail_tension_n:.3g} N, pressure "
+        f"{plan.growth_pressure_pa / 1e3:.3g} kPa at the goal"),
     ]
     for d in plan.decisions:
         x, y, z = d.tip_direction
