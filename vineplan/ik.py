@@ -72,6 +72,7 @@ DUAL_TOL = 1e-6
 TENSION_ACTIVE = 1e-6
 #: an angle (rad) this close to the joint limit is "at the limit"
 JOINT_ACTIVE = 1e-6
+EVALUATE_NAME = "vineplan_ik_evaluate"
 #: bump when the formulation changes: part of the on-disk cache key of the fast backend
 FORMULATION_VERSION = "ik-1"
 
@@ -170,9 +171,11 @@ def solve_ik(
 class IKProblem:
     """The parametric NLP of one robot as CasADi expressions and numeric bounds.
 
-    ``nlp`` : dict(x, p, f, g) of SX. ``post`` : Function (x, p) -> (direction (3),
-    spool angles (3), tendon Jacobian (3, 2), tendon torque needed for balance (2,)),
-    ``kkt`` : Function (x, p, lam_x, lam_g) -> (primal infeasibility, dual infeasibility).
+    ``nlp`` : dict(x, p, f, g) of SX. ``evaluate`` : Function (x, p, lam_x, lam_g) ->
+    (``[primal, dual]`` infeasibility of the KKT conditions, the pose at x, the pose at
+    the closed-form angles of the target preceded by those two angles), a pose being
+    ``[direction (3), spool angles (3), tendon Jacobian (3, 2) column-major (6), tendon
+    torque needed for balance (2)]``.
     """
 
     robot: Robot
@@ -183,8 +186,7 @@ class IKProblem:
     ubg: np.ndarray
     f_max: float
     torque_scale: float
-    post: Any
-    kkt: Any
+    evaluate: Any
 
 
 @lru_cache(maxsize=32)
@@ -214,19 +216,26 @@ def ik_problem(robot: Robot) -> IKProblem:
     lbg = np.array([0.0, 0.0, -np.inf])
     ubg = np.array([0.0, 0.0, pre])
 
-    needed = -equilibrium_residual(unit_moment, theta, beta, ca.DM.zeros(3),
-                                   gravity=moment_gravity, payload=0.0, xp=ca)
-    post = ca.Function("ik_post", [x, p], [ca.densify(e) for e in (d, spool_angles(robot, theta, beta, xp=ca),
-                                           tendon_jacobian(robot, theta, beta, xp=ca), needed)])
     lam_x, lam_g = ca.SX.sym("lam_x", _NX), ca.SX.sym("lam_g", _NG)
-    lbx_dm, ubx_dm = ca.DM(lbx), ca.DM(ubx)
-    lbg_dm, ubg_dm = ca.DM(lbg), ca.DM(ubg)
-    primal = ca.vertcat(ca.fmax(0, g - ubg_dm), ca.fmax(0, lbg_dm - g),
-                        ca.fmax(0, x - ubx_dm), ca.fmax(0, lbx_dm - x))
+    primal = ca.vertcat(ca.fmax(0, g - ca.DM(ubg)), ca.fmax(0, ca.DM(lbg) - g),
+                        ca.fmax(0, x - ca.DM(ubx)), ca.fmax(0, ca.DM(lbx) - x))
     dual = ca.gradient(f, x) + ca.jtimes(g, x, lam_g, True) + lam_x
-    kkt = ca.Function("ik_kkt", [x, p, lam_x, lam_g], [ca.mmax(primal), ca.mmax(ca.fabs(dual))])
-    return IKProblem(robot, {"x": x, "p": p, "f": f, "g": g}, lbx, ubx, lbg, ubg, f_max, torque_scale,
-                     post, kkt)
+
+    def pose(t, b):  # direction, spool angles, moment arms, tendon torque for balance
+        needed = -equilibrium_residual(unit_moment, t, b, ca.DM.zeros(3),
+                                       gravity=moment_gravity, payload=0.0, xp=ca)
+        return ca.vertcat(tip_direction(t, b, xp=ca), spool_angles(robot, t, b, xp=ca),
+                          ca.vec(tendon_jacobian(robot, t, b, xp=ca)), needed)
+
+    # the closed-form inverse of the direction formula, for the polish
+    theta_c = -ca.asin(ca.fmin(1, ca.fmax(-1, target[1])))
+    beta_c = ca.atan2(target[0], target[2])
+    evaluate = ca.Function(
+        EVALUATE_NAME, [x, p, lam_x, lam_g],
+        [ca.vertcat(ca.mmax(primal), ca.mmax(ca.fabs(dual))), ca.densify(pose(theta, beta)),
+         ca.densify(ca.vertcat(theta_c, beta_c, pose(theta_c, beta_c)))])
+    return IKProblem(robot, {"x": x, "p": p, "f": f, "g": g}, lbx, ubx, lbg, ubg, f_max,
+                     torque_scale, evaluate)
 
 
 # ----------------------------------------------------------------------------- solvers
@@ -257,21 +266,21 @@ class _Engine:
     """One backend's solver for one robot: seeds, solves, polishes, builds the result."""
 
     def __init__(self, problem: IKProblem, backend: str, cold: Any, warm: Any,
-                 fallback: _Engine | None = None):
+                 fallback: _Engine | None = None, evaluate: Any = None):
         self.problem = problem
         self.fallback = fallback
         self.backend = backend
         self._cold = _Buffered(cold)
         self._warm = _Buffered(warm) if warm is not cold else self._cold
         self._stats = backend == "ipopt"
-        self._post = _Buffered(problem.post)
-        self._kkt = _Buffered(problem.kkt)
+        self._evaluate = _Buffered(problem.evaluate if evaluate is None else evaluate)
+        self._zeros = (np.zeros(_NX), np.zeros(_NG))
         self._lock = threading.Lock()
         lim = problem.robot.joint_limit
         self._lim = lim
         axis = np.linspace(-lim, lim, GRID_SEEDS)
         self._grid = np.array([(t, b) for t in axis for b in axis])
-        self._grid_directions = np.array([tip_direction_fast(t, b) for t, b in self._grid])
+        self._grid_directions = tip_direction(self._grid[:, 0], self._grid[:, 1]).T
         self._pre = problem.robot.antagonist_pretension
 
     def solve(self, target: np.ndarray, p: np.ndarray, warm: IKSolution | None,
@@ -304,10 +313,15 @@ class _Engine:
                         best = branched
             return self._result(best, target, p, start)
 
+    def _pose(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tendon moment arms (3, 2) and the tendon torque (2,) balance needs at x."""
+        here = self._evaluate(x, p, *self._zeros)[1]
+        return here[6:12].reshape(2, 3).T, here[12:14]
+
     def _branch_restart(self, x: np.ndarray, p: np.ndarray):
         """The same pose with the tensions of the other branch, if there is one."""
-        _, _, jac, needed = self._post(x, p)
-        found = tension_candidates(jac.reshape(2, 3).T, needed, self.problem.f_max, self._pre)
+        jac, needed = self._pose(x, p)
+        found = tension_candidates(jac, needed, self.problem.f_max, self._pre)
         if not found:
             return None
         f_hat = max((f for _, f in found), key=lambda f: float(np.max(np.abs(f - x[2:5] * self.problem.f_max))))
@@ -327,7 +341,7 @@ class _Engine:
         fb = self.fallback
         with fb._lock:
             alt = fb._run(fb._cold, state, p, target)
-        return (*alt[:3], f"{run[3]}; ipopt from the same start: {alt[3]}", alt[4])
+        return (*alt[:3], f"{run[3]}; ipopt from the same start: {alt[3]}", *alt[4:])
 
     def _grid_seeds(self, target: np.ndarray, p: np.ndarray):
         """The GRID_STARTS poses of a coarse joint grid that hold in equilibrium and point
@@ -339,9 +353,8 @@ class _Engine:
                 continue
             x0 = np.zeros(_NX)
             x0[0:2] = self._grid[i]
-            _, _, jac, needed = self._post(x0, p)
-            tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, self.problem.f_max,
-                                             self._pre)
+            jac, needed = self._pose(x0, p)
+            tensions = least_effort_tensions(jac, needed, self.problem.f_max, self._pre)
             if tensions is not None:
                 x0[2:5] = tensions / self.problem.f_max
                 yield x0, np.zeros(_NX), np.zeros(_NG)
@@ -354,8 +367,8 @@ class _Engine:
         x0 = np.zeros(_NX)
         x0[0] = min(max(theta, -self._lim), self._lim)
         x0[1] = min(max(beta, -self._lim), self._lim)
-        _, _, jac, needed = self._post(x0, p)
-        tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, self.problem.f_max, self._pre)
+        jac, needed = self._pose(x0, p)
+        tensions = least_effort_tensions(jac, needed, self.problem.f_max, self._pre)
         x0[2:5] = (0.0, 0.0, 0.1) if tensions is None else tensions / self.problem.f_max
         return x0, np.zeros(_NX), np.zeros(_NG)
 
@@ -363,8 +376,10 @@ class _Engine:
         x0, lam_x0, lam_g0 = state
         pr = self.problem
         x, _, _, lam_x, lam_g, _ = solver(x0, p, pr.lbx, pr.ubx, pr.lbg, pr.ubg, lam_x0, lam_g0)
-        x, lam_x, lam_g = x.copy(), lam_x.copy(), lam_g.copy()
-        primal, dual = (float(v[0]) for v in self._kkt(x, p, lam_x, lam_g))
+        x = np.minimum(np.maximum(x, pr.lbx), pr.ubx)  # IPOPT relaxes bounds by ~1e-8
+        lam_x, lam_g = lam_x.copy(), lam_g.copy()
+        kkt, here, closed = (a.copy() for a in self._evaluate(x, p, lam_x, lam_g))
+        primal, dual = kkt.tolist()
         kkt_ok = primal <= PRIMAL_TOL and dual <= DUAL_TOL
         if self._stats:
             stats = solver.stats()
@@ -375,34 +390,32 @@ class _Engine:
             status = "Solve_Succeeded" if kkt_ok else "Not_Converged"
         if not kkt_ok:
             status += f" (KKT: primal infeasibility {primal:.2g}, dual infeasibility {dual:.2g})"
-        d = tip_direction_fast(x[0], x[1])
-        error = angle_between_unit(d, target)
-        return converged and error <= tol.angle, converged, error, status, (x, lam_x, lam_g)
+        error = angle_between_unit(here[0:3], target)
+        return (converged and error <= tol.angle, converged, error, status, (x, lam_x, lam_g),
+                (here, closed))
 
     def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
-        _, converged, _, status, state = best
+        _, converged, _, status, state, (here, closed) = best
         pr = self.problem
-        x = np.minimum(np.maximum(state[0], pr.lbx), pr.ubx)  # IPOPT relaxes bounds by ~1e-8
+        x = state[0]
         theta, beta = float(x[0]), float(x[1])
         tensions = None
         if converged and best[2] <= POLISH_RADIUS:
             # polish: next to the target, the exact answer is the closed-form inverse of
             # the direction formula if those angles hold in equilibrium (an interior-point
             # solve stops ~1e-5 rad short where a tension sits at a degenerate bound)
-            theta_c, beta_c = _closed_form(target)
+            theta_c, beta_c = closed[0:2].tolist()
             if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim:
-                x_c = x.copy()
-                x_c[0], x_c[1] = theta_c, beta_c
-                _, _, jac, needed = self._post(x_c, p)
-                tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
+                tensions = least_effort_tensions(closed[8:14].reshape(2, 3).T, closed[14:16],
+                                                 pr.f_max, self._pre)
                 if tensions is not None:
-                    x, theta, beta = x_c, theta_c, beta_c
-        direction, spool, jac, needed = self._post(x, p)
-        direction, spool = direction.copy(), spool.copy()
+                    theta, beta, here = theta_c, beta_c, closed[2:]
+        direction, spool = here[0:3].copy(), here[3:6].copy()
         if converged and tensions is None:
             # second level of the lexicographic objective, exactly: least effort at the
             # angles the first level chose
-            tensions = least_effort_tensions(jac.reshape(2, 3).T, needed, pr.f_max, self._pre)
+            tensions = least_effort_tensions(here[6:12].reshape(2, 3).T, here[12:14],
+                                             pr.f_max, self._pre)
         if tensions is None:
             tensions = pr.f_max * x[2:5]
             f0, f1 = tensions[0], tensions[1]
@@ -427,12 +440,6 @@ class _Engine:
         )
 
 
-def _closed_form(d: np.ndarray) -> tuple[float, float]:
-    """:func:`vineplan.kinematics.joint_angles_from_direction` for a unit vector, in floats."""
-    d0, d1, d2 = d.tolist()
-    return -math.asin(min(1.0, max(-1.0, d1))), math.atan2(d0, d2) if d0 or d2 else 0.0
-
-
 def _better(a, b) -> bool:
     """Whether run ``a`` beats run ``b``: converged first, then smaller angle error."""
     return (a[1], -a[2]) > (b[1], -b[2])
@@ -443,8 +450,9 @@ def _engine(robot: Robot, backend: str) -> _Engine:
     problem = ik_problem(robot)
     if backend == "ipopt":
         return _Engine(problem, backend, _ipopt(problem, warm=False), _ipopt(problem, warm=True))
-    solver = _fast_solver(problem)
-    return _Engine(problem, backend, solver, solver, fallback=_engine(robot, "ipopt"))
+    solver, evaluate = _fast_solver(problem)
+    return _Engine(problem, backend, solver, solver, fallback=_engine(robot, "ipopt"),
+                   evaluate=evaluate)
 
 
 def _ipopt(problem: IKProblem, warm: bool) -> Any:
@@ -457,7 +465,9 @@ def _ipopt(problem: IKProblem, warm: bool) -> Any:
     }
     if warm:
         opts.update({
-            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+            # a warm start sits next to the answer: start the barrier low, stop at 1e-8
+            # (the KKT check still applies); ~3 iterations instead of ~6 on a sweep
+            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-9, "ipopt.tol": 1e-8,
             "ipopt.warm_start_bound_push": 1e-9, "ipopt.warm_start_mult_bound_push": 1e-9,
             "ipopt.warm_start_slack_bound_push": 1e-9,
         })
@@ -474,8 +484,10 @@ _SQP_OPTIONS: dict[str, Any] = {
 }
 
 
-def _fast_solver(problem: IKProblem) -> Any:
-    """sqpmethod + qrqp generated as C, compiled, cached on disk by a hash of the robot."""
+def _fast_solver(problem: IKProblem) -> tuple[Any, Any]:
+    """sqpmethod + qrqp generated as C, compiled, cached on disk by a hash of the robot.
+
+    Returns the solver and the problem's ``evaluate`` function, both from the library."""
     import casadi as ca
 
     # the key covers the robot's parameters and the problem itself (its expressions and
@@ -483,15 +495,16 @@ def _fast_solver(problem: IKProblem) -> Any:
     key = hashlib.sha256(repr((
         FORMULATION_VERSION, ca.__version__, sorted(_SQP_OPTIONS.items(), key=str),
         [(f.name, getattr(problem.robot, f.name)) for f in fields(problem.robot) if f.compare],
-        str(problem.nlp["f"]), str(problem.nlp["g"]),
+        str(problem.nlp["f"]), str(problem.nlp["g"]), str(problem.evaluate),
+        [str(e) for e in problem.evaluate.call(problem.evaluate.sx_in())],
         [b.tolist() for b in (problem.lbx, problem.ubx, problem.lbg, problem.ubg)],
     )).encode()).hexdigest()[:20]
     name = "vineplan_ik_fast"
     library = cache_dir() / f"{name}_{key}.so"
     if not library.is_file():
         solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
-        _compile(solver, name, library)
-    return ca.external(name, str(library))
+        _compile([solver, problem.evaluate], name, library)
+    return ca.external(name, str(library)), ca.external(EVALUATE_NAME, str(library))
 
 
 def cache_dir() -> Path:
@@ -503,7 +516,7 @@ def cache_dir() -> Path:
     return Path(base) / "vineplan" / "ik"
 
 
-def _compile(solver: Any, name: str, library: Path) -> None:
+def _compile(functions: list, name: str, library: Path) -> None:
     import casadi as ca
 
     compiler = os.environ.get("CC", "gcc")
@@ -517,7 +530,8 @@ def _compile(solver: Any, name: str, library: Path) -> None:
         try:
             os.chdir(tmp)  # CodeGenerator names the C file after its (identifier) name
             gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-            gen.add(solver)
+            for function in functions:
+                gen.add(function)
             gen.generate()
         finally:
             os.chdir(cwd)
@@ -531,12 +545,6 @@ def _compile(solver: Any, name: str, library: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- pure functions
-def tip_direction_fast(theta: float, beta: float) -> np.ndarray:
-    """:func:`vineplan.kinematics.tip_direction` for two floats, without array overhead."""
-    ct = math.cos(theta)
-    return np.array([math.sin(beta) * ct, -math.sin(theta), math.cos(beta) * ct])
-
-
 def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
                           pretension: float) -> np.ndarray | None:
     """Least-effort tendon tensions (3,) N that exert ``torque`` at fixed joint angles.
@@ -644,5 +652,4 @@ __all__ = [
     "least_effort_tensions",
     "solve_ik",
     "tension_candidates",
-    "tip_direction_fast",
 ]

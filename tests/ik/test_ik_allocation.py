@@ -10,7 +10,7 @@ from scipy.optimize import minimize
 
 import vineplan
 from vineplan.ik import active_limits, least_effort_tensions, tension_candidates
-from vineplan.kinematics import tendon_jacobian
+from vineplan.kinematics import tendon_jacobian, tip_direction
 from vineplan.statics import gravity_torque, stiffness_torque, tension_limit
 
 ROBOT = vineplan.load_robot()
@@ -88,9 +88,7 @@ def test_matches_brute_force_and_holds_the_pose(theta, beta, payload):
     (0.7, 0.0, [0.05, 0.05, 0.0], [0.0, 1.0, 0.2], ()),  # higher: slack tendon is no excuse
 ])
 def test_active_limits(theta, beta, tensions, target, expected):
-    from vineplan.ik import tip_direction_fast
-
-    d = tip_direction_fast(theta, beta)
+    d = tip_direction(theta, beta)
     t = np.asarray(target) / np.linalg.norm(target)
     got = active_limits(theta, beta, np.asarray(tensions), d, t, joint_limit=LIM, f_max=F_MAX,
                         reached=False)
