@@ -53,15 +53,18 @@ def test_objective_and_motion_validator_encode_the_transition_graph(robot):
     assert math.isinf(problem.objective.motionCost(s, wrong).value())
 
 
-@pytest.mark.parametrize("name, start, goal", [("lab3d", "IN", "OUT"), ("maze2d", "IN", "X3"),
-                                                ("antigravity", "IN", "UP_END")])
-def test_ompl_planners_on_the_same_problem_never_beat_the_exact_planner(robot, name, start, goal):
+@pytest.mark.parametrize("name, start, goal, must_solve", [
+    ("lab3d", "IN", "OUT", True), ("antigravity", "IN", "UP_END", True),
+    ("maze2d", "IN", "X3", False)])   # maze2d: solved in ~1 run of 3 in 0.5 s (docs/planner.md)
+def test_ompl_planners_on_the_same_problem_never_beat_the_exact_planner(robot, name, start, goal,
+                                                                         must_solve):
     results = compare_with_ompl(load_network(name), robot, start, goal,
                                 planners=("RRT", "RRTConnect", "RRTstar", "AORRTC"), time_limit=0.5)
-    exact = results["TransitionGraphPlanner"]
+    exact = results.pop("TransitionGraphPlanner")
     assert exact["solved"]
     assert exact["cost"] == pytest.approx(plan_route(load_network(name), robot, start, goal).cost)
     solved = [r for r in results.values() if r["solved"] and math.isfinite(r["cost"])]
-    assert len(solved) >= 2   # at least one OMPL planner found a route too
+    if must_solve:
+        assert solved, "RRTConnect solves these small networks in every run we tried"
     for r in solved:
         assert r["cost"] >= exact["cost"] - 1e-9
