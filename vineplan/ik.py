@@ -221,11 +221,18 @@ def ik_problem(robot: Robot) -> IKProblem:
                         ca.fmax(0, x - ca.DM(ubx)), ca.fmax(0, ca.DM(lbx) - x))
     dual = ca.gradient(f, x) + ca.jtimes(g, x, lam_g, True) + lam_x
 
-    def pose(t, b):  # direction, spool angles, moment arms, tendon torque for balance
+    ops = _CasadiOps(ca)
+
+    def pose(t, b):  # direction, spool angles, moment arms, tendon torque for balance,
+        # whether tensions hold it and the least-effort ones (the second objective level)
         needed = -equilibrium_residual(unit_moment, t, b, ca.DM.zeros(3),
                                        gravity=moment_gravity, payload=0.0, xp=ca)
+        jac = tendon_jacobian(robot, t, b, xp=ca)
+        rows = [[jac[i, 0], jac[i, 1]] for i in range(3)]
+        ok, tensions = _least_of(_tension_ends(rows, [needed[0], needed[1]], f_max,
+                                               robot.antagonist_pretension, ops), ops)
         return ca.vertcat(tip_direction(t, b, xp=ca), spool_angles(robot, t, b, xp=ca),
-                          ca.vec(tendon_jacobian(robot, t, b, xp=ca)), needed)
+                          ca.vec(jac), needed, ok, *tensions)
 
     # the closed-form inverse of the direction formula, for the polish
     theta_c = -ca.asin(ca.fmin(1, ca.fmax(-1, target[1])))
@@ -318,6 +325,11 @@ class _Engine:
         here = self._evaluate(x, p, *self._zeros)[1]
         return here[6:12].reshape(2, 3).T, here[12:14]
 
+    def _least_effort(self, x: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+        """Least-effort tensions (3,) N holding the angles of x, or None."""
+        here = self._evaluate(x, p, *self._zeros)[1]
+        return here[15:18].copy() if here[14] > 0.5 else None
+
     def _branch_restart(self, x: np.ndarray, p: np.ndarray):
         """The same pose with the tensions of the other branch, if there is one."""
         jac, needed = self._pose(x, p)
@@ -353,8 +365,7 @@ class _Engine:
                 continue
             x0 = np.zeros(_NX)
             x0[0:2] = self._grid[i]
-            jac, needed = self._pose(x0, p)
-            tensions = least_effort_tensions(jac, needed, self.problem.f_max, self._pre)
+            tensions = self._least_effort(x0, p)
             if tensions is not None:
                 x0[2:5] = tensions / self.problem.f_max
                 yield x0, np.zeros(_NX), np.zeros(_NG)
@@ -367,8 +378,7 @@ class _Engine:
         x0 = np.zeros(_NX)
         x0[0] = min(max(theta, -self._lim), self._lim)
         x0[1] = min(max(beta, -self._lim), self._lim)
-        jac, needed = self._pose(x0, p)
-        tensions = least_effort_tensions(jac, needed, self.problem.f_max, self._pre)
+        tensions = self._least_effort(x0, p)
         x0[2:5] = (0.0, 0.0, 0.1) if tensions is None else tensions / self.problem.f_max
         return x0, np.zeros(_NX), np.zeros(_NG)
 
@@ -405,17 +415,14 @@ class _Engine:
             # the direction formula if those angles hold in equilibrium (an interior-point
             # solve stops ~1e-5 rad short where a tension sits at a degenerate bound)
             theta_c, beta_c = closed[0:2].tolist()
-            if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim:
-                tensions = least_effort_tensions(closed[8:14].reshape(2, 3).T, closed[14:16],
-                                                 pr.f_max, self._pre)
-                if tensions is not None:
-                    theta, beta, here = theta_c, beta_c, closed[2:]
+            if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim and closed[16] > 0.5:
+                theta, beta, here = theta_c, beta_c, closed[2:]
+                tensions = here[15:18].copy()
         direction, spool = here[0:3].copy(), here[3:6].copy()
-        if converged and tensions is None:
+        if converged and tensions is None and here[14] > 0.5:
             # second level of the lexicographic objective, exactly: least effort at the
-            # angles the first level chose
-            tensions = least_effort_tensions(here[6:12].reshape(2, 3).T, here[12:14],
-                                             pr.f_max, self._pre)
+            # angles the first level chose (least_effort_tensions, compiled)
+            tensions = here[15:18].copy()
         if tensions is None:
             tensions = pr.f_max * x[2:5]
             f0, f1 = tensions[0], tensions[1]
@@ -555,10 +562,13 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     ``[0, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
     minimum-norm solution and ``n`` the unit null direction of ``J^T``; ``|F|^2`` is
     ``|F_p|^2 + t^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or an
-    end of one of the feasible intervals (see :func:`tension_candidates`).
+    end of one of the feasible intervals (see :func:`tension_candidates`). The same code
+    is compiled into the solvers' evaluate function (``ops`` = CasADi).
     """
-    found = tension_candidates(jacobian, torque, f_max, pretension)
-    return min(found, key=lambda c: abs(c[0]))[1] if found else None
+    jac = np.asarray(jacobian, dtype=float).tolist()
+    ok, f = _least_of(_tension_ends(jac, np.asarray(torque, float).tolist(), f_max, pretension,
+                                    _FLOAT_OPS), _FLOAT_OPS)
+    return np.array(f) if ok else None
 
 
 def tension_candidates(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
@@ -567,50 +577,100 @@ def tension_candidates(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
 
     The set of tensions that hold a pose is a segment cut by ``[0, f_max]^3`` and by
     ``F0 F1 <= P^2``; the product can split it in two intervals, so it has at most a
-    few ends, and each interval has one here. Plain floats: it runs once per IK call.
+    few ends, and each interval has one here.
     """
-    (a0, b0), (a1, b1), (a2, b2) = np.asarray(jacobian, dtype=float).tolist()
-    t0, t1 = np.asarray(torque, dtype=float).tolist()
+    jac = np.asarray(jacobian, dtype=float).tolist()
+    ends = _tension_ends(jac, np.asarray(torque, float).tolist(), f_max, pretension, _FLOAT_OPS)
+    return [(t, np.array(f)) for valid, t, f in ends if valid]
+
+
+class _FloatOps:
+    """Branch-free helpers on floats; :class:`_CasadiOps` has the same on SX."""
+
+    where = staticmethod(lambda c, a, b: a if c else b)
+    fmin, fmax, fabs = staticmethod(min), staticmethod(max), staticmethod(abs)
+    sqrt = staticmethod(math.sqrt)
+    and_ = staticmethod(lambda *c: all(c))
+    or_ = staticmethod(lambda a, b: a or b)
+
+
+class _CasadiOps:
+    def __init__(self, ca: Any):
+        self.where, self.fmin, self.fmax, self.fabs, self.sqrt = (
+            ca.if_else, ca.fmin, ca.fmax, ca.fabs, ca.sqrt)
+        self._and, self.or_ = ca.logic_and, ca.logic_or
+
+    def and_(self, *c: Any) -> Any:
+        out = c[0]
+        for v in c[1:]:
+            out = self._and(out, v)
+        return out
+
+
+_FLOAT_OPS = _FloatOps()
+_BIG = 1e30
+
+
+def _tension_ends(jac: Any, torque: Any, f_max: float, pretension: float,
+                  o: Any) -> list[tuple[Any, Any, tuple]]:
+    """``(valid, t, F)`` at the candidate ends of the feasible tension intervals.
+
+    Branch-free (every denominator guarded), so the same code runs on floats and on
+    CasADi expressions. ``jac`` : 3 rows of 2 moment arms, ``torque`` : 2 values.
+    """
+    (a0, b0), (a1, b1), (a2, b2) = jac
+    t0, t1 = torque
     gaa, gab, gbb = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, b0 * b0 + b1 * b1 + b2 * b2
     det = gaa * gbb - gab * gab
-    if not det > 1e-18 * max(gaa * gbb, 1e-300):
-        return []
+    ok = det > 1e-18 * gaa * gbb + 1e-300
+    det = o.where(ok, det, 1.0)
     ca_, cb_ = (gbb * t0 - gab * t1) / det, (gaa * t1 - gab * t0) / det
     fp = (a0 * ca_ + b0 * cb_, a1 * ca_ + b1 * cb_, a2 * ca_ + b2 * cb_)
     n = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
-    norm = math.sqrt(n[0] ** 2 + n[1] ** 2 + n[2] ** 2)
+    norm = o.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    norm = o.where(norm > 0, norm, 1.0)
     n = (n[0] / norm, n[1] / norm, n[2] / norm)
     slack = tol.force + 1e-12 * f_max
-    lo, hi = -math.inf, math.inf
+    lo, hi = -_BIG, _BIG
     for fi, ni in zip(fp, n, strict=True):
-        if abs(ni) < 1e-14:
-            if fi < -slack or fi > f_max + slack:
-                return []
-            continue
-        e1, e2 = (0.0 - fi) / ni, (f_max - fi) / ni
-        lo, hi = max(lo, min(e1, e2)), min(hi, max(e1, e2))
-    if lo > hi + 1e-12:
-        return []
-    ends = [min(max(0.0, lo), hi), lo, hi]
+        flat = o.fabs(ni) < 1e-14  # this tension does not change along n: check it once
+        ns = o.where(flat, 1.0, ni)
+        e1, e2 = (0.0 - fi) / ns, (f_max - fi) / ns
+        lo = o.where(flat, lo, o.fmax(lo, o.fmin(e1, e2)))
+        hi = o.where(flat, hi, o.fmin(hi, o.fmax(e1, e2)))
+        ok = o.and_(ok, o.where(flat, o.and_(fi >= -slack, fi <= f_max + slack), 1))
+    ok = o.and_(ok, lo <= hi + 1e-12)
     # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc: ends of its sublevel set
     qa, qb = n[0] * n[1], fp[0] * n[1] + fp[1] * n[0]
     qc = fp[0] * fp[1] - pretension**2
-    if abs(qa) > 1e-14:
-        disc = qb * qb - 4 * qa * qc
-        if disc >= 0:
-            r = math.sqrt(disc)
-            ends += [(-qb - r) / (2 * qa), (-qb + r) / (2 * qa)]
-    elif abs(qb) > 1e-14:
-        ends.append(-qc / qb)
+    quad = o.fabs(qa) > 1e-14
+    disc = qb * qb - 4 * qa * qc
+    real = o.and_(quad, disc >= 0)
+    r = o.sqrt(o.fmax(disc, 0.0))
+    qa2 = 2 * o.where(quad, qa, 1.0)
+    linear = o.and_(o.fabs(qa) <= 1e-14, o.fabs(qb) > 1e-14)
+    qbs = o.where(linear, qb, 1.0)
+    ends = [(1, o.fmin(o.fmax(0.0, lo), hi)), (1, lo), (1, hi), (real, (-qb - r) / qa2),
+            (real, (-qb + r) / qa2), (linear, -qc / qbs)]
     limit = pretension**2 + 1e-9 * max(pretension**2, tol.force)
     out = []
-    for t in ends:
-        if not (math.isfinite(t) and lo - 1e-12 <= t <= hi + 1e-12):
-            continue
-        f = [min(max(fi + t * ni, 0.0), f_max) for fi, ni in zip(fp, n, strict=True)]
-        if f[0] * f[1] <= limit:
-            out.append((t, np.array(f)))
+    for flag, t in ends:
+        f = tuple(o.fmin(o.fmax(fi + t * ni, 0.0), f_max) for fi, ni in zip(fp, n, strict=True))
+        valid = o.and_(ok, flag, t >= lo - 1e-12, t <= hi + 1e-12, o.fabs(t) < _BIG / 2,
+                       f[0] * f[1] <= limit)
+        out.append((valid, t, f))
     return out
+
+
+def _least_of(ends: list, o: Any) -> tuple[Any, tuple]:
+    """The valid end nearest t = 0: ``(feasible, F)``."""
+    ok, best, f = 0, _BIG, (0.0, 0.0, 0.0)
+    for valid, t, fk in ends:
+        better = o.and_(valid, o.fabs(t) < best)
+        best = o.where(better, o.fabs(t), best)
+        f = tuple(o.where(better, a, b) for a, b in zip(fk, f, strict=True))
+        ok = o.or_(ok, valid)
+    return ok, f
 
 
 def angle_between_unit(a: np.ndarray, b: np.ndarray) -> float:

@@ -93,3 +93,21 @@ def test_active_limits(theta, beta, tensions, target, expected):
     got = active_limits(theta, beta, np.asarray(tensions), d, t, joint_limit=LIM, f_max=F_MAX,
                         reached=False)
     assert got == expected
+
+
+@settings(max_examples=80, deadline=None)
+@given(theta=angles, beta=angles, payload=st.floats(0.0, 0.2))
+def test_symbolic_copy_in_the_solver_agrees(theta, beta, payload):
+    """The solvers evaluate the same branch-free code on CasADi expressions."""
+    from vineplan.ik import ik_problem
+    from vineplan.statics import HORIZONTAL_GRAVITY, gravity_moment
+
+    problem = ik_problem(ROBOT)
+    p = np.r_[0.0, 0.0, 1.0, gravity_moment(ROBOT, payload) * HORIZONTAL_GRAVITY]
+    _, here, _ = problem.evaluate(np.r_[theta, beta, 0.0, 0.0, 0.0], p, np.zeros(5), np.zeros(3))
+    here = np.asarray(here).ravel()
+    expected = least_effort_tensions(tendon_jacobian(ROBOT, theta, beta),
+                                     needed_torque(theta, beta, payload), F_MAX, P)
+    assert (here[14] > 0.5) == (expected is not None)
+    if expected is not None:
+        np.testing.assert_allclose(here[15:18], expected, atol=1e-12)
