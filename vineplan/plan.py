@@ -1,8 +1,9 @@
 """The planner's result: a frozen branch plan the supervisor executes junction by junction.
 
->>> d = Decision("J2", "P1", "P2", 0.3, 0.785398, (0.7071, 0.0, 0.7071), False, 1720.0)
->>> d.turn_deg
-45.0
+>>> import math
+>>> d = Decision("J2", "M2", "M3", 0.3, math.radians(45), (0.7071, 0.0, 0.7071), False, 1886.8)
+>>> d.turn_deg, d.to_json()["to_pipe"]
+(45.0, 'M3')
 """
 
 from __future__ import annotations
