@@ -259,9 +259,11 @@ class _Buffered:
         for i, r in enumerate(self.res):
             self._buf.set_res(i, memoryview(r))
 
-    def __call__(self, *inputs: np.ndarray) -> list[np.ndarray]:
+    def __call__(self, *inputs: np.ndarray | None) -> list[np.ndarray]:
+        """Evaluate; an input given as None keeps the value already in its buffer."""
         for a, v in zip(self.args, inputs, strict=False):
-            a[:] = v
+            if v is not None:
+                a[:] = v
         self._eval()
         return self.res
 
@@ -279,6 +281,10 @@ class _Engine:
         self.backend = backend
         self._cold = _Buffered(cold)
         self._warm = _Buffered(warm) if warm is not cold else self._cold
+        bounds = (problem.lbx, problem.ubx, problem.lbg, problem.ubg)
+        for solver in (self._cold, self._warm):  # the bounds never change: set them once
+            for i, b in enumerate(bounds, start=2):
+                solver.args[i][:] = b
         self._stats = backend == "ipopt"
         self._evaluate = _Buffered(problem.evaluate if evaluate is None else evaluate)
         self._zeros = (np.zeros(_NX), np.zeros(_NG))
@@ -385,7 +391,7 @@ class _Engine:
     def _run(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
         x0, lam_x0, lam_g0 = state
         pr = self.problem
-        x, _, _, lam_x, lam_g, _ = solver(x0, p, pr.lbx, pr.ubx, pr.lbg, pr.ubg, lam_x0, lam_g0)
+        x, _, _, lam_x, lam_g, _ = solver(x0, p, None, None, None, None, lam_x0, lam_g0)
         x = np.minimum(np.maximum(x, pr.lbx), pr.ubx)  # IPOPT relaxes bounds by ~1e-8
         lam_x, lam_g = lam_x.copy(), lam_g.copy()
         kkt, here, closed = (a.copy() for a in self._evaluate(x, p, lam_x, lam_g))
@@ -491,6 +497,9 @@ _SQP_OPTIONS: dict[str, Any] = {
 }
 
 
+_CFLAGS = ("-O3", "-fPIC", "-shared")
+
+
 def _fast_solver(problem: IKProblem) -> tuple[Any, Any]:
     """sqpmethod + qrqp generated as C, compiled, cached on disk by a hash of the robot.
 
@@ -500,7 +509,7 @@ def _fast_solver(problem: IKProblem) -> tuple[Any, Any]:
     # the key covers the robot's parameters and the problem itself (its expressions and
     # bounds), so a changed model or formulation never loads a stale library
     key = hashlib.sha256(repr((
-        FORMULATION_VERSION, ca.__version__, sorted(_SQP_OPTIONS.items(), key=str),
+        FORMULATION_VERSION, ca.__version__, sorted(_SQP_OPTIONS.items(), key=str), _CFLAGS,
         [(f.name, getattr(problem.robot, f.name)) for f in fields(problem.robot) if f.compare],
         str(problem.nlp["f"]), str(problem.nlp["g"]), str(problem.evaluate),
         [str(e) for e in problem.evaluate.call(problem.evaluate.sx_in())],
@@ -543,7 +552,7 @@ def _compile(functions: list, name: str, library: Path) -> None:
         finally:
             os.chdir(cwd)
         out = Path(tmp) / library.name
-        cmd = [compiler, "-O2", "-fPIC", "-shared", str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
+        cmd = [compiler, *_CFLAGS, str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
             raise SolverError(f"compiling the 'fast' IK backend failed ({' '.join(cmd)}): "

@@ -256,8 +256,10 @@ def test_backends_agree(v, payload):
     assert a.reachable == b.reachable
     # straight up or down the error depends on theta alone: every beta on the limit is
     # equally near, so only compare the pose where it is unique
-    # (and a target on the plane of symmetry may have two mirrored nearest poses)
-    unique = math.hypot(v[0], v[2]) > 1e-3 * np.linalg.norm(v) and abs(v[0]) > 1e-3
+    # (and a target on a plane of symmetry, x = 0 or, at the corners behind the tip,
+    # y = 0, may have two mirrored nearest poses)
+    unique = (math.hypot(v[0], v[2]) > 1e-3 * np.linalg.norm(v) and abs(v[0]) > 1e-3
+              and abs(v[1]) > 1e-3)
     if a.reachable or (a.error > 1e-3 and unique):
         tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
         assert b.theta == pytest.approx(a.theta, abs=tol_pose)
