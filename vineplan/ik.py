@@ -411,7 +411,7 @@ class _Engine:
                 (here, closed))
 
     def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
-        _, converged, _, status, state, (here, closed) = best
+        _, converged, error, status, state, (here, closed) = best
         pr = self.problem
         x = state[0]
         theta, beta = float(x[0]), float(x[1])
@@ -424,6 +424,7 @@ class _Engine:
             if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim and closed[16] > 0.5:
                 theta, beta, here = theta_c, beta_c, closed[2:]
                 tensions = here[15:18].copy()
+                error = angle_between_unit(here[0:3], target)
         direction, spool = here[0:3].copy(), here[3:6].copy()
         if converged and tensions is None and here[14] > 0.5:
             # second level of the lexicographic objective, exactly: least effort at the
@@ -436,12 +437,10 @@ class _Engine:
                 # a non-converged iterate may co-contract: never report tensions that
                 # break the antagonist rule (relax the weaker of the pair)
                 tensions[int(f0 > f1)] = self._pre**2 / max(f0, f1)
-        error = angle_between_unit(direction, target)
         reachable = converged and error <= tol.angle
         limiting = active_limits(theta, beta, tensions, direction, target,
                                  joint_limit=self._lim, f_max=pr.f_max, reached=reachable)
         torques = pr.robot.spool_radius * tensions
-        target = target.copy()
         for a in (spool, tensions, direction, torques, target):
             a.setflags(write=False)
         return IKSolution(
