@@ -43,7 +43,7 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
 
     from vineplan.feasibility import route_limits
     from vineplan.manoeuvre import junction_fits
-    from vineplan.planner import COSTS, build_graph
+    from vineplan.route_search import COSTS, build_graph
 
     t0 = time.perf_counter()
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
@@ -93,7 +93,7 @@ def pick_pair(network, robot) -> tuple[str, str]:
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from vineplan.planner import COSTS, build_graph
+    from vineplan.route_search import COSTS, build_graph
 
     ids = list(network.nodes)
     best = (-1, ids[0], ids[-1])

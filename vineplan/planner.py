@@ -1,33 +1,28 @@
 """Branch planner: an exact route search stated and run through OMPL (docs/planner.md).
 
-The route problem in OMPL's terms:
+The route problem in OMPL's terms (:class:`OmplRouteProblem`):
 
-* **State space**: ``ob.DiscreteStateSpace(0, 2M + 1)``. State ``2i`` is pipe ``i``
-  travelled from its start node to its end node, ``2i + 1`` the reverse; ``2M`` is the
-  virtual *start* (the robot at the start node, not yet in a pipe), ``2M + 1`` the
-  virtual *goal* (arrived at the goal node).
-* **SpaceInformation**: a state is valid unless its pipe cannot be entered; a motion
-  ``s1 -> s2`` is valid iff it is a feasible transition (:mod:`vineplan.feasibility`,
-  the junction-fit check of :mod:`vineplan.manoeuvre` run lazily); a custom
-  ``ob.MotionValidator``.
-* **OptimizationObjective**: ``motionCost(s1, s2)`` is the cost of entering s2's pipe
-  from s1 (its length plus, for ``cost="default"``, the penalties); infinite for a
-  motion that is not a transition.
-* **ProblemDefinition**: start state ``2M``, goal state ``2M + 1``.
+* **State space**: ``ob.RealVectorStateSpace(3)``; every state of the transition graph
+  (:mod:`vineplan.route_search`: directed pipes, a virtual start and goal) has a site in
+  space and every point stands for the state of its nearest site (a Voronoi cell).
+* **SpaceInformation**: a state is valid unless its pipe cannot be entered; a custom
+  ``ob.MotionValidator`` accepts a motion iff its cells form a feasible transition
+  (:mod:`vineplan.feasibility`, the junction fit of :mod:`vineplan.manoeuvre` lazily).
+* **OptimizationObjective**: ``motionCost(s1, s2)`` is the transition's cost (the pipe
+  entered, plus for ``cost="default"`` the penalties); infinite for a non-transition.
+* **ProblemDefinition**: the virtual start's site, a ``GoalState`` at the goal's site.
 * **Planner**: :class:`TransitionGraphPlanner`, an ``ob.Planner`` subclass whose
-  ``solve(ptc)`` runs Dijkstra over the transition graph (exact), then checks the
-  route-wide limits (tail length, growth pressure); if the cheapest route breaks one,
-  an exact resource-constrained label-setting search takes over. OMPL's own planners
-  (RRT*, BIT*, ...) run on the same ProblemDefinition: :func:`compare_with_ompl`.
+  ``solve(ptc)`` runs the exact search of :class:`~vineplan.route_search.RouteSearch`
+  (Dijkstra; if the cheapest route breaks the tail or pressure limit, a resource-
+  constrained label-setting search). OMPL's own planners (RRT, RRTConnect, RRT*,
+  AORRTC, BIT*) run on the same ProblemDefinition: :func:`compare_with_ompl`.
 """
 
 from __future__ import annotations
 
-import heapq
 import math
 import time
 import weakref
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -41,29 +36,15 @@ from vineplan.feasibility import (
     PipeTable,
     TransitionTable,
     pipe_reason,
-    pipe_table,
     route_limits,
     route_reasons,
     route_tension,
     transition_reason,
-    transition_table,
 )
 from vineplan.plan import BranchPlan, Decision
 from vineplan.robot import Robot
+from vineplan.route_search import COSTS, CostWeights, RouteGraph, RouteSearch, build_graph
 from vineplan.tolerances import tol
-
-
-@dataclass(frozen=True)
-class CostWeights:
-    """Penalties of the ``default`` cost, in metres of pipe: per active steer, per brace,
-    and per unit of capstan exponent sum(mu phi) (a factor e of tail tension)."""
-
-    steer: float = 0.5
-    brace: float = 1.0
-    tension: float = 1.0
-
-
-COSTS = {"default": CostWeights(), "length": CostWeights(0.0, 0.0, 0.0)}
 
 
 class UnknownCostError(InvalidInputError):
@@ -75,217 +56,6 @@ class UnknownCostError(InvalidInputError):
 
     def __str__(self) -> str:
         return self.args[0]
-
-
-# ----------------------------------------------------------------------------- the graph
-@dataclass(frozen=True)
-class RouteGraph:
-    """The transition graph as flat arrays (CSR by source state).
-
-    Edge ``e`` goes ``src[e] -> dst[e]`` with ``cost``, ``length`` (m) and ``capstan``
-    (sum mu phi added); ``key`` is the junction-fit key (-1: none), ``transition`` the
-    row in ``table`` (-1: a start or goal edge). ``offsets`` (S + 1,) index the edges of
-    each source state. ``start_state`` / ``goal_state`` are the virtual states.
-    """
-
-    src: np.ndarray
-    dst: np.ndarray
-    cost: np.ndarray
-    length: np.ndarray
-    capstan: np.ndarray
-    key: np.ndarray
-    transition: np.ndarray
-    offsets: np.ndarray
-    start_state: int
-    goal_state: int
-    table: TransitionTable
-    pipes: PipeTable
-    start_node: int
-    goal_node: int
-
-    @property
-    def n_states(self) -> int:
-        return self.goal_state + 1
-
-
-def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: CostWeights,
-                table: TransitionTable | None = None, pipes: PipeTable | None = None) -> RouteGraph:
-    """The transition graph from node index ``start`` to node index ``goal``."""
-    pipes = pipe_table(network, robot) if pipes is None else pipes
-    table = transition_table(network, robot, pipes) if table is None else table
-    m = len(pipes.length)
-    s_state, g_state = 2 * m, 2 * m + 1
-    passable = pipes.blocked == 0
-    pipe_cap = pipes.friction * pipes.internal_turn
-    ok = (table.blocked == 0) & passable[table.src // 2] & passable[table.dst // 2]
-    t_idx = np.flatnonzero(ok)
-    p_out = table.dst[t_idx] // 2
-    active = (table.kind[t_idx] == ACTIVE) | (table.kind[t_idx] == COMPLIANT)
-    t_cap = table.capstan[t_idx] + pipe_cap[p_out]
-    t_cost = (pipes.length[p_out] + weights.steer * active + weights.brace * table.brace[t_idx]
-              + weights.tension * t_cap)
-    start_arr, end_arr = network._start, network._end
-    # start edges: into every passable pipe at the start node, leaving it
-    leave_fwd = np.flatnonzero((start_arr == start) & passable)
-    leave_rev = np.flatnonzero((end_arr == start) & passable)
-    s_dst = np.concatenate((2 * leave_fwd, 2 * leave_rev + 1))
-    s_pipe = s_dst // 2
-    # goal edges: from every state entering the goal node
-    g_src = np.concatenate((2 * np.flatnonzero((end_arr == goal) & passable),
-                            2 * np.flatnonzero((start_arr == goal) & passable) + 1))
-    src = np.concatenate((table.src[t_idx], np.full(len(s_dst), s_state), g_src))
-    dst = np.concatenate((table.dst[t_idx], s_dst, np.full(len(g_src), g_state)))
-    cost = np.concatenate((t_cost, pipes.length[s_pipe] + weights.tension * pipe_cap[s_pipe],
-                           np.zeros(len(g_src))))
-    length = np.concatenate((pipes.length[p_out], pipes.length[s_pipe], np.zeros(len(g_src))))
-    capstan = np.concatenate((t_cap, pipe_cap[s_pipe], np.zeros(len(g_src))))
-    key = np.concatenate((table.geometry_key[t_idx], np.full(len(s_dst) + len(g_src), -1)))
-    trans = np.concatenate((t_idx, np.full(len(s_dst) + len(g_src), -1)))
-    order = np.argsort(src, kind="stable")
-    src, dst, cost, length, capstan, key, trans = (a[order] for a in (src, dst, cost, length, capstan, key, trans))
-    offsets = np.searchsorted(src, np.arange(g_state + 2)).astype(np.int64)
-    return RouteGraph(src, dst, cost, length, capstan, key, trans, offsets, s_state, g_state,
-                      table, pipes, int(start), int(goal))
-
-
-# ----------------------------------------------------------------------------- the search
-class _Search:
-    """Exact searches over a :class:`RouteGraph` with lazy junction-fit checks."""
-
-    def __init__(self, graph: RouteGraph, robot: Robot, fit_time: float | None):
-        self.g = graph
-        self.robot = robot
-        self.fit_time = fit_time
-        self.key_status: list[int] = [-1] * len(graph.table.keys)  # -1 unknown, 0 no, 1 yes
-        self.key_detail: list[str] = [""] * len(graph.table.keys)
-        self.fit_checks = 0
-        self.dst = graph.dst.tolist()
-        self.cost = graph.cost.tolist()
-        self.key = graph.key.tolist()
-        self.off = graph.offsets.tolist()
-
-    def edge_ok(self, e: int) -> bool:
-        k = self.key[e]
-        if k < 0:
-            return True
-        status = self.key_status[k]
-        if status < 0:
-            from vineplan.manoeuvre import TIME_BUDGET, junction_fits
-
-            res = junction_fits(self.robot, *self.g.table.keys[k],
-                                time_budget=self.fit_time or TIME_BUDGET)
-            status = self.key_status[k] = int(res.fits)
-            self.key_detail[k] = res.detail
-            self.fit_checks += 1
-        return status == 1
-
-    def dijkstra(self) -> tuple[list[int] | None, list[float], list[int]]:
-        """Cheapest path start -> goal (edge list), ignoring the route-wide limits.
-
-        Junction-fit checks are lazy (as in LazyPRM): an edge that needs one is pushed
-        unchecked and checked only when its label is popped, i.e. only if it can lie on
-        a cheapest route; a label that fails is dropped and the state stays open.
-        """
-        n = self.g.n_states
-        dist = [math.inf] * n
-        via = [-1] * n
-        s, goal = self.g.start_state, self.g.goal_state
-        dist[s] = 0.0
-        heap: list[tuple[float, int, int]] = [(0.0, s, -1)]
-        done = [False] * n
-        dst, cost, off, key = self.dst, self.cost, self.off, self.key
-        while heap:
-            d, u, e_in = heapq.heappop(heap)
-            if done[u]:
-                continue
-            if e_in >= 0 and key[e_in] >= 0 and not self.edge_ok(e_in):
-                continue
-            done[u] = True
-            dist[u] = d
-            via[u] = e_in
-            if u == goal:
-                break
-            for e in range(off[u], off[u + 1]):
-                v = dst[e]
-                nd = d + cost[e]
-                if nd < dist[v] and not done[v]:
-                    if key[e] < 0:
-                        dist[v] = nd  # an unchecked label never lowers the bound
-                    heapq.heappush(heap, (nd, v, e))
-        if not done[goal]:
-            return None, [d if ok else math.inf for d, ok in zip(dist, done)], via
-        edges = []
-        u = goal
-        while u != s:
-            e = via[u]
-            edges.append(e)
-            u = int(self.g.src[e])
-        return edges[::-1], dist, via
-
-    def _bounds(self, weights: np.ndarray) -> list[float]:
-        """Least sum of ``weights`` from each state to the goal (reverse Dijkstra), every
-        junction-fit check assumed to pass (an optimistic bound)."""
-        g = self.g
-        order = np.argsort(g.dst, kind="stable")
-        rsrc = g.src[order].tolist()
-        rw = weights[order].tolist()
-        roff = np.searchsorted(g.dst[order], np.arange(g.n_states + 1)).tolist()
-        best = [math.inf] * g.n_states
-        best[g.goal_state] = 0.0
-        heap = [(0.0, g.goal_state)]
-        while heap:
-            d, v = heapq.heappop(heap)
-            if d > best[v]:
-                continue
-            for i in range(roff[v], roff[v + 1]):
-                u = rsrc[i]
-                nd = d + rw[i]
-                if nd < best[u]:
-                    best[u] = nd
-                    heapq.heappush(heap, (nd, u))
-        return best
-
-    def constrained(self, max_length: float, max_capstan: float) -> list[int] | None:
-        """Exact cheapest path within the route-wide limits: label setting with Pareto
-        dominance on (cost, length, capstan) and pruning by exact lower bounds."""
-        g = self.g
-        lb_len = self._bounds(g.length)
-        lb_cap = self._bounds(g.capstan)
-        length, capstan = g.length.tolist(), g.capstan.tolist()
-        s, goal = g.start_state, g.goal_state
-        if lb_len[s] > max_length + tol.length or lb_cap[s] > max_capstan + 1e-12:
-            return None
-        labels: list[tuple[float, float, float, int, int, int]] = []  # cost, len, cap, state, edge, parent
-        front: dict[int, list[tuple[float, float, float]]] = {}
-        heap = [(0.0, 0)]
-        labels.append((0.0, 0.0, 0.0, s, -1, -1))
-        dst, cost, off = self.dst, self.cost, self.off
-        while heap:
-            c, li = heapq.heappop(heap)
-            _, ln, cp, u, _, _ = labels[li]
-            pareto = front.setdefault(u, [])
-            if any(a <= c and b <= ln and k <= cp for a, b, k in pareto):
-                continue
-            pareto.append((c, ln, cp))
-            if u == goal:
-                edges = []
-                while labels[li][4] >= 0:
-                    edges.append(labels[li][4])
-                    li = labels[li][5]
-                return edges[::-1]
-            for e in range(off[u], off[u + 1]):
-                v = dst[e]
-                nl, nc = ln + length[e], cp + capstan[e]
-                if nl + lb_len[v] > max_length + tol.length or nc + lb_cap[v] > max_capstan + 1e-12:
-                    continue
-                nk = c + cost[e]
-                if any(a <= nk and b <= nl and k <= nc for a, b, k in front.get(v, ())):
-                    continue
-                if not self.edge_ok(e):
-                    continue
-                labels.append((nk, nl, nc, v, e, li))
-                heapq.heappush(heap, (nk, len(labels) - 1))
-        return None
 
 
 # ----------------------------------------------------------------------------- OMPL glue
@@ -308,7 +78,7 @@ class OmplRouteProblem:
     sequence of sites. A motion is valid iff the cells form a feasible transition.
     """
 
-    def __init__(self, graph: RouteGraph, search: _Search, network: Any):
+    def __init__(self, graph: RouteGraph, search: RouteSearch, network: Any):
         ob, _og = _ompl()
         self.graph, self.search = graph, search
         self.sites = _sites(network, graph)
@@ -484,7 +254,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
         raise InvalidInputError("goal", goal, "a node other than the start")
     t0 = time.perf_counter()
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
-    search = _Search(graph, robot, fit_time)
+    search = RouteSearch(graph, robot, fit_time)
     problem = OmplRouteProblem(graph, search, network)
     planner = planner_class()(problem.si, problem, route_limits(robot))
     planner.setProblemDefinition(problem.pdef)
@@ -505,7 +275,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     return plan
 
 
-def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: _Search,
+def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch,
                     constrained: bool, limit: int = 12) -> list[tuple[str, str]]:
     """(element, reason) for what blocked the routes the search reached."""
     edges, dist, _ = search.dijkstra()
@@ -566,7 +336,7 @@ def _reason_with(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int,
     return transition_reason(robot, table, pipes, t)
 
 
-def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: _Search, edges: list[int],
+def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
                  states: list[int], start: str, goal: str, cost_name: str, solve_time: float,
                  check_ik: bool) -> BranchPlan:
     table, pipes = graph.table, graph.pipes
@@ -644,7 +414,7 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
 
     s_idx, g_idx = network.nodes.index(start), network.nodes.index(goal)
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
-    search = _Search(graph, robot, None)
+    search = RouteSearch(graph, robot, None)
     problem = OmplRouteProblem(graph, search, network)
     results: dict[str, dict[str, Any]] = {}
     level = ou.getLogLevel()

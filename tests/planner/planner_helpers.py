@@ -13,8 +13,8 @@ import numpy as np
 from vineplan.feasibility import route_limits
 from vineplan.manoeuvre import junction_fits
 from vineplan.network import Node, Pipe, PipeNetwork
-from vineplan.planner import COSTS, build_graph
 from vineplan.robot import Robot
+from vineplan.route_search import COSTS, build_graph
 
 EPANET = ("Net1", "Net2", "Net3", "ky4", "ky10", "Net6")
 BUNDLED = ("lab3d", "maze2d", "antigravity", "burrow")

@@ -10,21 +10,14 @@ import pytest
 
 from tests.planner.planner_helpers import reference_optimum
 from vineplan.network_io import load_network
-from vineplan.planner import (
-    COSTS,
-    OmplRouteProblem,
-    _Search,
-    build_graph,
-    compare_with_ompl,
-    plan_route,
-    planner_class,
-)
+from vineplan.planner import OmplRouteProblem, compare_with_ompl, plan_route, planner_class
+from vineplan.route_search import COSTS, RouteSearch, build_graph
 
 
 def test_planner_is_an_ompl_planner_and_writes_the_solution_path(robot):
     net = load_network("maze2d")
     graph = build_graph(net, robot, net.nodes.index("IN"), net.nodes.index("GOAL"), COSTS["default"])
-    problem = OmplRouteProblem(graph, _Search(graph, robot, None), net)
+    problem = OmplRouteProblem(graph, RouteSearch(graph, robot, None), net)
     planner = planner_class()(problem.si, problem, (robot.tail_length, math.inf))
     assert isinstance(planner, ob.Planner) and planner.getName() == "TransitionGraphPlanner"
     planner.setProblemDefinition(problem.pdef)
@@ -41,7 +34,7 @@ def test_planner_is_an_ompl_planner_and_writes_the_solution_path(robot):
 def test_objective_and_motion_validator_encode_the_transition_graph(robot):
     net = load_network("antigravity")
     graph = build_graph(net, robot, net.nodes.index("IN"), net.nodes.index("UP_END"), COSTS["default"])
-    problem = OmplRouteProblem(graph, _Search(graph, robot, None), net)
+    problem = OmplRouteProblem(graph, RouteSearch(graph, robot, None), net)
     for e in range(len(graph.src)):
         a, b = problem.state(int(graph.src[e])), problem.state(int(graph.dst[e]))
         assert problem.motion_validator.checkMotion(a, b)
