@@ -1,4 +1,4 @@
-"""least_effort_tensions: the closed-form second level of the IK objective."""
+"""vineplan.allocation: the closed-form second level of the IK objective."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 import vineplan
-from vineplan.ik import active_limits, least_effort_tensions, tension_candidates
+from vineplan.allocation import least_effort_tensions, tension_candidates
+from vineplan.ik import active_limits
 from vineplan.kinematics import tendon_jacobian, tip_direction
 from vineplan.statics import gravity_torque, stiffness_torque, tension_limit
 

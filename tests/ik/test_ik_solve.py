@@ -12,8 +12,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import vineplan
+from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError
-from vineplan.ik import BACKENDS, IKSolution, least_effort_tensions, solve_ik
+from vineplan.ik import BACKENDS, IKSolution, solve_ik
 from vineplan.kinematics import (
     joint_angles_from_direction,
     spool_angles,
