@@ -480,6 +480,9 @@ def _ipopt(problem: IKProblem, warm: bool) -> Any:
         "expand": True, "print_time": False,
         "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10,
         "ipopt.max_iter": 200,
+        # start where the seed is (IPOPT's default pushes it 1 % into the box): seeds on
+        # a bound are often next to a narrow sliver of feasible poses
+        "ipopt.bound_push": 1e-8, "ipopt.bound_frac": 1e-8,
     }
     if warm:
         opts.update({
