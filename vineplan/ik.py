@@ -157,7 +157,7 @@ def solve_ik(
     :class:`~vineplan.errors.InvalidInputError` for malformed input.
     """
     start = time.perf_counter()
-    target = as_direction(direction)
+    target = _unit(direction)
     g = validate_gravity(gravity)
     if isinstance(payload, bool) or not isinstance(payload, int | float | np.number) \
             or not math.isfinite(payload) or payload < 0:
@@ -456,6 +456,18 @@ class _Engine:
             status=status, backend=self.backend,
             solve_time=time.perf_counter() - start, solver_state=state,
         )
+
+
+def _unit(direction: Any) -> np.ndarray:
+    """The normalised target; :func:`as_direction` validates and words every error, this
+    only skips its array machinery for the common case (a finite float (3,) array),
+    which matters in a 1 kHz loop."""
+    if type(direction) is np.ndarray and direction.shape == (3,) and direction.dtype == np.float64:
+        x, y, z = direction.tolist()
+        n = math.sqrt(x * x + y * y + z * z)
+        if math.isfinite(n) and n > 1e-12:
+            return np.array((x / n, y / n, z / n))
+    return as_direction(direction)
 
 
 def _better(a, b) -> bool:

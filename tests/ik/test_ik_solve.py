@@ -359,6 +359,30 @@ def test_bad_direction_raises_naming_the_input(direction, fragment):
     assert fragment in str(info.value)
 
 
+@pytest.mark.parametrize("direction", [
+    np.zeros(3), np.array([np.nan, 0.0, 1.0]), np.array([0.0, -np.inf, 1.0]), np.zeros(2),
+    np.array([1, 0, 0], dtype=np.int64) * 0, np.full(3, 1e-13)])
+def test_bad_direction_arrays_raise_too(direction):
+    """Float arrays take a fast path; every bad one still ends in as_direction's error."""
+    with pytest.raises(InvalidInputError, match="direction"):
+        solve_ik(ROBOT, direction)
+
+
+@given(st.tuples(*[st.floats(-1e6, 1e6, allow_nan=False)] * 3))
+def test_fast_path_normalises_like_as_direction(v):
+    from vineplan.ik import _unit
+    from vineplan.kinematics import as_direction
+
+    arr = np.array(v, dtype=float)
+    try:
+        expected = as_direction(arr)
+    except InvalidInputError:
+        with pytest.raises(InvalidInputError):
+            _unit(arr)
+        return
+    np.testing.assert_allclose(_unit(arr), expected, rtol=1e-15, atol=1e-15)
+
+
 @pytest.mark.parametrize("payload", [-0.1, math.nan, math.inf, "1", True])
 def test_bad_payload_raises(payload):
     with pytest.raises(InvalidInputError, match="payload"):
