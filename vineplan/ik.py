@@ -353,7 +353,9 @@ class _Engine:
         if np.max(np.abs(f_hat - x[2:5])) <= 1e-3:
             return None
         x0 = x.copy()
-        x0[2:5] = f_hat
+        # a little inside the tension box, so an interior-point start is not pinned to
+        # the bound that this branch has just left
+        x0[2:5] = np.clip(f_hat, 0.01, 0.99)
         return x0, np.zeros(_NX), np.zeros(_NG)
 
     def _attempt(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
