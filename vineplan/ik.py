@@ -35,7 +35,7 @@ import time
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -54,7 +54,13 @@ from vineplan.kinematics import (
     tip_direction,
 )
 from vineplan.robot import Robot
-from vineplan.statics import equilibrium_residual, gravity_moment, tension_limit, validate_gravity
+from vineplan.statics import (
+    equilibrium_residual,
+    gravity_moment,
+    motor_torques,
+    tension_limit,
+    validate_gravity,
+)
 from vineplan.tolerances import tol
 
 #: the solver backends of :func:`solve_ik`
@@ -277,6 +283,19 @@ class _Buffered:
         return self._buf.stats()
 
 
+class _Run(NamedTuple):
+    """One local solve: its verdict, the solver state for warm starts and the evaluation
+    (pose at x, closed-form pose of the target) the result is built from."""
+
+    reached: bool
+    converged: bool
+    error: float
+    status: str
+    state: tuple[np.ndarray, np.ndarray, np.ndarray]
+    here: np.ndarray
+    closed: np.ndarray
+
+
 class _Engine:
     """One backend's solver for one robot: seeds, solves, polishes, builds the result."""
 
@@ -310,11 +329,11 @@ class _Engine:
                 best = self._attempt(self._warm, warm.solver_state, p, target)
             # seed from the closed form clipped to the joint limits: always when cold, and
             # when a warm start did not converge
-            if best is None or not best[1]:
+            if best is None or not best.converged:
                 seeded = self._attempt(self._cold, self._seed(target, p), p, target)
                 if best is None or _better(seeded, best):
                     best = seeded
-            if warm is None and not best[0]:
+            if warm is None and not best.reached:
                 # outside the workspace the problem is non-convex (the droop boundary
                 # bends, targets behind the tip have saddles): also start from the
                 # reachable grid poses nearest the target
@@ -322,10 +341,10 @@ class _Engine:
                     gridded = self._attempt(self._cold, seed, p, target)
                     if _better(gridded, best):
                         best = gridded
-            if best[1] and not best[0]:
+            if best.converged and not best.reached:
                 # the tensions that hold a pose can form two intervals (the antagonist
                 # product): restart on the least-effort branch, which may slide further
-                restart = self._branch_restart(best[4][0], p)
+                restart = self._branch_restart(best.state[0], p)
                 if restart is not None:
                     branched = self._attempt(self._cold, restart, p, target)
                     if _better(branched, best):
@@ -358,16 +377,16 @@ class _Engine:
         x0[2:5] = np.clip(f_hat, 0.01, 0.99)
         return x0, np.zeros(_NX), np.zeros(_NG)
 
-    def _attempt(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
+    def _attempt(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray) -> _Run:
         """One solve; when the SQP fails (its QPs can, far from a solution), the
         interior-point solver of the fallback engine retries from the same start."""
         run = self._run(solver, state, p, target)
-        if run[1] or self.fallback is None:
+        if run.converged or self.fallback is None:
             return run
         fb = self.fallback
         with fb._lock:
             alt = fb._run(fb._cold, state, p, target)
-        return (*alt[:3], f"{run[3]}; ipopt from the same start: {alt[3]}", *alt[4:])
+        return alt._replace(status=f"{run.status}; ipopt from the same start: {alt.status}")
 
     def _grid_seeds(self, target: np.ndarray, p: np.ndarray):
         """The GRID_STARTS poses of a coarse joint grid that hold in equilibrium and point
@@ -396,7 +415,7 @@ class _Engine:
         x0[2:5] = (0.0, 0.0, 0.1) if tensions is None else tensions / self.problem.f_max
         return x0, np.zeros(_NX), np.zeros(_NG)
 
-    def _run(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray):
+    def _run(self, solver: _Buffered, state, p: np.ndarray, target: np.ndarray) -> _Run:
         x0, lam_x0, lam_g0 = state
         pr = self.problem
         x, _, _, lam_x, lam_g, _ = solver(x0, p, None, None, None, None, lam_x0, lam_g0)
@@ -415,16 +434,17 @@ class _Engine:
         if not kkt_ok:
             status += f" (KKT: primal infeasibility {primal:.2g}, dual infeasibility {dual:.2g})"
         error = angle_between_unit(here[0:3], target)
-        return (converged and error <= tol.angle, converged, error, status, (x, lam_x, lam_g),
-                (here, closed))
+        return _Run(converged and error <= tol.angle, converged, error, status,
+                    (x, lam_x, lam_g), here, closed)
 
-    def _result(self, best, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
-        _, converged, error, status, state, (here, closed) = best
+    def _result(self, best: _Run, target: np.ndarray, p: np.ndarray, start: float) -> IKSolution:
+        converged, error, status, state = best.converged, best.error, best.status, best.state
+        here, closed = best.here, best.closed
         pr = self.problem
         x = state[0]
         theta, beta = float(x[0]), float(x[1])
         tensions = None
-        if converged and best[2] <= POLISH_RADIUS:
+        if converged and error <= POLISH_RADIUS:
             # polish: next to the target, the exact answer is the closed-form inverse of
             # the direction formula if those angles hold in equilibrium (an interior-point
             # solve stops ~1e-5 rad short where a tension sits at a degenerate bound)
@@ -448,7 +468,7 @@ class _Engine:
         reachable = converged and error <= tol.angle
         limiting = active_limits(theta, beta, tensions, direction, target,
                                  joint_limit=self._lim, f_max=pr.f_max, reached=reachable)
-        torques = pr.robot.spool_radius * tensions
+        torques = motor_torques(pr.robot, tensions)
         for a in (spool, tensions, direction, torques, target):
             a.setflags(write=False)
         return IKSolution(
@@ -472,9 +492,9 @@ def _unit(direction: Any) -> np.ndarray:
     return as_direction(direction)
 
 
-def _better(a, b) -> bool:
+def _better(a: _Run, b: _Run) -> bool:
     """Whether run ``a`` beats run ``b``: converged first, then smaller angle error."""
-    return (a[1], -a[2]) > (b[1], -b[2])
+    return (a.converged, -a.error) > (b.converged, -b.error)
 
 
 @lru_cache(maxsize=32)
