@@ -206,7 +206,8 @@ def _make_planner_class():
             if edges is not None:
                 length = float(graph.length[edges].sum())
                 cap = float(graph.capstan[edges].sum())
-                if length > self.limits[0] + tol.length or cap > self.limits[1] + 1e-12:
+                if length > self.limits[0] + tol.length or cap > self.limits[1] + 1e-12 or \
+                        not search.simple(edges):
                     self.constrained = True
                     edges = search.constrained(*self.limits)
             self.edges = edges
@@ -284,11 +285,16 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
     table, pipes = graph.table, graph.pipes
     node_ids = list(network.nodes)
     if edges is not None or constrained:
-        length = float(graph.length[edges].sum()) if edges else math.inf
-        cap = float(graph.capstan[edges].sum()) if edges else math.inf
-        why = route_reasons(robot, length, cap) if edges else []
-        out.append(("route", "; ".join(why) if why else "every route breaks the tail-length or "
-                    "growth-pressure limit"))
+        why = []
+        if edges:
+            why = route_reasons(robot, float(graph.length[edges].sum()),
+                                float(graph.capstan[edges].sum()))
+            twice = _tight_revisit(graph, edges)
+            if twice is not None:
+                why.append(f"the cheapest route passes {node_ids[twice]} twice, too narrow for the "
+                           f"device beside the body (< {(robot.body_diameter + robot.outer_diameter) * 1e3:.3g} mm)")
+        out.append(("route", "; ".join(why) + ("; " if why else "") + "no other route keeps the "
+                    "tail-length and growth-pressure limits and passes tight nodes once"))
     # pipes that could not be entered from reached nodes
     seen: set[str] = set()
     start_node = network._start
@@ -324,6 +330,18 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
     if not out:
         out.append(("network", "the goal is not connected to the start"))
     return out
+
+
+def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
+    """The first tight node the path passes a second time, or None."""
+    seen = {graph.start_node}
+    for e in edges:
+        node = int(graph.exit_node[graph.dst[e]])
+        if node >= 0 and graph.tight[node]:
+            if node in seen:
+                return node
+            seen.add(node)
+    return None
 
 
 def _reason_with(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int, code: int,

@@ -50,7 +50,10 @@ class RouteGraph:
     Edge ``e`` goes ``src[e] -> dst[e]`` with ``cost``, ``length`` (m) and ``capstan``
     (sum mu phi added); ``key`` is the junction-fit key (-1: none), ``transition`` the
     row in ``table`` (-1: a start or goal edge). ``offsets`` (S + 1,) index the edges of
-    each source state. ``start_state`` / ``goal_state`` are the virtual states.
+    each source state. ``start_state`` / ``goal_state`` are the virtual states,
+    ``start_node`` / ``goal_node`` their node indices; ``exit_node`` (S,) the node each
+    state leads to (-1 for the virtual states); ``tight`` (N,) bool, the nodes a route may
+    pass only once (:func:`tight_nodes`).
     """
 
     src: np.ndarray
@@ -67,6 +70,8 @@ class RouteGraph:
     pipes: PipeTable
     start_node: int
     goal_node: int
+    exit_node: np.ndarray
+    tight: np.ndarray
 
     @property
     def n_states(self) -> int:
@@ -106,16 +111,33 @@ def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: Cost
     capstan = np.concatenate((t_cap, pipe_cap[s_pipe], np.zeros(len(g_src))))
     key = np.concatenate((table.geometry_key[t_idx], np.full(len(s_dst) + len(g_src), -1)))
     trans = np.concatenate((t_idx, np.full(len(s_dst) + len(g_src), -1)))
+    # node each state leads to (-1 for the virtual start and goal)
+    exit_node = np.concatenate((np.column_stack((end_arr, start_arr)).ravel(), [-1, -1]))
     order = np.argsort(src, kind="stable")
     src, dst, cost, length, capstan, key, trans = (a[order] for a in (src, dst, cost, length, capstan, key, trans))
     offsets = np.searchsorted(src, np.arange(g_state + 2)).astype(np.int64)
     return RouteGraph(src, dst, cost, length, capstan, key, trans, offsets, s_state, g_state,
-                      table, pipes, int(start), int(goal))
+                      table, pipes, int(start), int(goal), exit_node,
+                      tight_nodes(network, robot, pipes))
+
+
+def tight_nodes(network: Any, robot: Robot, pipes: PipeTable) -> np.ndarray:
+    """(N,) bool: nodes where the device cannot pass beside the body already grown
+    through them, i.e. some pipe there is narrower than ``body_diameter +
+    outer_diameter``. A route passes such a node at most once."""
+    n = len(network.nodes)
+    narrowest = np.full(n, np.inf)
+    np.minimum.at(narrowest, network._start, pipes.diameter)
+    np.minimum.at(narrowest, network._end, pipes.diameter)
+    return narrowest < robot.body_diameter + robot.outer_diameter
 
 
 # ----------------------------------------------------------------------------- the search
 class RouteSearch:
     """Exact searches over a :class:`RouteGraph` with lazy junction-fit checks."""
+
+    #: most partial-path labels the constrained search may create before giving up
+    label_budget = 2_000_000
 
     def __init__(self, graph: RouteGraph, robot: Robot, fit_time: float | None):
         self.g = graph
@@ -210,46 +232,78 @@ class RouteSearch:
                     heapq.heappush(heap, (nd, u))
         return best
 
+    def simple(self, edges: list[int]) -> bool:
+        """Whether a path (edge list) passes no tight node twice (:func:`tight_nodes`)."""
+        tight = self.g.tight
+        seen = {self.g.start_node}
+        for e in edges:
+            node = int(self.g.exit_node[self.g.dst[e]])
+            if node < 0 or not tight[node]:
+                continue
+            if node in seen:
+                return False
+            seen.add(node)
+        return True
+
     def constrained(self, max_length: float, max_capstan: float) -> list[int] | None:
-        """Exact cheapest path within the route-wide limits: label setting with Pareto
-        dominance on (cost, length, capstan) and pruning by exact lower bounds."""
+        """Exact cheapest path within the route-wide limits passing no tight node twice.
+
+        A* over partial paths, the heuristic being the exact cost-to-go of the
+        unconstrained problem (reverse Dijkstra, every junction fit assumed to pass:
+        admissible), pruned by exact lower bounds on the remaining length and capstan
+        exponent; a label at a state is dominated by one with no more cost, length,
+        capstan and a subset of its visited nodes. Worst case exponential (the
+        elementary-path constraint); ``label_budget`` bounds it, then SolverError.
+        """
+        from vineplan.errors import SolverError
+
         g = self.g
+        h = self._bounds(g.cost)
         lb_len = self._bounds(g.length)
         lb_cap = self._bounds(g.capstan)
         length, capstan = g.length.tolist(), g.capstan.tolist()
+        # only tight nodes enter the visited sets; the others may be passed again
+        exit_node = np.where(np.r_[g.tight, False][g.exit_node], g.exit_node, -1).tolist()
         s, goal = g.start_state, g.goal_state
-        if lb_len[s] > max_length + tol.length or lb_cap[s] > max_capstan + 1e-12:
+        if h[s] == math.inf or lb_len[s] > max_length + tol.length or \
+                lb_cap[s] > max_capstan + 1e-12:
             return None
-        labels: list[tuple[float, float, float, int, int, int]] = []  # cost, len, cap, state, edge, parent
-        front: dict[int, list[tuple[float, float, float]]] = {}
-        heap = [(0.0, 0)]
-        labels.append((0.0, 0.0, 0.0, s, -1, -1))
+        # label: cost, length, capstan, state, edge in, parent label, visited nodes
+        labels: list[tuple[float, float, float, int, int, int, frozenset]] = [
+            (0.0, 0.0, 0.0, s, -1, -1, frozenset((g.start_node,)))]
+        front: dict[int, list[int]] = {}
+        heap = [(h[s], 0)]
         dst, cost, off = self.dst, self.cost, self.off
         while heap:
-            c, li = heapq.heappop(heap)
-            _, ln, cp, u, _, _ = labels[li]
-            pareto = front.setdefault(u, [])
-            if any(a <= c and b <= ln and k <= cp for a, b, k in pareto):
-                continue
-            pareto.append((c, ln, cp))
+            _, li = heapq.heappop(heap)
+            c, ln, cp, u, _, _, seen = labels[li]
             if u == goal:
                 edges = []
                 while labels[li][4] >= 0:
                     edges.append(labels[li][4])
                     li = labels[li][5]
                 return edges[::-1]
+            kept = front.setdefault(u, [])
+            if any(labels[k][0] <= c and labels[k][1] <= ln and labels[k][2] <= cp
+                   and labels[k][6] <= seen for k in kept):
+                continue
+            kept.append(li)
             for e in range(off[u], off[u + 1]):
                 v = dst[e]
+                node = exit_node[v]
+                if (node >= 0 and node in seen) or h[v] == math.inf:
+                    continue
                 nl, nc = ln + length[e], cp + capstan[e]
                 if nl + lb_len[v] > max_length + tol.length or nc + lb_cap[v] > max_capstan + 1e-12:
                     continue
-                nk = c + cost[e]
-                if any(a <= nk and b <= nl and k <= nc for a, b, k in front.get(v, ())):
-                    continue
                 if not self.edge_ok(e):
                     continue
-                labels.append((nk, nl, nc, v, e, li))
-                heapq.heappush(heap, (nk, len(labels) - 1))
+                nk = c + cost[e]
+                labels.append((nk, nl, nc, v, e, li, seen | {node} if node >= 0 else seen))
+                heapq.heappush(heap, (nk + h[v], len(labels) - 1))
+            if len(labels) > self.label_budget:
+                raise SolverError(f"route search exceeded {self.label_budget} labels looking for a "
+                                  "node-simple route within the tail and pressure limits")
         return None
 
 

@@ -56,8 +56,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
 
     Dijkstra first, with the junction-fit check as a weight function that hides an edge
     (evaluated lazily, the same cached check as the planner's); if that cheapest path
-    breaks the tail or pressure limit, Yen's simple paths in cost order until one keeps
-    both (an optimal constrained route never repeats a state, every term being >= 0).
+    breaks the tail or pressure limit or passes a tight node twice, Yen's simple paths in
+    cost order until one keeps both limits and passes every tight node at most once.
     """
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS[cost])
@@ -85,8 +85,10 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
         return sum(graph.edges[u, v][what] for u, v in itertools.pairwise(path))
 
     def within(path: list[int]) -> bool:
+        nodes = [n for n in [g.start_node] + [int(g.exit_node[v]) for v in path[1:-1]]
+                 if g.tight[n]]
         return total(path, "length") <= max_length + 1e-6 and \
-            total(path, "capstan") <= max_capstan + 1e-12
+            total(path, "capstan") <= max_capstan + 1e-12 and len(set(nodes)) == len(nodes)
 
     if within(path):
         return total(path, "cost")

@@ -84,3 +84,32 @@ def test_tail_limit_picks_the_costlier_shorter_route_exactly(robot):
     assert plan.pipes == ("F", "L1", "L2", "L3") and plan.stats["constrained_search"]
     assert plan.cost > free.cost
     assert plan.cost == pytest.approx(reference_optimum(net, tight, "IN", "GOAL"))
+
+
+def loop_back(feed_diameter: float) -> PipeNetwork:
+    """The goal branch G leaves J 120 deg from the feed's heading (too sharp), but 30 deg
+    from a loop J-P-Q-R-J of 100 mm pipes that comes back into J: reachable only by passing
+    J twice, which needs J wide enough for the device beside the body."""
+    nodes = [Node("IN", [-0.3, 0, 0], "entry"), Node("J", [0, 0, 0]), Node("P", [0.3, 0, 0]),
+             Node("Q", [0.3, 0.3, 0]), Node("R", [0, 0.3, 0]), Node("GOAL", [-0.15, -0.26, 0])]
+    pipes = [Pipe("F", "IN", "J", (), feed_diameter), Pipe("JP", "J", "P", (), 0.1),
+             Pipe("PQ", "P", "Q", (), 0.1), Pipe("QR", "Q", "R", (), 0.1),
+             Pipe("RJ", "R", "J", (), 0.1), Pipe("G", "J", "GOAL", (), 0.1)]
+    return PipeNetwork("loop-back", nodes, pipes)
+
+
+def test_a_tight_junction_is_passed_once(robot):
+    net = loop_back(0.053)   # 53 mm < body 50 mm + device 44 mm: J is tight
+    with pytest.raises(vineplan.InfeasibleRouteError) as exc:
+        plan_route(net, robot, "IN", "GOAL")
+    assert exc.value.blocked[0][1].startswith(
+        "the cheapest route passes J twice, too narrow for the device beside the body (< 94 mm)")
+    assert ("J", "120 deg turn F->G exceeds 52.5 deg + compliance 52.5 deg") in exc.value.blocked
+    assert reference_optimum(net, robot, "IN", "GOAL") is None
+
+
+def test_a_wide_junction_may_be_passed_twice(robot):
+    net = loop_back(0.1)     # 100 mm >= 94 mm: the device passes beside the body
+    plan = plan_route(net, robot, "IN", "GOAL")
+    assert plan.nodes.count("J") == 2 and plan.pipes[-1] == "G"
+    assert plan.cost == pytest.approx(reference_optimum(net, robot, "IN", "GOAL"))
