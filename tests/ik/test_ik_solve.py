@@ -38,6 +38,9 @@ NEAREST_SLACK = 1e-7
 #: outside, the error is quadratic along the boundary near its minimum, so the nearest
 #: pose is pinned only to ~sqrt(solver tolerance) while its error agrees to ~1e-9
 POSE_TOL_OUTSIDE = 1e-4
+#: ... and the tensions with it: near a joint corner an error 1e-10 rad smaller can cost
+#: a few mN more effort (seen: 8 mN), so outside they agree to 0.5 % of the limit
+TENSION_TOL_OUTSIDE = 5e-3 * F_MAX
 angles = st.floats(-LIM, LIM, allow_nan=False)
 unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
     lambda v: np.linalg.norm(v) > 1e-3)
@@ -243,7 +246,8 @@ def test_left_right_mirror_symmetry(backend, v, g):
         tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
         assert b.theta == pytest.approx(a.theta, abs=tol_pose)
         assert b.beta == pytest.approx(-a.beta, abs=tol_pose)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-3 * F_MAX)
+        tol_f = 1e-4 * F_MAX if a.reachable else TENSION_TOL_OUTSIDE
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=tol_f)
         assert a.limiting == b.limiting
 
 
@@ -265,7 +269,8 @@ def test_backends_agree(v, payload):
         tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
         assert b.theta == pytest.approx(a.theta, abs=tol_pose)
         assert b.beta == pytest.approx(a.beta, abs=tol_pose)
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=1e-3 * F_MAX)
+        tol_f = 1e-4 * F_MAX if a.reachable else TENSION_TOL_OUTSIDE
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions, atol=tol_f)
 
 
 @pytest.mark.slow
