@@ -394,7 +394,8 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
 
 
 def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> list[Decision]:
-    """Ask the IK solver about each decision's target (only the final plan's few)."""
+    """Ask the IK solver about each decision's target (only the final plan's few), with
+    its compiled ``fast`` backend (IPOPT would cost ~30 ms a decision)."""
     try:
         from vineplan.ik import solve_ik
     except ImportError:
@@ -409,7 +410,7 @@ def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> l
         heading = network.heading_entering(d.from_pipe, d.junction)
         gravity = world_to_device(heading, np.array([0.0, 0.0, -STANDARD_GRAVITY]))
         try:
-            sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity)
+            sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity, backend="fast")
             status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
         except Exception as exc:  # noqa: BLE001 - report, do not fail the plan
             status = f"ik failed: {exc}"
