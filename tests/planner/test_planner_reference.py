@@ -7,6 +7,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import vineplan
 from tests.planner.planner_helpers import (
@@ -16,6 +18,7 @@ from tests.planner.planner_helpers import (
     reachable_goals,
     reference_optimum,
 )
+from vineplan.network import Pipe, PipeNetwork
 from vineplan.network_io import load_network
 from vineplan.planner import plan_route
 
@@ -112,3 +115,18 @@ def test_grid_network_against_the_reference(long_reach):
     for goal in ("n5_6", "n3_2", "n0_6"):
         assert assert_same_optimum(net, long_reach, "n0_0", goal) is not None
         assert assert_same_optimum(net, long_reach, "n2_3", goal, "length") is not None
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.sampled_from([0.040, 0.053, 0.1]), min_size=17, max_size=17),
+       st.integers(0, 11), st.integers(0, 11), st.sampled_from(["default", "length"]))
+def test_random_grids_against_the_reference(robot, diameters, a, b, cost):
+    from vineplan.generators import grid_network
+
+    base = grid_network(3, 4)
+    net = PipeNetwork("random-grid", base.nodes.values(),
+                      [Pipe(p.id, p.start, p.end, (), d, p.length)
+                       for p, d in zip(base.pipes.values(), diameters)])
+    ids = list(net.nodes)
+    if a != b:
+        assert_same_optimum(net, robot.with_(tail_length=0.9), ids[a], ids[b], cost)
