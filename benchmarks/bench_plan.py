@@ -106,8 +106,7 @@ def pick_pair(network, robot) -> tuple[str, str]:
         reach = dist < math.inf
         if reach.sum() > best[0]:
             far = int(np.argmax(np.where(reach, dist, -1.0)))
-            pipe = far // 2
-            node = int(network._end[pipe] if far % 2 == 0 else network._start[pipe])
+            node = int(g.exit_node[far])
             best = (int(reach.sum()), ids[k], ids[node])
     return best[1], best[2]
 

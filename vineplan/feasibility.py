@@ -123,6 +123,15 @@ class TransitionTable:
 
 
 # --------------------------------------------------------------------------- network data
+def network_ends(network: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(positions (N, 3) m, start (M,), end (M,))`` node indices of a PipeNetwork.
+
+    The one place (with :func:`network_arrays`) that reads the network's flat arrays,
+    which :class:`~vineplan.network.PipeNetwork` keeps private.
+    """
+    return network._pos, network._start, network._end
+
+
 def network_arrays(network: Any) -> dict[str, np.ndarray]:
     """The flat arrays of a :class:`~vineplan.network.PipeNetwork` this module works on.
 
@@ -132,7 +141,7 @@ def network_arrays(network: Any) -> dict[str, np.ndarray]:
     """
     from vineplan.network import polyline_points
 
-    pos, start, end = network._pos, network._start, network._end
+    pos, start, end = network_ends(network)
     points, off = polyline_points(pos, start, end, network._voff, network._vert)
     return {"positions": pos, "start": start, "end": end, "points": points, "off": off,
             "length": network._len, "diameter": network._diam, "friction": network._fric,
@@ -463,6 +472,7 @@ __all__ = [
     "TransitionTable",
     "droop_ok",
     "network_arrays",
+    "network_ends",
     "passive_limit",
     "pipe_reason",
     "pipe_table",

@@ -35,6 +35,7 @@ from vineplan.feasibility import (
     R_GEOMETRY,
     PipeTable,
     TransitionTable,
+    network_ends,
     pipe_reason,
     route_limits,
     route_reasons,
@@ -174,8 +175,7 @@ def _sites(network: Any, graph: RouteGraph) -> np.ndarray:
     Sites of pipes between the same two nodes would coincide: a tiny offset along z,
     different for every state, keeps them apart.
     """
-    pos = network._pos
-    start, end = network._start, network._end
+    pos, start, end = network_ends(network)
     m = len(start)
     entry = np.empty((2 * m, 3))
     exit_ = np.empty((2 * m, 3))
@@ -297,8 +297,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
                     "tail-length and growth-pressure limits and passes tight nodes once"))
     # pipes that could not be entered from reached nodes
     seen: set[str] = set()
-    start_node = network._start
-    end_node = network._end
+    _, start_node, end_node = network_ends(network)
     reached_nodes = set()
     for st in np.flatnonzero(reached[: graph.start_state]):
         i = st // 2
@@ -361,10 +360,7 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
     node_ids = list(network.nodes)
     route_states = states[1:-1]
     pipe_ids = tuple(pipes.ids[s // 2] for s in route_states)
-    nodes = [start]
-    for s in route_states:
-        i = s // 2
-        nodes.append(node_ids[int(network._end[i] if s % 2 == 0 else network._start[i])])
+    nodes = [start] + [node_ids[int(graph.exit_node[s])] for s in route_states]
     decisions = []
     distance = 0.0
     capstan = 0.0

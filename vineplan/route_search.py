@@ -22,6 +22,7 @@ from vineplan.feasibility import (
     COMPLIANT,
     PipeTable,
     TransitionTable,
+    network_ends,
     pipe_table,
     transition_table,
 )
@@ -94,7 +95,7 @@ def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: Cost
     t_cap = table.capstan[t_idx] + pipe_cap[p_out]
     t_cost = (pipes.length[p_out] + weights.steer * active + weights.brace * table.brace[t_idx]
               + weights.tension * t_cap)
-    start_arr, end_arr = network._start, network._end
+    _, start_arr, end_arr = network_ends(network)
     # start edges: into every passable pipe at the start node, leaving it
     leave_fwd = np.flatnonzero((start_arr == start) & passable)
     leave_rev = np.flatnonzero((end_arr == start) & passable)
@@ -127,8 +128,9 @@ def tight_nodes(network: Any, robot: Robot, pipes: PipeTable) -> np.ndarray:
     outer_diameter``. A route passes such a node at most once."""
     n = len(network.nodes)
     narrowest = np.full(n, np.inf)
-    np.minimum.at(narrowest, network._start, pipes.diameter)
-    np.minimum.at(narrowest, network._end, pipes.diameter)
+    _, start, end = network_ends(network)
+    np.minimum.at(narrowest, start, pipes.diameter)
+    np.minimum.at(narrowest, end, pipes.diameter)
     return narrowest < robot.body_diameter + robot.outer_diameter
 
 

@@ -117,8 +117,7 @@ def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int =
     for state, d in dist.items():
         if state >= g.start_state:
             continue
-        i = state // 2
-        node = int(network._end[i] if state % 2 == 0 else network._start[i])
+        node = int(g.exit_node[state])
         if node != s:
             best[ids[node]] = max(best.get(ids[node], 0.0), d)
     return [n for n, _ in sorted(best.items(), key=lambda kv: -kv[1])[:count]]
