@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from vineplan.errors import NetworkValidationError
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
 from vineplan.kinematics import tip_direction
 from vineplan.robot import Robot
@@ -61,7 +62,6 @@ R_TURN = 1          # turn beyond passive conformance (passive move)
 R_WORKSPACE = 2     # active steer beyond workspace + compliance
 R_BRACE = 3         # brace needed but the pipe is wider than the brace reach
 R_GEOMETRY = 4      # rigid sections do not fit through the junction
-R_UTURN = 5         # reversal into the same pipe
 P_NARROW = 1        # pipe narrower than the device
 P_FITTING = 2       # pump or valve
 P_BEND = 3          # internal bend beyond passive conformance
@@ -149,22 +149,27 @@ def network_arrays(network: Any) -> dict[str, np.ndarray]:
 
 
 def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 3) unit headings leaving each pipe's start node and leaving its end node."""
-    m = len(off) - 1
+    """(M, 3) unit headings leaving each pipe's start node and leaving its end node.
+
+    As :func:`vineplan.network.first_direction`: the first segment of non-zero length
+    from that end; a pipe with no drawn extent gets a zero vector.
+    """
+    from vineplan.network import first_direction
+
     first, last = off[:-1], off[1:] - 1
     lead = points[first + 1] - points[first]
     tail = points[last - 1] - points[last]
-    for vec, base, step in ((lead, first, 1), (tail, last, -1)):
+    for vec, forward in ((lead, True), (tail, False)):
         norm = np.linalg.norm(vec, axis=1)
-        for i in np.flatnonzero(norm <= tol.length):  # degenerate first segment: walk on
-            k = base[i] + step
-            while 0 <= k + step < len(points) and off[i] <= k + step < off[i + 1] and \
-                    np.linalg.norm(points[k + step] - points[base[i]]) <= tol.length:
-                k += step
-            vec[i] = points[min(max(k + step, off[i]), off[i + 1] - 1)] - points[base[i]]
+        for i in np.flatnonzero(norm <= tol.length):  # rare: a zero-length first segment
+            line = points[off[i]:off[i + 1]]
+            try:
+                vec[i] = first_direction(line if forward else line[::-1])
+            except NetworkValidationError:
+                vec[i] = 0.0
         norm = np.linalg.norm(vec, axis=1)
         vec /= np.where(norm > 0, norm, 1.0)[:, None]
-    return lead.reshape(m, 3), tail.reshape(m, 3)
+    return lead, tail
 
 
 def _internal_bends(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -340,7 +345,6 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
         brace[act] = up | tilted
     brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
     blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
-    blocked[p_in == p_out] = R_UTURN
     no_heading = flat[ia] | flat[ib]
     blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
     # capstan exponent of the bend at the node: the larger friction of the two pipes
@@ -437,10 +441,11 @@ def pipe_reason(robot: Robot, pipes: PipeTable, i: int) -> str | None:
 
 
 def transition_reason(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int,
-                      geometry_detail: str = "") -> str | None:
-    """Why transition ``t`` is infeasible, e.g. ``"90 deg turn exceeds 52.5 deg + compliance
-    52.5 deg"``; None if it is feasible by the closed-form rules."""
-    code = int(table.blocked[t])
+                      geometry_detail: str = "", code: int | None = None) -> str | None:
+    """Why transition ``t`` is infeasible, e.g. ``"90 deg turn F->PT exceeds 52.5 deg +
+    compliance 52.5 deg"``; None if it is feasible by the closed-form rules. ``code``
+    overrides the table's reason code (``R_GEOMETRY`` once the junction-fit search failed)."""
+    code = int(table.blocked[t]) if code is None else int(code)
     turn = math.degrees(table.turn[t])
     q, qp = math.degrees(robot.joint_limit), math.degrees(robot.proximal_joint_limit)
     p_in, p_out = pipes.ids[table.src[t] // 2], pipes.ids[table.dst[t] // 2]
@@ -454,10 +459,8 @@ def transition_reason(robot: Robot, table: TransitionTable, pipes: PipeTable, t:
         d = pipes.diameter[table.src[t] // 2] * 1e3
         return (f"brace needed to steer {p_in}->{p_out} but {p_in} is {d:.3g} mm > brace reach "
                 f"{robot.brace_diameter * 1e3:.3g} mm")
-    if code == R_GEOMETRY:
-        return f"rigid sections do not fit through the {turn:.3g} deg turn {p_in}->{p_out}" + \
-            (f" ({geometry_detail})" if geometry_detail else "")
-    return f"reversal {p_in}->{p_in}"
+    return f"rigid sections do not fit through the {turn:.3g} deg turn {p_in}->{p_out}" + \
+        (f" ({geometry_detail})" if geometry_detail else "")
 
 
 __all__ = [

@@ -33,8 +33,6 @@ from vineplan.feasibility import (
     COMPLIANT,
     KIND_NAMES,
     R_GEOMETRY,
-    PipeTable,
-    TransitionTable,
     network_ends,
     pipe_reason,
     route_limits,
@@ -321,7 +319,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
             code = R_GEOMETRY
         else:
             code = int(table.blocked[t])
-        why = _reason_with(robot, table, pipes, t, code, detail)
+        why = transition_reason(robot, table, pipes, t, detail, code)
         if why:
             out.append((node_ids[int(table.node[t])], why))
         if len(out) >= limit:
@@ -341,16 +339,6 @@ def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
                 return node
             seen.add(node)
     return None
-
-
-def _reason_with(robot: Robot, table: TransitionTable, pipes: PipeTable, t: int, code: int,
-                 detail: str) -> str | None:
-    if code == R_GEOMETRY:
-        from dataclasses import replace
-
-        forced = replace(table, blocked=np.where(np.arange(len(table)) == t, R_GEOMETRY, table.blocked))
-        return transition_reason(robot, forced, pipes, t, detail)
-    return transition_reason(robot, table, pipes, t)
 
 
 def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],

@@ -160,3 +160,12 @@ def test_route_reasons_name_the_limits(robot):
     why = fz.route_reasons(robot, 7.2, 10.0)
     assert why[0] == "route length 7.2 m > tail length 5 m"
     assert why[1].startswith("growth pressure") and "> max pressure 15 kPa" in why[1]
+
+
+def test_heading_skips_a_zero_length_first_segment(robot):
+    net = PipeNetwork("dup", [Node("a", [0, 0, 0]), Node("b", [0.3, 0, 0]), Node("c", [0.3, 0.3, 0])],
+                      [Pipe("p", "a", "b", [[0.0, 0.0, 0.0]], 0.053),
+                       Pipe("q", "b", "c", [[0.3, 0.0, 0.0], [0.3, 0.1, 0.0]], 0.053)])
+    table = fz.transition_table(net, robot)
+    turns = {(int(s), int(d)): math.degrees(a) for s, d, a in zip(table.src, table.dst, table.turn)}
+    assert turns[(0, 2)] == pytest.approx(90.0)   # p a->b, then q b->c: a 90 deg elbow
