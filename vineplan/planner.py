@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from vineplan.errors import InfeasibleRouteError, InvalidInputError
+from vineplan.errors import InfeasibleRouteError, InvalidInputError, SolverError
 from vineplan.feasibility import (
     ACTIVE,
     COMPLIANT,
@@ -42,8 +42,18 @@ from vineplan.feasibility import (
 )
 from vineplan.plan import BranchPlan, Decision
 from vineplan.robot import Robot
-from vineplan.route_search import COSTS, CostWeights, RouteGraph, RouteSearch, build_graph
+from vineplan.route_search import (
+    COSTS,
+    CostWeights,
+    RouteGraph,
+    RouteSearch,
+    SearchStopped,
+    build_graph,
+)
 from vineplan.tolerances import tol
+
+#: time limit (s) handed to OMPL for the exact search (it normally needs far less)
+SOLVE_TIME_LIMIT = 600.0
 
 
 class UnknownCostError(InvalidInputError):
@@ -78,7 +88,7 @@ class OmplRouteProblem:
     """
 
     def __init__(self, graph: RouteGraph, search: RouteSearch, network: Any):
-        ob, _og = _ompl()
+        ob, og = _ompl()
         self.graph, self.search = graph, search
         self.sites = _sites(network, graph)
         self._tree = None
@@ -128,11 +138,21 @@ class OmplRouteProblem:
         self.si.setMotionValidator(self.motion_validator)
         self.si.setup()
         self.objective = RouteCostObjective(self.si)
-        self.pdef = ob.ProblemDefinition(self.si)
+        # a SimpleSetup owns the ProblemDefinition: its solve() calls the planner's
+        # solve(ptc) from C++, as for any OMPL planner
+        self.setup = og.SimpleSetup(self.si)
         self.start = self.state(graph.start_state)
         self.goal = self.state(graph.goal_state)
-        self.pdef.setStartAndGoalStates(self.start, self.goal)
-        self.pdef.setOptimizationObjective(self.objective)
+        self.setup.setStartAndGoalStates(self.start, self.goal)
+        self.setup.setOptimizationObjective(self.objective)
+        self.pdef = self.setup.getProblemDefinition()
+
+    def solve(self, planner, time_limit: float):
+        """Run ``planner`` on this problem through ``SimpleSetup.solve`` (a fresh start:
+        earlier solutions are cleared); returns OMPL's PlannerStatus."""
+        self.setup.clear()
+        self.setup.setPlanner(planner)
+        return self.setup.solve(float(time_limit))
 
     def state(self, k: int):
         """A new OMPL state at the site of graph state ``k``."""
@@ -198,16 +218,21 @@ def _make_planner_class():
             self.edges: list[int] | None = None
             self.constrained = False
 
-        def solve(self, ptc):  # ptc: PlannerTerminationCondition or a time (s)
+        def solve(self, ptc):
+            """``ptc``: the PlannerTerminationCondition SimpleSetup passes (or a time in s
+            when called from Python); the search polls it and stops with TIMEOUT."""
             search, graph = self.problem.search, self.problem.graph
-            edges, _, _ = search.dijkstra()
-            if edges is not None:
-                length = float(graph.length[edges].sum())
-                cap = float(graph.capstan[edges].sum())
-                if length > self.limits[0] + tol.length or cap > self.limits[1] + 1e-12 or \
-                        not search.simple(edges):
-                    self.constrained = True
-                    edges = search.constrained(*self.limits)
+            if hasattr(ptc, "eval"):
+                search.should_stop = ptc.eval
+            else:
+                deadline = time.perf_counter() + float(ptc)
+                search.should_stop = lambda: time.perf_counter() > deadline
+            try:
+                edges = self._search(search, graph)
+            except SearchStopped:
+                return ob.PlannerStatus(ob.PlannerStatus.TIMEOUT)
+            finally:
+                search.should_stop = None
             self.edges = edges
             if edges is None:
                 return ob.PlannerStatus(ob.PlannerStatus.INFEASIBLE)
@@ -217,6 +242,17 @@ def _make_planner_class():
                 path.append(self.problem.state(v))
             self.getProblemDefinition().addSolutionPath(path)
             return ob.PlannerStatus(ob.PlannerStatus.EXACT_SOLUTION)
+
+        def _search(self, search, graph):
+            edges, _, _ = search.dijkstra()
+            if edges is not None:
+                length = float(graph.length[edges].sum())
+                cap = float(graph.capstan[edges].sum())
+                if length > self.limits[0] + tol.length or cap > self.limits[1] + 1e-12 or \
+                        not search.simple(edges):
+                    self.constrained = True
+                    edges = search.constrained(*self.limits)
+            return edges
 
     return TransitionGraphPlanner
 
@@ -256,12 +292,13 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     search = RouteSearch(graph, robot, fit_time)
     problem = OmplRouteProblem(graph, search, network)
     planner = planner_class()(problem.si, problem, route_limits(robot))
-    planner.setProblemDefinition(problem.pdef)
-    planner.setup()
     t1 = time.perf_counter()
-    status = planner.solve(60.0)
+    status = problem.solve(planner, SOLVE_TIME_LIMIT)
     t2 = time.perf_counter()
     ob, _ = _ompl()
+    if status.getStatus() == ob.PlannerStatus.TIMEOUT:
+        raise SolverError(f"route search from {start!r} to {goal!r} stopped at OMPL's time limit "
+                          f"({SOLVE_TIME_LIMIT:g} s)")
     if planner.edges is None or status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
         raise InfeasibleRouteError(start, goal, blocked_reasons(network, robot, graph, search,
                                                                 planner.constrained))
@@ -424,7 +461,6 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     ou.setLogLevel(ou.LOG_NONE)
     try:
         for name in ("TransitionGraphPlanner", *planners):
-            problem.pdef.clearSolutionPaths()
             if name == "TransitionGraphPlanner":
                 planner = planner_class()(problem.si, problem, route_limits(robot))
             else:
@@ -432,10 +468,8 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
                 if hasattr(planner, "setRange"):
                     # a step is one transition to any state: no index-space steering
                     planner.setRange(float(graph.n_states))
-            planner.setProblemDefinition(problem.pdef)
-            planner.setup()
             t0 = time.perf_counter()
-            status = planner.solve(time_limit)
+            status = problem.solve(planner, time_limit)
             dt = time.perf_counter() - t0
             exact = problem.pdef.hasExactSolution()
             path = problem.pdef.getSolutionPath() if problem.pdef.hasSolution() else None

@@ -135,11 +135,17 @@ def tight_nodes(network: Any, robot: Robot, pipes: PipeTable) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- the search
+class SearchStopped(Exception):
+    """The search's termination condition fired (OMPL's ptc); not a user-facing error."""
+
+
 class RouteSearch:
     """Exact searches over a :class:`RouteGraph` with lazy junction-fit checks."""
 
     #: most partial-path labels the constrained search may create before giving up
     label_budget = 2_000_000
+    #: polled every 4096 steps; returning True stops the search with SearchStopped
+    should_stop: Any = None
 
     def __init__(self, graph: RouteGraph, robot: Robot, fit_time: float | None):
         self.g = graph
@@ -152,6 +158,10 @@ class RouteSearch:
         self.cost = graph.cost.tolist()
         self.key = graph.key.tolist()
         self.off = graph.offsets.tolist()
+
+    def _poll(self) -> None:
+        if self.should_stop is not None and self.should_stop():
+            raise SearchStopped
 
     def edge_ok(self, e: int) -> bool:
         k = self.key[e]
@@ -183,8 +193,12 @@ class RouteSearch:
         heap: list[tuple[float, int, int]] = [(0.0, s, -1)]
         done = [False] * n
         dst, cost, off, key = self.dst, self.cost, self.off, self.key
+        steps = 0
         while heap:
             d, u, e_in = heapq.heappop(heap)
+            steps += 1
+            if not steps & 4095:
+                self._poll()
             if done[u]:
                 continue
             if e_in >= 0 and key[e_in] >= 0 and not self.edge_ok(e_in):
@@ -276,8 +290,12 @@ class RouteSearch:
         front: dict[int, list[int]] = {}
         heap = [(h[s], 0)]
         dst, cost, off = self.dst, self.cost, self.off
+        steps = 0
         while heap:
             _, li = heapq.heappop(heap)
+            steps += 1
+            if not steps & 4095:
+                self._poll()
             c, ln, cp, u, _, _, seen = labels[li]
             if u == goal:
                 edges = []
@@ -309,4 +327,5 @@ class RouteSearch:
         return None
 
 
-__all__ = ["COSTS", "CostWeights", "RouteGraph", "RouteSearch", "build_graph"]
+__all__ = ["COSTS", "CostWeights", "RouteGraph", "RouteSearch", "SearchStopped", "build_graph",
+           "tight_nodes"]

@@ -61,3 +61,16 @@ def test_ompl_planners_on_the_same_problem_never_beat_the_exact_planner(robot, n
         assert solved, "RRTConnect solves these small networks in every run we tried"
     for r in solved:
         assert r["cost"] >= exact["cost"] - 1e-9
+
+
+def test_simple_setup_drives_the_planner_and_its_termination_condition(long_reach):
+    from vineplan.generators import grid_network
+
+    net = grid_network(60, 60, diameter=0.1)
+    graph = build_graph(net, long_reach, 0, len(net.nodes) - 1, COSTS["default"])
+    problem = OmplRouteProblem(graph, RouteSearch(graph, long_reach, None), net)
+    planner = planner_class()(problem.si, problem, (long_reach.tail_length, math.inf))
+    # SimpleSetup.solve calls solve(ptc) from C++; a spent time budget stops the search
+    assert problem.solve(planner, 0.0).getStatus() == ob.PlannerStatus.TIMEOUT
+    assert problem.solve(planner, 60.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
+    assert problem.setup.haveExactSolutionPath()
