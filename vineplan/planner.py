@@ -485,12 +485,48 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     return results
 
 
+def benchmark_with_ompl(network: Any, robot: Robot, start: str, goal: str, log_path: str, *,
+                        cost: str = "default", planners: tuple[str, ...] = ("RRTConnect", "RRTstar"),
+                        time_limit: float = 1.0, runs: int = 3) -> str:
+    """``ompl.tools.Benchmark`` of :class:`TransitionGraphPlanner` and OMPL's ``planners``
+    on the route problem's SimpleSetup; writes OMPL's log (for ``ompl_benchmark_statistics``
+    / Planner Arena) to ``log_path`` and returns it. Paths are not simplified."""
+    import ompl.geometric as og
+    import ompl.tools as ot
+    import ompl.util as ou
+
+    if cost not in COSTS:
+        raise UnknownCostError(cost)
+    graph = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
+                        COSTS[cost])
+    problem = OmplRouteProblem(graph, RouteSearch(graph, robot, None), network)
+    bench = ot.Benchmark(problem.setup, f"{network.name}: {start} -> {goal} ({cost})")
+    bench.addPlanner(planner_class()(problem.si, problem, route_limits(robot)))
+    for name in planners:
+        planner = getattr(og, name)(problem.si)
+        if hasattr(planner, "setRange"):
+            planner.setRange(float(graph.n_states))
+        bench.addPlanner(planner)
+    request = ot.Request()
+    request.maxTime, request.runCount = float(time_limit), int(runs)
+    request.displayProgress, request.simplify = False, False
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)
+    try:
+        bench.benchmark(request)
+    finally:
+        ou.setLogLevel(level)
+    bench.saveResultsToFile(str(log_path))
+    return str(log_path)
+
+
 __all__ = [
     "COSTS",
     "CostWeights",
     "OmplRouteProblem",
     "RouteGraph",
     "UnknownCostError",
+    "benchmark_with_ompl",
     "blocked_reasons",
     "build_graph",
     "compare_with_ompl",

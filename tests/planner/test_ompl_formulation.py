@@ -4,6 +4,7 @@ OMPL's own sampling planners run on the same ProblemDefinition for comparison.""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import ompl.base as ob
 import pytest
@@ -74,3 +75,15 @@ def test_simple_setup_drives_the_planner_and_its_termination_condition(long_reac
     assert problem.solve(planner, 0.0).getStatus() == ob.PlannerStatus.TIMEOUT
     assert problem.solve(planner, 60.0).getStatus() == ob.PlannerStatus.EXACT_SOLUTION
     assert problem.setup.haveExactSolutionPath()
+
+
+def test_ompl_tools_benchmark_runs_both_kinds_of_planner(robot, tmp_path):
+    from vineplan.planner import benchmark_with_ompl
+
+    log = benchmark_with_ompl(load_network("lab3d"), robot, "IN", "OUT", str(tmp_path / "b.log"),
+                              planners=("RRTConnect",), time_limit=0.3, runs=2)
+    text = Path(log).read_text(encoding="utf-8")
+    # the results: one block per planner, "geometric_<name>" ... "<n> runs"
+    start = text.index("geometric_TransitionGraphPlanner\n")
+    block = text[start:text.index("geometric_", start + 10)]
+    assert "2 runs" in block and "geometric_RRTConnect\n" in text
