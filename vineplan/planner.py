@@ -510,6 +510,7 @@ def benchmark_with_ompl(network: Any, robot: Robot, start: str, goal: str, log_p
     request = ot.Request()
     request.maxTime, request.runCount = float(time_limit), int(runs)
     request.displayProgress, request.simplify = False, False
+    request.saveConsoleOutput = False  # else OMPL writes a .console file into the cwd
     level = ou.getLogLevel()
     ou.setLogLevel(ou.LOG_NONE)
     try:
