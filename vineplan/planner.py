@@ -150,9 +150,16 @@ class OmplRouteProblem:
     def solve(self, planner, time_limit: float):
         """Run ``planner`` on this problem through ``SimpleSetup.solve`` (a fresh start:
         earlier solutions are cleared); returns OMPL's PlannerStatus."""
+        import ompl.util as ou
+
         self.setup.clear()
         self.setup.setPlanner(planner)
-        return self.setup.solve(float(time_limit))
+        level = ou.getLogLevel()
+        ou.setLogLevel(ou.LOG_WARN)  # no "Info: Solution found" lines on the console
+        try:
+            return self.setup.solve(float(time_limit))
+        finally:
+            ou.setLogLevel(level)
 
     def state(self, k: int):
         """A new OMPL state at the site of graph state ``k``."""
