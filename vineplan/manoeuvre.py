@@ -74,7 +74,12 @@ def _rot_to(u: np.ndarray) -> np.ndarray:
 
 def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int, *,
                   time_budget: float = TIME_BUDGET, seed: int = 1) -> FitResult:
-    """Whether the rigid sections fit through a ``turn_deg`` junction of the given pipes."""
+    """Whether the rigid sections fit through a ``turn_deg`` junction of the given pipes.
+
+    ``d_in_mm`` / ``d_out_mm``: inner diameters (mm, integers: the cache key);
+    ``time_budget``: RRTConnect's time (s). ``seed``: OMPL honours it only before the
+    process's first random draw, so results are reproducible only in a fresh process.
+    """
     geometry = (robot.joint_half_height, robot.tip_length, robot.proximal_length,
                 robot.outer_diameter, robot.joint_limit, robot.proximal_joint_limit)
     return _fits_cached(geometry, int(turn_deg), int(d_in_mm), int(d_out_mm), float(time_budget),
