@@ -401,15 +401,16 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
         t = int(graph.transition[e])
         if t >= 0:
             total_turn += float(table.turn[t])
-        capstan += float(graph.capstan[e])
         if t >= 0 and table.kind[t] in (ACTIVE, COMPLIANT):
-            _, pressure = route_tension(robot, capstan)
+            # pressure to grow on through this junction: bends so far plus this turn
+            _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
             p_in, p_out = pipes.ids[table.src[t] // 2], pipes.ids[table.dst[t] // 2]
             decisions.append(Decision(
                 node_ids[int(table.node[t])], p_in, p_out, round(distance, 9), float(table.turn[t]),
                 tuple(round(float(v), 9) for v in table.direction[t]), bool(table.brace[t]),
                 round(pressure, 6), KIND_NAMES[int(table.kind[t])], float(table.theta[t]),
                 float(table.beta[t]), ""))
+        capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
     if check_ik:
