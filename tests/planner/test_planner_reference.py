@@ -18,6 +18,7 @@ from tests.planner.planner_helpers import (
     reachable_goals,
     reference_optimum,
 )
+from vineplan.growth import growth_pressure, tail_tension
 from vineplan.network import Pipe, PipeNetwork
 from vineplan.network_io import load_network
 from vineplan.planner import plan_route
@@ -106,6 +107,10 @@ def test_the_anti_gravity_branch_braces_and_steers_up(robot):
     assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", True)
     assert d.tip_direction == pytest.approx((0.0, np.sqrt(0.5), np.sqrt(0.5)), abs=1e-6)
     assert d.ik_status.startswith("reachable")
+    # the pressure to grow through the elbow: capstan over its 45 deg turn (mu 0.3)
+    assert d.growth_pressure_pa == pytest.approx(
+        growth_pressure(robot, tail_tension(robot, np.pi / 4)), rel=1e-6)
+    assert d.distance_m == pytest.approx(0.3)
 
 
 def test_grid_network_against_the_reference(long_reach):
