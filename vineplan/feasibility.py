@@ -38,7 +38,7 @@ import numpy as np
 
 from vineplan.errors import NetworkValidationError
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
-from vineplan.kinematics import tip_direction
+from vineplan.kinematics import device_frames, joint_angles_from_directions, tip_direction
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
 from vineplan.tolerances import tol
@@ -124,12 +124,9 @@ class TransitionTable:
 
 # --------------------------------------------------------------------------- network data
 def network_ends(network: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(positions (N, 3) m, start (M,), end (M,))`` node indices of a PipeNetwork.
-
-    The one place (with :func:`network_arrays`) that reads the network's flat arrays,
-    which :class:`~vineplan.network.PipeNetwork` keeps private.
-    """
-    return network._pos, network._start, network._end
+    """``(positions (N, 3) m, start (M,), end (M,))`` node indices of a PipeNetwork."""
+    arrays = network.arrays
+    return arrays.positions, arrays.start, arrays.end
 
 
 def network_arrays(network: Any) -> dict[str, np.ndarray]:
@@ -139,13 +136,11 @@ def network_arrays(network: Any) -> dict[str, np.ndarray]:
     (flattened centrelines), ``length``, ``diameter``, ``friction`` (NaN: none) (M,),
     ``kind`` (M,) 0 pipe / 1 pump / 2 valve, ``degree`` (N,).
     """
-    from vineplan.network import polyline_points
-
-    pos, start, end = network_ends(network)
-    points, off = polyline_points(pos, start, end, network._voff, network._vert)
-    return {"positions": pos, "start": start, "end": end, "points": points, "off": off,
-            "length": network._len, "diameter": network._diam, "friction": network._fric,
-            "kind": network._pipe_kind, "degree": np.diff(network._aoff)}
+    a = network.arrays
+    points, off = a.centrelines()
+    return {"positions": a.positions, "start": a.start, "end": a.end, "points": points, "off": off,
+            "length": a.length, "diameter": a.diameter, "friction": a.friction,
+            "kind": a.pipe_kind, "degree": a.degree}
 
 
 def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -234,7 +229,7 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     whether the target itself is reached, and the residual angle (rad) between the
     commanded tip direction and the target (what the passive proximal joint must take).
     """
-    theta, beta = _joint_angles(direction)
+    theta, beta = joint_angles_from_directions(direction)
     q = robot.joint_limit
     g = gravity.T
     # down is passive: as far as the droop allows (and the joint's limit)
@@ -320,7 +315,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     act = np.flatnonzero(kind == ACTIVE)
     direction = np.tile([0.0, 0.0, 1.0], (t, 1))
     gravity2 = np.zeros((t, 3))
-    frames = _frames_for(h_in[act])
+    frames = device_frames(h_in[act])
     direction[act] = np.einsum("tji,tj->ti", frames, h_out[act])
     gravity2[act] = np.einsum("tji,j->ti", frames, np.array([0.0, 0.0, -STANDARD_GRAVITY]))
     theta = np.zeros(t)
@@ -368,38 +363,6 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     o = np.argsort(src, kind="stable")
     return TransitionTable(node[o], src[o], dst[o], turn[o], kind[o], direction[o], theta[o],
                            beta[o], brace[o], capstan[o], geometry_key[o], keys, blocked[o])
-
-
-def _frames_for(headings: np.ndarray) -> np.ndarray:
-    """(T, 3, 3) :func:`~vineplan.kinematics.device_frame` of each (T, 3) unit heading.
-
-    The batched form of ``device_frame`` (same steps, arrays instead of one vector; a
-    test holds the two equal), because one call per transition would dominate the
-    planning time of a large network.
-    """
-    if not len(headings):
-        return np.zeros((0, 3, 3))
-    z = headings / np.linalg.norm(headings, axis=1)[:, None]
-    up = np.array([0.0, 0.0, 1.0])
-    y = up - z[:, 2:3] * z
-    vertical = np.linalg.norm(y, axis=1) < 1e-6
-    if vertical.any():
-        alt = np.where((np.abs(z[vertical, 1]) < 0.9)[:, None], [[0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0]])
-        y[vertical] = alt - np.einsum("ij,ij->i", alt, z[vertical])[:, None] * z[vertical]
-    y /= np.linalg.norm(y, axis=1)[:, None]
-    y -= np.einsum("ij,ij->i", y, z)[:, None] * z
-    y /= np.linalg.norm(y, axis=1)[:, None]
-    x = np.cross(z, y)
-    return np.stack((x, y, z), axis=2)
-
-
-def _joint_angles(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Batched :func:`~vineplan.kinematics.joint_angles_from_direction`, (T, 3) -> (T,), (T,)."""
-    d = direction / np.linalg.norm(direction, axis=1)[:, None]
-    theta = -np.arcsin(np.clip(d[:, 1], -1.0, 1.0))
-    flat = np.hypot(d[:, 0], d[:, 2]) > tol.length * 1e-6
-    beta = np.where(flat, np.arctan2(d[:, 0], d[:, 2]), 0.0)
-    return theta, beta
 
 
 # --------------------------------------------------------------------------- along a route

@@ -125,11 +125,20 @@ def joint_angles_from_direction(direction: np.ndarray) -> tuple[float, float]:
     """Closed-form inverse of :func:`tip_direction`: ``(theta, beta)`` in rad.
 
     ``direction`` : (3,) float in frame {2}, any length > 0 (normalised here).
-    ``theta = -asin(d_y)`` in [-pi/2, pi/2], ``beta = atan2(d_x, d_z)`` in (-pi, pi].
+    ``theta = -asin(d_y)`` in [-pi/2, pi/2], ``beta = atan2(d_x, d_z)`` in (-pi, pi]
+    (0 for straight up or down, where beta is undefined).
     """
-    d = as_direction(direction)
-    theta = -math.asin(max(-1.0, min(1.0, d[1])))
-    beta = math.atan2(d[0], d[2]) if math.hypot(d[0], d[2]) > tol.length * 1e-6 else 0.0
+    theta, beta = joint_angles_from_directions(as_direction(direction)[None, :])
+    return float(theta[0]), float(beta[0])
+
+
+def joint_angles_from_directions(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched :func:`joint_angles_from_direction`: (T, 3) non-zero vectors -> (T,), (T,) rad."""
+    d = np.asarray(directions, dtype=float)
+    d = d / np.linalg.norm(d, axis=1)[:, None]
+    theta = -np.arcsin(np.clip(d[:, 1], -1.0, 1.0))
+    flat = np.hypot(d[:, 0], d[:, 2]) > tol.length * 1e-6
+    beta = np.where(flat, np.arctan2(d[:, 0], d[:, 2]), 0.0)
     return theta, beta
 
 
@@ -252,17 +261,27 @@ def device_frame(heading: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.nd
     y up, z forward) is *left-handed*, so ``det(A) = -1`` (docs/conventions.md). No
     cross product is ever taken in {2}: the statics use virtual work.
     """
-    z = as_direction(heading, "heading")
+    return device_frames(as_direction(heading, "heading")[None, :], up)[0]
+
+
+def device_frames(headings: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:
+    """Batched :func:`device_frame`: (T, 3) non-zero headings -> (T, 3, 3) axes."""
+    h = np.asarray(headings, dtype=float)
+    if not len(h):
+        return np.zeros((0, 3, 3))
+    z = h / np.linalg.norm(h, axis=1)[:, None]
     u = np.asarray(up, dtype=float)
-    y = u - np.dot(u, z) * z
-    if np.linalg.norm(y) < 1e-6 * max(1.0, float(np.linalg.norm(u))):  # heading (nearly) vertical
-        alt = np.array([0.0, 1.0, 0.0]) if abs(z[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
-        y = alt - np.dot(alt, z) * z
-    y /= np.linalg.norm(y)
-    y -= np.dot(y, z) * z  # second Gram-Schmidt pass: orthogonal to round-off
-    y /= np.linalg.norm(y)
+    y = u[None, :] - (z @ u)[:, None] * z
+    vertical = np.linalg.norm(y, axis=1) < 1e-6 * max(1.0, float(np.linalg.norm(u)))
+    if vertical.any():  # heading (nearly) along up: world y (or x) stands in
+        zv = z[vertical]
+        alt = np.where((np.abs(zv[:, 1]) < 0.9)[:, None], [[0.0, 1.0, 0.0]], [[1.0, 0.0, 0.0]])
+        y[vertical] = alt - np.einsum("ij,ij->i", alt, zv)[:, None] * zv
+    y /= np.linalg.norm(y, axis=1)[:, None]
+    y -= np.einsum("ij,ij->i", y, z)[:, None] * z  # second Gram-Schmidt pass
+    y /= np.linalg.norm(y, axis=1)[:, None]
     x = np.cross(z, y)
-    return np.column_stack([x, y, z])
+    return np.stack((x, y, z), axis=2)
 
 
 def world_to_device(heading: np.ndarray, vector: np.ndarray, up: np.ndarray = (0.0, 0.0, 1.0)) -> np.ndarray:

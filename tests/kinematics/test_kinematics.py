@@ -190,3 +190,18 @@ def test_horizontal_device_sees_gravity_along_minus_y():
     # a tip bent right (beta > 0, motor 0) points to the robot's right in the world
     world = k.device_frame([1.0, 0.0, 0.0]) @ k.tip_direction(0.0, 0.5)
     assert world[1] < 0 and world[0] > 0
+
+
+@settings(max_examples=100)
+@given(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=8))
+def test_batched_forms_equal_row_by_row(rows):
+    """device_frames / joint_angles_from_directions on a batch equal one row at a time."""
+    h = np.array([r for r in rows if np.linalg.norm(r) > 1e-3] + [(0, 0, 1), (0, 1e-9, -1), (1, 0, 0)])
+    frames = k.device_frames(h)
+    theta, beta = k.joint_angles_from_directions(h)
+    for i, row in enumerate(h):
+        single = k.device_frames(row[None, :])[0]
+        np.testing.assert_allclose(frames[i], single, atol=1e-12)
+        np.testing.assert_allclose(frames[i].T @ frames[i], np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(k.tip_direction(theta[i], beta[i]), row / np.linalg.norm(row), atol=1e-9)
+    assert k.device_frames(np.zeros((0, 3))).shape == (0, 3, 3)

@@ -6,13 +6,10 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from tests.planner.planner_helpers import star, turn_direction
 from vineplan import feasibility as fz
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
-from vineplan.kinematics import device_frame, joint_angles_from_direction
 from vineplan.network import Node, Pipe, PipeNetwork
 
 
@@ -22,31 +19,6 @@ def from_feed(network, robot):
     table = fz.transition_table(network, robot, pipes)
     rows = {pipes.ids[int(table.dst[i]) // 2]: i for i in range(len(table)) if table.src[i] == 0}
     return table, pipes, rows
-
-
-unit = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array).filter(
-    lambda v: np.linalg.norm(v) > 1e-3)
-
-
-@settings(max_examples=200, deadline=None)
-@given(unit)
-def test_batched_device_frame_equals_kinematics(heading):
-    got = fz._frames_for((heading / np.linalg.norm(heading))[None, :])[0]
-    np.testing.assert_allclose(got, device_frame(heading), atol=1e-12)
-
-
-@pytest.mark.parametrize("heading", [(0, 0, 1), (0, 0, -1), (0, 1e-9, 1), (1, 0, 0), (0, -1, 0)])
-def test_batched_device_frame_vertical_and_axes(heading):
-    h = np.asarray(heading, float)
-    got = fz._frames_for((h / np.linalg.norm(h))[None, :])[0]
-    np.testing.assert_allclose(got, device_frame(h), atol=1e-12)
-
-
-@settings(max_examples=200, deadline=None)
-@given(unit)
-def test_batched_joint_angles_equal_kinematics(d):
-    theta, beta = fz._joint_angles(d[None, :])
-    np.testing.assert_allclose((theta[0], beta[0]), joint_angles_from_direction(d), atol=1e-12)
 
 
 def test_straight_on_is_passive_and_a_45_deg_branch_is_an_active_level_steer(robot):
