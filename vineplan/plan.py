@@ -24,7 +24,10 @@ class Decision:
     brace before steering; ``growth_pressure_pa``: pressure predicted to grow on through
     the junction (Pa); ``kind``: "active" (within the workspace) or "compliant" (the
     passive proximal joint conforms to the rest); ``theta``/``beta``: the joint angles
-    (rad); ``ik_status``: what the IK solver said of the target ("" if not run).
+    (rad); ``ik_status``: what the IK solver said of the target ("" if not run);
+    ``spool_angles``: the IK's spool angles (rad, motors right/left/up, from the straight
+    calibrated pose) for that target under the gravity of the incoming heading, the
+    command the supervisor sends (None if IK was not run).
     """
 
     junction: str
@@ -39,6 +42,7 @@ class Decision:
     theta: float = 0.0
     beta: float = 0.0
     ik_status: str = ""
+    spool_angles: tuple[float, float, float] | None = None
 
     @property
     def turn_deg(self) -> float:
@@ -60,6 +64,7 @@ class Decision:
             "theta_deg": round(math.degrees(self.theta), 6),
             "beta_deg": round(math.degrees(self.beta), 6),
             "ik_status": self.ik_status,
+            "spool_angles": None if self.spool_angles is None else list(self.spool_angles),
         }
 
 

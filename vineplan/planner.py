@@ -424,13 +424,12 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
 
 def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> list[Decision]:
     """Ask the IK solver about each decision's target (only the final plan's few), with
-    its compiled ``fast`` backend (IPOPT would cost ~30 ms a decision)."""
-    try:
-        from vineplan.ik import solve_ik
-    except ImportError:
-        return decisions
+    its compiled ``fast`` backend (IPOPT would cost ~30 ms a decision), and keep the
+    spool angles it returns as the decision's command."""
     from dataclasses import replace
 
+    from vineplan.errors import VineplanError
+    from vineplan.ik import solve_ik
     from vineplan.kinematics import world_to_device
     from vineplan.statics import STANDARD_GRAVITY
 
@@ -440,10 +439,12 @@ def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> l
         gravity = world_to_device(heading, np.array([0.0, 0.0, -STANDARD_GRAVITY]))
         try:
             sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity, backend="fast")
-            status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
-        except Exception as exc:  # noqa: BLE001 - report, do not fail the plan
-            status = f"ik failed: {exc}"
-        out.append(replace(d, ik_status=status))
+        except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
+            out.append(replace(d, ik_status=f"ik failed: {exc}"))
+            continue
+        status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
+        spools = tuple(float(a) for a in sol.spool_angles)
+        out.append(replace(d, ik_status=status, spool_angles=spools))
     return out
 
 
