@@ -27,13 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="robot model file (default: the paper's device, bundled)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"vineplan.cli.{name}")
-        except ModuleNotFoundError as exc:  # a command whose module is not written yet
-            if exc.name == f"vineplan.cli.{name}":
-                continue
-            raise
-        module.register(sub)
+        importlib.import_module(f"vineplan.cli.{name}").register(sub)
     return parser
 
 

@@ -13,8 +13,10 @@ from vineplan.robot import load_robot
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ik", help="spool angles and tendon tensions for a tip direction (frame {2})")
-    p.add_argument("direction", nargs=3, type=float, metavar=("X", "Y", "Z"),
-                   help="wanted tip direction in frame {2} (x right, y up, z forward), any length")
+    # three positionals, not nargs=3 with a tuple metavar: argparse's help crashes on that
+    for axis, meaning in (("x", "right"), ("y", "up"), ("z", "forward")):
+        p.add_argument(axis, type=float, metavar=axis.upper(),
+                       help=f"wanted tip direction in frame {{2}}, {meaning} component (any length)")
     p.add_argument("--gravity", nargs=3, type=float, metavar=("GX", "GY", "GZ"), default=None,
                    help="gravity in frame {2}, m/s^2 (default: device horizontal, 0 -9.81 0)")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG", help="extra tip mass, kg")
@@ -42,7 +44,7 @@ def format_solution(sol: IKSolution) -> str:
 
 def run(args: argparse.Namespace, robot=None) -> int:
     robot = load_robot(args.robot) if robot is None else robot
-    sol = solve_ik(robot, args.direction, gravity=args.gravity, payload=args.payload,
+    sol = solve_ik(robot, [args.x, args.y, args.z], gravity=args.gravity, payload=args.payload,
                    backend=args.backend)
     print(json.dumps(sol.to_dict()) if args.json else format_solution(sol))
     return 0
