@@ -125,7 +125,8 @@ def joint_angles_from_direction(direction: np.ndarray) -> tuple[float, float]:
     """Closed-form inverse of :func:`tip_direction`: ``(theta, beta)`` in rad.
 
     ``direction`` : (3,) float in frame {2}, any length > 0 (normalised here).
-    ``theta = -asin(d_y)`` in [-pi/2, pi/2], ``beta = atan2(d_x, d_z)`` in (-pi, pi]
+    ``theta = -asin(d_y)`` in [-pi/2, pi/2] (computed as ``-atan2(d_y, hypot(d_x, d_z))``),
+    ``beta = atan2(d_x, d_z)`` in (-pi, pi]
     (0 for straight up or down, where beta is undefined).
     """
     theta, beta = joint_angles_from_directions(as_direction(direction)[None, :])
@@ -136,8 +137,10 @@ def joint_angles_from_directions(directions: np.ndarray) -> tuple[np.ndarray, np
     """Batched :func:`joint_angles_from_direction`: (T, 3) non-zero vectors -> (T,), (T,) rad."""
     d = np.asarray(directions, dtype=float)
     d = d / np.linalg.norm(d, axis=1)[:, None]
-    theta = -np.arcsin(np.clip(d[:, 1], -1.0, 1.0))
-    flat = np.hypot(d[:, 0], d[:, 2]) > tol.length * 1e-6
+    horizontal = np.hypot(d[:, 0], d[:, 2])
+    # atan2 rather than asin(d_y): well conditioned next to straight up or down too
+    theta = -np.arctan2(d[:, 1], horizontal)
+    flat = horizontal > tol.length * 1e-6
     beta = np.where(flat, np.arctan2(d[:, 0], d[:, 2]), 0.0)
     return theta, beta
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from vineplan import kinematics as k
@@ -193,6 +193,7 @@ def test_horizontal_device_sees_gravity_along_minus_y():
 
 
 @settings(max_examples=100)
+@example(rows=[(0.0, 0.0625, 1e-10)])  # next to straight up: asin(d_y) lost 1.6e-9 rad here
 @given(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=8))
 def test_batched_forms_equal_row_by_row(rows):
     """device_frames / joint_angles_from_directions on a batch equal one row at a time."""
