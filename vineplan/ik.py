@@ -584,15 +584,10 @@ def _compile(functions: list, name: str, library: Path) -> None:
                           f"backend='ipopt'")
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
-        cwd = os.getcwd()
-        try:
-            os.chdir(tmp)  # CodeGenerator names the C file after its (identifier) name
-            gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-            for function in functions:
-                gen.add(function)
-            gen.generate()
-        finally:
-            os.chdir(cwd)
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        for function in functions:
+            gen.add(function)
+        gen.generate(str(tmp) + os.sep)  # prefix: the folder, no chdir (threads share the cwd)
         out = Path(tmp) / library.name
         cmd = [compiler, *_CFLAGS, str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
