@@ -137,12 +137,18 @@ def joint_angles_from_directions(directions: np.ndarray) -> tuple[np.ndarray, np
     """Batched :func:`joint_angles_from_direction`: (T, 3) non-zero vectors -> (T,), (T,) rad."""
     d = np.asarray(directions, dtype=float)
     d = d / np.linalg.norm(d, axis=1)[:, None]
-    horizontal = np.hypot(d[:, 0], d[:, 2])
-    # atan2 rather than asin(d_y): well conditioned next to straight up or down too
-    theta = -np.arctan2(d[:, 1], horizontal)
-    flat = horizontal > tol.length * 1e-6
-    beta = np.where(flat, np.arctan2(d[:, 0], d[:, 2]), 0.0)
-    return theta, beta
+    theta, beta = unit_joint_angles(d.T)
+    flat = np.hypot(d[:, 0], d[:, 2]) > tol.length * 1e-6
+    return theta, np.where(flat, beta, 0.0)
+
+
+def unit_joint_angles(d: Any, xp: Any = np) -> tuple[Any, Any]:
+    """Closed-form ``(theta, beta)`` of a unit direction ``d`` (3,) or (3, T). Symbolic-safe.
+
+    ``theta = -atan2(d_y, hypot(d_x, d_z))`` (the same as ``-asin(d_y)`` but well
+    conditioned next to straight up or down), ``beta = atan2(d_x, d_z)``.
+    """
+    return -xp.arctan2(d[1], xp.sqrt(d[0] * d[0] + d[2] * d[2])), xp.arctan2(d[0], d[2])
 
 
 def as_direction(direction: Any, name: str = "direction") -> np.ndarray:
@@ -162,10 +168,15 @@ def as_direction(direction: Any, name: str = "direction") -> np.ndarray:
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle (rad) between two 3-vectors, accurate near 0 and pi (atan2 form)."""
-    a = np.asarray(a, float)
-    b = np.asarray(b, float)
-    return float(math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b))))
+    """Angle (rad) between two (3,) vectors, accurate near 0 and pi (atan2 form).
+
+    Plain float arithmetic: it runs in the IK's per-call path, where numpy's array
+    machinery for three numbers costs more than the arithmetic.
+    """
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    c = math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
+    return math.atan2(c, a0 * b0 + a1 * b1 + a2 * b2)
 
 
 # ----------------------------------------------------------------------------- soft joint

@@ -206,3 +206,16 @@ def test_batched_forms_equal_row_by_row(rows):
         np.testing.assert_allclose(frames[i].T @ frames[i], np.eye(3), atol=1e-12)
         np.testing.assert_allclose(k.tip_direction(theta[i], beta[i]), row / np.linalg.norm(row), atol=1e-9)
     assert k.device_frames(np.zeros((0, 3))).shape == (0, 3, 3)
+
+
+@given(st.floats(-1.5, 1.5), st.floats(-3.0, 3.0))
+def test_closed_form_symbolic_and_numeric_agree(theta, beta):
+    import casadi as ca
+
+    d = ca.SX.sym("d", 3)
+    f = ca.Function("f", [d], list(k.unit_joint_angles(d, xp=ca)))
+    unit = k.tip_direction(theta, beta)
+    t_sym, b_sym = (float(v) for v in f(unit))
+    t_num, b_num = k.unit_joint_angles(unit)
+    assert t_sym == pytest.approx(float(t_num), abs=1e-15) and b_sym == pytest.approx(float(b_num), abs=1e-15)
+    assert k.angle_between(k.tip_direction(t_sym, b_sym), unit) < 1e-12
