@@ -47,11 +47,13 @@ from vineplan.allocation import (
 )
 from vineplan.errors import InvalidInputError, SolverError
 from vineplan.kinematics import (
+    angle_between,
     as_direction,
     joint_angles_from_direction,
     spool_angles,
     tendon_jacobian,
     tip_direction,
+    unit_joint_angles,
 )
 from vineplan.robot import Robot
 from vineplan.statics import (
@@ -75,7 +77,7 @@ GRID_SEEDS = 25
 #: how many of its poses nearest the target start a solve, at least this far apart (rad)
 GRID_STARTS = 3
 GRID_SEPARATION = 0.2
-#: a converged answer this close (rad) to the target is polished to the closed form
+#: a polished answer farther (rad) from the NLP's than this drops the NLP's multipliers
 POLISH_RADIUS = 1e-4
 #: primal (scaled torque, rad) and dual feasibility accepted as converged
 PRIMAL_TOL = 1e-8
@@ -247,8 +249,7 @@ def ik_problem(robot: Robot) -> IKProblem:
                           ca.vec(jac), needed, ok, *tensions)
 
     # the closed-form inverse of the direction formula, for the polish
-    theta_c = -ca.asin(ca.fmin(1, ca.fmax(-1, target[1])))
-    beta_c = ca.atan2(target[0], target[2])
+    theta_c, beta_c = unit_joint_angles(target, xp=ca)
     evaluate = ca.Function(
         EVALUATE_NAME, [x, p, lam_x, lam_g],
         [ca.vertcat(ca.mmax(primal), ca.mmax(ca.fabs(dual))), ca.densify(pose(theta, beta)),
@@ -324,32 +325,63 @@ class _Engine:
     def solve(self, target: np.ndarray, p: np.ndarray, warm: IKSolution | None,
               start: float) -> IKSolution:
         with self._lock:
-            best = None
-            if warm is not None and warm.solver_state is not None:
-                best = self._attempt(self._warm, warm.solver_state, p, target)
-            # seed from the closed form clipped to the joint limits: always when cold, and
-            # when a warm start did not converge
-            if best is None or not best.converged:
-                seeded = self._attempt(self._cold, self._seed(target, p), p, target)
-                if best is None or _better(seeded, best):
-                    best = seeded
-            if warm is None and not best.reached:
-                # outside the workspace the problem is non-convex (the droop boundary
-                # bends, targets behind the tip have saddles): also start from the
-                # reachable grid poses nearest the target
-                for seed in self._grid_seeds(target, p):
-                    gridded = self._attempt(self._cold, seed, p, target)
-                    if _better(gridded, best):
-                        best = gridded
-            if best.converged and not best.reached:
-                # the tensions that hold a pose can form two intervals (the antagonist
-                # product): restart on the least-effort branch, which may slide further
-                restart = self._branch_restart(best.state[0], p)
-                if restart is not None:
-                    branched = self._attempt(self._cold, restart, p, target)
-                    if _better(branched, best):
-                        best = branched
-            return self._result(best, target, p, start)
+            best = self._search(target, p, warm)
+        if warm is None and not best.reached and self.backend == "ipopt":
+            best = self._sqp_second_opinion(best, target, p)
+        return self._result(best, target, p, start)
+
+    def _search(self, target: np.ndarray, p: np.ndarray, warm: IKSolution | None) -> _Run:
+        """The starts of one solve (call with the lock held); the best local solve."""
+        best = None
+        if warm is not None and warm.solver_state is not None:
+            best = self._attempt(self._warm, warm.solver_state, p, target)
+        # seed from the closed form clipped to the joint limits: always when cold, and
+        # when a warm start did not converge
+        if best is None or not best.converged:
+            seeded = self._attempt(self._cold, self._seed(target, p), p, target)
+            if best is None or _better(seeded, best):
+                best = seeded
+        if warm is None and not best.reached:
+            # outside the workspace the problem is non-convex (the droop boundary
+            # bends, targets behind the tip have saddles): also start from the
+            # reachable grid poses nearest the target
+            for seed in self._grid_seeds(target, p):
+                gridded = self._attempt(self._cold, seed, p, target)
+                if _better(gridded, best):
+                    best = gridded
+        if best.converged and not best.reached:
+            # the tensions that hold a pose can form two intervals (the antagonist
+            # product): restart on the least-effort branch, which may slide further
+            restart = self._branch_restart(best.state[0], p)
+            if restart is not None:
+                branched = self._attempt(self._cold, restart, p, target)
+                if _better(branched, best):
+                    best = branched
+        return best
+
+    def _sqp_second_opinion(self, best: _Run, target: np.ndarray, p: np.ndarray) -> _Run:
+        """Outside the workspace IPOPT's barrier can lead it from the seed into another
+        basin than an active-set SQP takes (e.g. onto the torque limit instead of the
+        joint limit): run the compiled SQP's starts, let IPOPT finish from its answer,
+        and keep the better KKT point. Called without this engine's lock held; it never
+        holds both engines' locks at once (the fast engine takes IPOPT's lock for its
+        fallback)."""
+        try:
+            fast = _engine(self.problem.robot, "fast")
+        except SolverError:  # no C compiler: IPOPT's own starts are all there is
+            return best
+        with fast._lock:  # the fast engine's own starts (its IPOPT fallback takes our lock)
+            sqp = fast._search(target, p, None)
+        if not sqp.converged or not _better(sqp, best):
+            return best
+        with self._lock:
+            finished = self._run(self._cold, sqp.state, p, target)
+        if _better(finished, best) and not _better(sqp, finished):
+            return finished
+        # IPOPT's barrier can leave even the SQP's KKT point for its own basin: the SQP's
+        # answer passed the same KKT check, so it stands, and the status says whose it is
+        return sqp._replace(status=f"Solve_Succeeded (compiled SQP; IPOPT's own starts: "
+                                   f"{best.status}, {best.error - sqp.error:.3g} rad farther)")
 
     def _pose(self, x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Tendon moment arms (3, 2) and the tendon torque (2,) balance needs at x."""
@@ -433,7 +465,7 @@ class _Engine:
             status = "Solve_Succeeded" if kkt_ok else "Not_Converged"
         if not kkt_ok:
             status += f" (KKT: primal infeasibility {primal:.2g}, dual infeasibility {dual:.2g})"
-        error = angle_between_unit(here[0:3], target)
+        error = angle_between(here[0:3], target)
         return _Run(converged and error <= tol.angle, converged, error, status,
                     (x, lam_x, lam_g), here, closed)
 
@@ -444,15 +476,20 @@ class _Engine:
         x = state[0]
         theta, beta = float(x[0]), float(x[1])
         tensions = None
-        if converged and error <= POLISH_RADIUS:
-            # polish: next to the target, the exact answer is the closed-form inverse of
-            # the direction formula if those angles hold in equilibrium (an interior-point
-            # solve stops ~1e-5 rad short where a tension sits at a degenerate bound)
-            theta_c, beta_c = closed[0:2].tolist()
-            if abs(theta_c) <= self._lim and abs(beta_c) <= self._lim and closed[16] > 0.5:
-                theta, beta, here = theta_c, beta_c, closed[2:]
-                tensions = here[15:18].copy()
-                error = angle_between_unit(here[0:3], target)
+        theta_c, beta_c = closed[0:2].tolist()
+        if converged and abs(theta_c) <= self._lim and abs(beta_c) <= self._lim and closed[16] > 0.5:
+            # polish: the closed-form inverse of the direction formula holds in
+            # equilibrium (within the joint limits, tensions within bounds and the
+            # antagonist rule), so it is the exact, global answer of the first level.
+            # Next to the target this removes the ~1e-5 rad an interior-point solve
+            # stops short where a tension sits at a degenerate bound; farther away the
+            # NLP found a local optimum and the warm start restarts from the exact pose.
+            theta, beta, here = theta_c, beta_c, closed[2:]
+            tensions = here[15:18].copy()
+            if error > POLISH_RADIUS:
+                x_exact = np.concatenate([[theta_c, beta_c], tensions / pr.f_max])
+                state = (x_exact, np.zeros(_NX), np.zeros(_NG))
+            error = angle_between(here[0:3], target)
         direction, spool = here[0:3].copy(), here[3:6].copy()
         if converged and tensions is None and here[14] > 0.5:
             # second level of the lexicographic objective, exactly: least effort at the
@@ -598,14 +635,6 @@ def _compile(functions: list, name: str, library: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- pure functions
-def angle_between_unit(a: np.ndarray, b: np.ndarray) -> float:
-    """:func:`vineplan.kinematics.angle_between` for two (3,) vectors, in plain floats."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    c = math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
-    return math.atan2(c, a0 * b0 + a1 * b1 + a2 * b2)
-
-
 def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np.ndarray,
                   target: np.ndarray, *, joint_limit: float, f_max: float,
                   reached: bool) -> tuple[str, ...]:
@@ -631,7 +660,6 @@ __all__ = [
     "IKProblem",
     "IKSolution",
     "active_limits",
-    "angle_between_unit",
     "cache_dir",
     "ik_problem",
     "solve_ik",

@@ -251,6 +251,29 @@ def test_left_right_mirror_symmetry(backend, v, g):
         assert a.limiting == b.limiting
 
 
+def test_reachable_target_is_reached_where_ipopt_once_stopped_at_a_local_optimum(backend):
+    """47 deg down, 45 deg right: IPOPT settled 0.10 rad away on the torque limit."""
+    sol = solve_ik(ROBOT, [0.25, -0.375, 0.25], payload=0.0078125, backend=backend)
+    assert sol.reachable and sol.error <= 1e-6
+    theta, beta = joint_angles_from_direction([0.25, -0.375, 0.25])
+    assert sol.theta == pytest.approx(theta, abs=1e-9) and sol.beta == pytest.approx(beta, abs=1e-9)
+    assert np.all(sol.tendon_tensions <= F_MAX + 1e-9) and np.all(sol.tendon_tensions >= 0)
+    again = solve_ik(ROBOT, [0.25, -0.37, 0.25], payload=0.0078125, backend=backend, warm_start=sol)
+    assert again.reachable
+
+
+@pytest.mark.parametrize(("v", "payload"), [
+    ((0.375, -0.5, 0.25), 0.009765625),    # IPOPT alone stopped 0.17 rad farther, on the torque limit
+    ((1e-9, 0.375, -5.960464477539063e-08), 0.0),  # up and behind: IPOPT alone did not converge
+])
+def test_outside_ipopt_lands_on_the_nearest_pose_the_sqp_finds(v, payload):
+    a = solve_ik(ROBOT, v, payload=payload, backend="ipopt")
+    b = solve_ik(ROBOT, v, payload=payload, backend="fast")
+    assert a.converged and b.converged and not a.reachable
+    assert a.error == pytest.approx(b.error, abs=1e-7)
+    assert np.all(a.tendon_tensions <= F_MAX + 1e-9) and abs(a.theta) <= ROBOT.joint_limit + 1e-12
+
+
 @fixture_ok(100)
 @given(v=unit_vectors, payload=st.floats(0.0, 0.12))
 def test_backends_agree(v, payload):
