@@ -1,0 +1,62 @@
+"""The port's command and telemetry types, and the contract on the test double."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vineplan import port as P
+from vineplan.errors import InvalidInputError
+
+from tests.port.contract import PortContract
+from tests.port.fake_port import FakePort
+
+
+class TestFakePort(PortContract):
+    @pytest.fixture
+    def port(self):
+        p = FakePort()
+        yield p
+        p.close()
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    (dict(motor=-1, duty=0.1, duration_s=1), "motor"),
+    (dict(motor=True, duty=0.1, duration_s=1), "motor"),
+    (dict(motor=0, duty=1.5, duration_s=1), "duty"),
+    (dict(motor=0, duty=math.nan, duration_s=1), "duty"),
+    (dict(motor=0, duty="x", duration_s=1), "duty"),
+    (dict(motor=0, duty=0.1, duration_s=0), "duration_s"),
+    (dict(motor=0, duty=0.1, duration_s=P.MAX_PWM_DURATION_S + 1), "duration_s"),
+])
+def test_motor_pwm_refuses_bad_values(kwargs, name):
+    with pytest.raises(InvalidInputError, match=name):
+        P.MotorPWM(**kwargs)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: P.SetPressure(-1.0), lambda: P.SetPressure(math.inf),
+    lambda: P.Feed(math.nan), lambda: P.Brace(1),
+])
+def test_other_commands_refuse_bad_values(make):
+    with pytest.raises(InvalidInputError):
+        make()
+
+
+def test_commands_are_frozen_and_normalised():
+    c = P.MotorPWM(1, 1, 2)
+    assert isinstance(c.duty, float) and isinstance(c.duration_s, float)
+    with pytest.raises(AttributeError):
+        c.duty = 0.3  # type: ignore[misc]
+
+
+def test_imu_sample_knows_a_nan():
+    good = P.ImuSample((1, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0))
+    bad = P.ImuSample((math.nan, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0))
+    assert good.is_finite() and not bad.is_finite()
+
+
+def test_check_command_names_the_allowed_types():
+    with pytest.raises(InvalidInputError, match="MotorPWM"):
+        P.check_command(object())
