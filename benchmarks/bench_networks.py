@@ -34,8 +34,8 @@ def main() -> int:
     t0 = time.perf_counter()
     import wntr
 
-    from vineplan.generators import grid_network_with_pipes
-    from vineplan.network_io import load_network
+    from vineplan.network.generators import grid_network_with_pipes
+    from vineplan.network.io import load_network, save_network
     import_s = time.perf_counter() - t0
 
     net6_path = Path(wntr.__file__).parent / "library" / "networks" / "Net6.inp"
@@ -47,12 +47,12 @@ def main() -> int:
     build_s = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        json_path = grid.save(Path(tmp) / "grid100k.json")
+        json_path = save_network(grid, Path(tmp) / "grid100k.json")
         save_s = time.perf_counter() - t0
         grid_first, grid_s, loaded = timed(lambda: load_network(json_path), repeat=3)
         assert loaded == grid, "round trip changed the grid"
         small = grid_network_with_pipes(10_000)
-        yaml_path = small.save(Path(tmp) / "grid10k.yaml")
+        yaml_path = save_network(small, Path(tmp) / "grid10k.yaml")
         _, yaml10k_s, _ = timed(lambda: load_network(yaml_path), repeat=2)
 
     links = len(net6.pipes)

@@ -115,9 +115,9 @@ def main() -> int:
     import wntr
 
     import vineplan
-    from vineplan.generators import grid_network_with_pipes
+    from vineplan.network.generators import grid_network_with_pipes
     from vineplan.manoeuvre import _fits_cached
-    from vineplan.network_io import load_network
+    from vineplan.network.io import load_network
     from vineplan.planner import plan_route
     from vineplan.robot import bundled_robot_path, load_robot
 

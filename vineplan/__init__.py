@@ -38,8 +38,8 @@ _LAZY = {
     "solve_ik": "vineplan.ik",
     "IKSolution": "vineplan.ik",
     "PipeNetwork": "vineplan.network",
-    "load_network": "vineplan.network_io",
-    "bundled_network_path": "vineplan.network_io",
+    "load_network": "vineplan.network",
+    "bundled_network_path": "vineplan.network",
     "plan_route": "vineplan.planner",
     "BranchPlan": "vineplan.plan",
 }

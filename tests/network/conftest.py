@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from vineplan.network import PipeNetwork
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 
 BUNDLED = ("lab3d", "maze2d", "antigravity", "burrow")
 EPANET = ("Net1", "Net2", "Net3", "ky4", "ky10", "Net6")

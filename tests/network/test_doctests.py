@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-import vineplan.generators
-import vineplan.network
-import vineplan.network_io
-from vineplan.network_io import load_network
+import vineplan.network.generators
+import vineplan.network.model
+import vineplan.network.io
+from vineplan.network.io import load_network
 
 
-@pytest.mark.parametrize("module", [vineplan.network, vineplan.network_io, vineplan.generators])
+@pytest.mark.parametrize("module", [vineplan.network.model, vineplan.network.io, vineplan.network.generators])
 def test_docstring_examples(module):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0

@@ -7,7 +7,7 @@ import pytest
 
 from tests.network.conftest import EPANET, epanet_path
 from vineplan.errors import NetworkFileError, NetworkValidationError
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network, save_network
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +90,7 @@ def test_bad_xy_scale():
 def test_round_trip_through_save(loaded, tmp_path):
     net, _ = loaded["ky10"]
     for suffix in (".yaml", ".json"):
-        again = load_network(net.save(tmp_path / f"ky10{suffix}"))
+        again = load_network(save_network(net, tmp_path / f"ky10{suffix}"))
         assert again == net
 
 

@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vineplan.errors import InvalidInputError
-from vineplan.generators import grid_network, grid_network_size, grid_network_with_pipes
+from vineplan.network.generators import grid_network, grid_network_size, grid_network_with_pipes
 
 
 def grid_pipes(rows: int, cols: int) -> int:

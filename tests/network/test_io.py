@@ -8,7 +8,7 @@ import pytest
 
 from tests.network.conftest import BUNDLED
 from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
-from vineplan.network_io import (
+from vineplan.network.io import (
     InvalidNetworkFileError,
     bundled_network_path,
     bundled_networks,
@@ -67,7 +67,7 @@ def test_round_trip_bundled(bundled, tmp_path, name, suffix):
     path = save_network(net, tmp_path / f"{name}{suffix}")
     again = load_network(path)
     assert again == net
-    assert again.save(tmp_path / f"again{suffix}").read_text() == path.read_text()
+    assert save_network(again, tmp_path / f"again{suffix}").read_text() == path.read_text()
 
 
 def test_missing_file(tmp_path):

@@ -7,7 +7,7 @@ import pytest
 
 from tests.network.conftest import BUNDLED, epanet_path
 from vineplan.errors import InvalidInputError
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 
 
 @pytest.mark.parametrize("name", BUNDLED)

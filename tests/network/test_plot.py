@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from vineplan.errors import InvalidInputError, UnknownIdError
-from vineplan.network_plot import MARKER_STYLES, plot_network
+from vineplan.network.plot import MARKER_STYLES, plot_network
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -7,7 +7,7 @@ import copy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vineplan.network_io import _validator, fits_schema_fast
+from vineplan.network.io import _validator, fits_schema_fast
 
 number = st.one_of(st.integers(-3, 3), st.floats(-2, 2), st.floats(allow_nan=True), st.booleans())
 anything = st.one_of(st.none(), number, st.text(max_size=3), st.lists(number, max_size=4))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vineplan import kinematics
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 from vineplan.planner import plan_route
 
 

@@ -10,7 +10,7 @@ import ompl.base as ob
 import pytest
 
 from tests.planner.planner_helpers import reference_optimum
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 from vineplan.planner import OmplRouteProblem, compare_with_ompl, plan_route, planner_class
 from vineplan.route_search import COSTS, RouteSearch, build_graph
 
@@ -65,7 +65,7 @@ def test_ompl_planners_on_the_same_problem_never_beat_the_exact_planner(robot, n
 
 
 def test_simple_setup_drives_the_planner_and_its_termination_condition(long_reach):
-    from vineplan.generators import grid_network
+    from vineplan.network.generators import grid_network
 
     net = grid_network(60, 60, diameter=0.1)
     graph = build_graph(net, long_reach, 0, len(net.nodes) - 1, COSTS["default"])

@@ -8,7 +8,7 @@ import pytest
 import vineplan
 from tests.planner.planner_helpers import reference_optimum, star, turn_direction
 from vineplan.network import Node, Pipe, PipeNetwork
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 from vineplan.planner import plan_route
 
 

@@ -20,7 +20,7 @@ from tests.planner.planner_helpers import (
 )
 from vineplan.growth import growth_pressure, tail_tension
 from vineplan.network import Pipe, PipeNetwork
-from vineplan.network_io import load_network
+from vineplan.network.io import load_network
 from vineplan.planner import plan_route
 
 
@@ -114,7 +114,7 @@ def test_the_anti_gravity_branch_braces_and_steers_up(robot):
 
 
 def test_grid_network_against_the_reference(long_reach):
-    from vineplan.generators import grid_network
+    from vineplan.network.generators import grid_network
 
     net = grid_network(6, 7, diameter=0.1)
     for goal in ("n5_6", "n3_2", "n0_6"):
@@ -126,7 +126,7 @@ def test_grid_network_against_the_reference(long_reach):
 @given(st.lists(st.sampled_from([0.040, 0.053, 0.1]), min_size=17, max_size=17),
        st.integers(0, 11), st.integers(0, 11), st.sampled_from(["default", "length"]))
 def test_random_grids_against_the_reference(robot, diameters, a, b, cost):
-    from vineplan.generators import grid_network
+    from vineplan.network.generators import grid_network
 
     base = grid_network(3, 4)
     net = PipeNetwork("random-grid", base.nodes.values(),

@@ -17,8 +17,8 @@ from vineplan.cli.plan import format_plan, plan_markers
 from vineplan.cli.workspace import format_summary
 from vineplan.ik import solve_ik
 from vineplan.kinematics import MOTOR_NAMES
-from vineplan.network_io import load_network
-from vineplan.network_plot import plot_network
+from vineplan.network.io import load_network
+from vineplan.network.plot import plot_network
 from vineplan.planner import plan_route
 from vineplan.robot import load_robot, robot_summary
 from vineplan.workspace import plot_workspace, workspace_summary

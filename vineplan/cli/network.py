@@ -11,7 +11,7 @@ import json
 from typing import Any
 
 from vineplan.network import PipeNetwork
-from vineplan.network_io import bundled_networks, load_network
+from vineplan.network.io import bundled_networks, load_network
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
     summary = network.summary()
     picture = None
     if args.plot:
-        from vineplan.network_plot import plot_network
+        from vineplan.network.plot import plot_network
 
         picture = str(plot_network(network, args.plot, show_ids=args.ids))
     if args.json:

@@ -12,7 +12,7 @@ import argparse
 import json
 from typing import Any
 
-from vineplan.network_io import bundled_networks, load_network
+from vineplan.network.io import bundled_networks, load_network
 from vineplan.planner import COSTS, plan_route
 from vineplan.robot import load_robot
 
@@ -50,7 +50,7 @@ def format_plan(plan: Any) -> str:
 
 
 def plan_markers(plan: Any) -> list[tuple[str, str, str]]:
-    """Markers for :func:`vineplan.network_plot.plot_network`: start, goal, steer/brace junctions."""
+    """Markers for :func:`vineplan.network.plot.plot_network`: start, goal, steer/brace junctions."""
     marks = [(plan.start, "start", "start"), (plan.goal, "goal", "goal")]
     for d in plan.decisions:
         marks.append((d.junction, f"{d.turn_deg:.0f} deg", "brace" if d.brace else "steer"))
@@ -64,7 +64,7 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
     plan = plan_route(network, robot, args.start, args.goal, cost=args.cost)
     picture = None
     if args.plot:
-        from vineplan.network_plot import plot_network
+        from vineplan.network.plot import plot_network
 
         picture = str(plot_network(network, args.plot, route_pipes=plan.pipes,
                                    markers=plan_markers(plan),

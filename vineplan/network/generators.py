@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.network import PipeNetwork
+from vineplan.network.model import PipeNetwork
 
 
 def grid_network(rows: int, cols: int, spacing: float = 0.15, diameter: float = 0.053,

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.network import PIPE_KINDS, PipeNetwork
+from vineplan.network.model import PIPE_KINDS, PipeNetwork
 
 #: marker style name -> matplotlib scatter keywords
 MARKER_STYLES: dict[str, dict[str, Any]] = {

@@ -25,7 +25,7 @@ import numpy as np
 import yaml
 
 from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
-from vineplan.network import PipeNetwork, near_ids
+from vineplan.network.model import PipeNetwork, near_ids
 
 #: own-format extensions and EPANET's
 OWN_EXTENSIONS = (".yaml", ".yml", ".json")

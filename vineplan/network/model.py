@@ -34,7 +34,6 @@ import difflib
 import math
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -508,7 +507,7 @@ class PipeNetwork:
         """
         import trimesh
 
-        from vineplan.network_mesh import tube_mesh
+        from vineplan.network.mesh import tube_mesh
 
         if sections < 3:
             raise InvalidInputError("sections", sections, "an integer >= 3")
@@ -517,14 +516,8 @@ class PipeNetwork:
                                     np.diff(self._aoff), int(sections))
         return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
-    def save(self, path: str | Path) -> Path:
-        """Write the project's own format (by extension: .yaml/.yml or .json)."""
-        from vineplan.network_io import save_network
-
-        return save_network(self, path)
-
     def to_dict(self) -> dict[str, Any]:
-        """Plain data in the project's own schema (SI units), as :meth:`save` writes it."""
+        """Plain data in the own schema (SI units), as ``network.io.save_network`` writes it."""
         data: dict[str, Any] = {"format": "vineplan-network", "version": 1, "name": self.name}
         if self.description:
             data["description"] = self.description
