@@ -1,0 +1,76 @@
+"""Recordings: round trips of telemetry and commands, flushing, malformed files."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vineplan import port as P
+from vineplan.errors import ModelFileError
+from vineplan.recording import (
+    Recorder,
+    command_from_dict,
+    command_to_dict,
+    read_recording,
+    telemetry_from_dict,
+    telemetry_to_dict,
+)
+
+FULL = P.Telemetry(
+    t=2.25,
+    imu=P.ImuSample((0.5, 0.5, 0.5, 0.5), (0.01, 0.0, -0.02), (0.0, 0.1, 0.0),
+                    (2e-5, 0.0, -4e-5), (3, 3, 2, 1)),
+    encoder_count=1234, released_length_m=0.42, pressure_pa=5480.0,
+    brace=P.BraceState.EXTENDED, brace_grip=True,
+    motors=(P.MotorState(True, 0.5), P.MotorState(False), P.MotorState(False, 0.0, True, 0.3)),
+    environment=P.Environment(17.2, 0.394), link_quality=0.9,
+    faults=frozenset({P.Fault.MOTOR_STALL, P.Fault.PRESSURE_LOW}),
+)
+
+
+def test_telemetry_round_trip():
+    assert telemetry_from_dict(telemetry_to_dict(FULL)) == FULL
+
+
+def test_nan_from_a_sensor_survives_as_nan():
+    tm = P.Telemetry(t=0.0, imu=P.ImuSample((math.nan,) * 4, (0, 0, 0), (0, 0, 0), (0, 0, 0)))
+    back = telemetry_from_dict(telemetry_to_dict(tm))
+    assert not back.imu.is_finite()
+
+
+@pytest.mark.parametrize("command", [
+    P.MotorPWM(2, -0.25, 1.5), P.StopMotors(), P.SetPressure(5500.0), P.Feed(0.01),
+    P.Brace(True), P.Heartbeat(), P.EStop(), P.Rearm(),
+])
+def test_command_round_trip(command):
+    assert command_from_dict(command_to_dict(command)) == command
+
+
+def test_unknown_command_name():
+    with pytest.raises(ModelFileError, match="MotorPWM"):
+        command_from_dict({"command": "Launch"})
+
+
+def test_recorder_flushes_each_line(tmp_path):
+    path = tmp_path / "log.jsonl"
+    rec = Recorder(path)
+    rec.telemetry(FULL)
+    rec.command(2.3, P.Brace(False))
+    # not closed: every line is already on disk
+    records = list(read_recording(path))
+    assert [r["type"] for r in records] == ["telemetry", "command"]
+    assert telemetry_from_dict(records[0]) == FULL
+    rec.close()
+
+
+def test_truncated_last_line_is_ignored_but_a_bad_middle_line_is_an_error(tmp_path):
+    path = tmp_path / "log.jsonl"
+    path.write_text('{"type":"event","t":0}\n{"type":"ev')
+    assert len(list(read_recording(path))) == 1
+    path.write_text('{"type":"event","t":0}\nnot json\n{"type":"event","t":1}\n')
+    with pytest.raises(ModelFileError, match="line 2"):
+        list(read_recording(path))
+    path.write_text('[1, 2]\n')
+    with pytest.raises(ModelFileError, match='"type"'):
+        list(read_recording(path))

@@ -1,0 +1,169 @@
+"""JSON-lines recordings: one format for the simulator's recorder, mission logs and replay.
+
+A recording is a text file with one JSON object a line, each with at least ``"type"`` and
+``"t"`` (the port's clock, s). Every line is flushed as it is written, so a crash loses
+nothing that was logged. Types:
+
+- ``"telemetry"``: a :class:`vineplan.port.Telemetry`, fields as :func:`telemetry_to_dict`
+  gives them (SI units; enums by value; ``faults`` a sorted list of names).
+- ``"command"``: a port command sent: ``{"command": "MotorPWM", "fields": {...}}``.
+- ``"truth"``: simulator ground truth: ``tip_position`` (3,) m and ``tip_heading`` (3,)
+  unit, world frame; ``pipe`` id; ``arc_m`` (arc length of the tip along the route from
+  the start, m); ``roll`` (rad); others may follow.
+- ``"event"``, ``"state"``: supervisor events and state changes (``name`` and free fields).
+- ``"meta"``: first line of a recording (robot, network, seed, versions).
+
+>>> tm = P.Telemetry(t=1.5, pressure_pa=5500.0, faults=frozenset({P.Fault.ESTOP}))
+>>> telemetry_from_dict(telemetry_to_dict(tm)) == tm
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from vineplan import port as P
+from vineplan.errors import ModelFileError
+
+_COMMANDS = {t.__name__: t for t in P.COMMAND_TYPES}
+
+
+def _clean(value: Any) -> Any:
+    """JSON-safe: tuples to lists, enums to values, non-finite floats to None."""
+    if isinstance(value, (P.BraceState, P.Fault)):
+        return value.value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, (tuple, list)):
+        return [_clean(v) for v in value]
+    if isinstance(value, (set, frozenset)):
+        return sorted(_clean(v) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _clean(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    return value
+
+
+def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
+    """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN)."""
+    return _clean(tm)
+
+
+def _nan(v: Any) -> float:
+    return math.nan if v is None else float(v)
+
+
+def telemetry_from_dict(d: dict[str, Any]) -> P.Telemetry:
+    """Inverse of :func:`telemetry_to_dict` (null numbers come back as NaN)."""
+    imu = d.get("imu")
+    env = d.get("environment")
+    return P.Telemetry(
+        t=float(d["t"]),
+        imu=None if imu is None else P.ImuSample(
+            orientation=tuple(_nan(v) for v in imu["orientation"]),
+            angular_rate=tuple(_nan(v) for v in imu["angular_rate"]),
+            linear_acceleration=tuple(_nan(v) for v in imu["linear_acceleration"]),
+            magnetic_field=tuple(_nan(v) for v in imu["magnetic_field"]),
+            calibration=tuple(int(v) for v in imu.get("calibration", (3, 3, 3, 3))),
+        ),
+        encoder_count=int(d.get("encoder_count", 0)),
+        released_length_m=_nan(d.get("released_length_m", 0.0)),
+        pressure_pa=_nan(d.get("pressure_pa", 0.0)),
+        brace=P.BraceState(d.get("brace", "retracted")),
+        brace_grip=d.get("brace_grip"),
+        motors=tuple(
+            P.MotorState(bool(m["running"]), _nan(m.get("duty", 0.0)), bool(m.get("stalled")),
+                         m.get("current_a"))
+            for m in d.get("motors", [{"running": False}] * 3)
+        ),
+        environment=None if env is None else P.Environment(
+            _nan(env["temperature_c"]), _nan(env["relative_humidity"])),
+        link_quality=d.get("link_quality"),
+        faults=frozenset(P.Fault(f) for f in d.get("faults", ())),
+    )
+
+
+def command_to_dict(command: P.Command) -> dict[str, Any]:
+    """``{"command": type name, "fields": {...}}``."""
+    P.check_command(command)
+    return {"command": type(command).__name__, "fields": _clean(command)}
+
+
+def command_from_dict(d: dict[str, Any]) -> P.Command:
+    """Inverse of :func:`command_to_dict`; an unknown name is a ModelFileError."""
+    kind = _COMMANDS.get(d.get("command"))  # type: ignore[arg-type]
+    if kind is None:
+        raise ModelFileError(None, "command", f"one of {', '.join(_COMMANDS)}, "
+                                              f"got {d.get('command')!r}")
+    return kind(**d.get("fields", {}))
+
+
+class Recorder:
+    """Writes a recording, one JSON object a line, flushed as written.
+
+    ``Recorder(path)`` opens (truncates) the file; ``Recorder(stream)`` writes to an open
+    text stream. Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, target: str | Path | IO[str]):
+        if isinstance(target, (str, Path)):
+            self.path: Path | None = Path(target)
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._stream: IO[str] = open(self.path, "w", encoding="utf-8")  # noqa: SIM115
+            self._owned = True
+        else:
+            self.path, self._stream, self._owned = None, target, False
+        self.lines = 0
+
+    def write(self, record_type: str, t: float, **fields: Any) -> None:
+        """One line: ``{"type": record_type, "t": t, **fields}``."""
+        line = json.dumps({"type": record_type, "t": float(t), **_clean(fields)},
+                          separators=(",", ":"), sort_keys=False, allow_nan=False)
+        self._stream.write(line + "\n")
+        self._stream.flush()
+        self.lines += 1
+
+    def telemetry(self, tm: P.Telemetry) -> None:
+        d = telemetry_to_dict(tm)
+        self.write("telemetry", d.pop("t"), **d)
+
+    def command(self, t: float, command: P.Command) -> None:
+        self.write("command", t, **command_to_dict(command))
+
+    def close(self) -> None:
+        if self._owned and not self._stream.closed:
+            self._stream.close()
+
+    def __enter__(self) -> Recorder:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def read_recording(path: str | Path) -> Iterator[dict[str, Any]]:
+    """The records of a recording, in order. A malformed line is a ModelFileError naming
+    the file and the line; a truncated last line (a crash mid-write) is ignored."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelFileError(path, None, f"a readable JSON-lines recording ({exc})") from None
+    lines = text.split("\n")
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines) and not text.endswith("\n"):
+                return  # the last line was being written when the run stopped
+            raise ModelFileError(path, f"line {number}", "one JSON object a line") from None
+        if not isinstance(record, dict) or "type" not in record or "t" not in record:
+            raise ModelFileError(path, f"line {number}",
+                                 'an object with "type" and "t" keys')
+        yield record
