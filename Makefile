@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vineplan-installed
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test fuzz bench lint clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# the property tests (marker `property`, every Hypothesis test) under the fuzz profile:
+# random, 20x the examples; run it before resolving an issue that touches a solver or codec
+fuzz: $(STAMP)
+	VINEPLAN_HYPOTHESIS_PROFILE=fuzz $(PY) -m pytest -q -m property -p no:cacheprovider
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

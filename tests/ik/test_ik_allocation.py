@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 
+from tests.conftest import examples
 import vineplan
 from vineplan.allocation import least_effort_tensions, tension_candidates
 from vineplan.ik import active_limits
@@ -63,7 +64,7 @@ def test_beyond_the_motor_limit_is_infeasible():
     assert least_effort_tensions(jac, np.array([-0.99 * F_MAX * ROBOT.r, 0.0]), F_MAX, P) is not None
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(theta=angles, beta=angles, payload=st.floats(0.0, 0.1))
 def test_matches_brute_force_and_holds_the_pose(theta, beta, payload):
     jac = tendon_jacobian(ROBOT, theta, beta)
@@ -96,7 +97,7 @@ def test_active_limits(theta, beta, tensions, target, expected):
     assert got == expected
 
 
-@settings(max_examples=80, deadline=None)
+@settings(max_examples=examples(80), deadline=None)
 @given(theta=angles, beta=angles, payload=st.floats(0.0, 0.2))
 def test_symbolic_copy_in_the_solver_agrees(theta, beta, payload):
     """The solvers evaluate the same branch-free code on CasADi expressions."""

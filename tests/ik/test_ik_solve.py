@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 import vineplan
 from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError
@@ -48,7 +49,7 @@ unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
 
 def fixture_ok(max_examples: int):
     """Hypothesis settings for tests that also take (read-only) pytest fixtures."""
-    return settings(max_examples=max_examples, deadline=None,
+    return settings(max_examples=examples(max_examples), deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 

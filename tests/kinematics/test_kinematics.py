@@ -9,6 +9,7 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 from vineplan import kinematics as k
 from vineplan.errors import DomainError, InvalidInputError
 from vineplan.robot import load_robot
@@ -85,7 +86,7 @@ def test_map_hand_case():
 lo_phi, hi_phi = k.spool_domain(ROBOT)
 
 
-@settings(max_examples=500)
+@settings(max_examples=examples(500))
 @given(st.floats(lo_phi, hi_phi, allow_nan=False))
 def test_round_trip_spool_angle_spool_over_whole_domain(phi):
     q = k.joint_angle_from_spool(ROBOT, phi)
@@ -97,7 +98,7 @@ def test_round_trip_spool_angle_spool_over_whole_domain(phi):
 lo_q, hi_q = k.joint_angle_domain(ROBOT)
 
 
-@settings(max_examples=500)
+@settings(max_examples=examples(500))
 @given(st.floats(lo_q, hi_q, allow_nan=False))
 def test_round_trip_angle_spool_angle_over_whole_domain(q):
     phi = k.spool_from_joint_angle(ROBOT, q)
@@ -192,7 +193,7 @@ def test_horizontal_device_sees_gravity_along_minus_y():
     assert world[1] < 0 and world[0] > 0
 
 
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @example(rows=[(0.0, 0.0625, 1e-10)])  # next to straight up: asin(d_y) lost 1.6e-9 rad here
 @given(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)), min_size=1, max_size=8))
 def test_batched_forms_equal_row_by_row(rows):

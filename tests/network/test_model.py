@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 from vineplan.errors import InvalidInputError, NetworkValidationError, UnknownIdError
 from vineplan.network import Node, Pipe, PipeNetwork, polyline_lengths, polyline_points
 
@@ -173,7 +174,7 @@ def polyline_networks(draw):
     return PipeNetwork("chain", nodes, pipes)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(polyline_networks())
 def test_centreline_geometry_properties(net):
     for pid, pipe in net.pipes.items():
@@ -192,7 +193,7 @@ def test_centreline_geometry_properties(net):
         assert (line >= lo - 1e-12).all() and (line <= hi + 1e-12).all()
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(polyline_networks())
 def test_flattened_polylines_match_per_pipe(net):
     points, off = polyline_points(net._pos, net._start, net._end, net._voff, net._vert)

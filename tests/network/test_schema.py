@@ -7,6 +7,7 @@ import copy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 from vineplan.network.io import _validator, fits_schema_fast
 
 number = st.one_of(st.integers(-3, 3), st.floats(-2, 2), st.floats(allow_nan=True), st.booleans())
@@ -49,7 +50,7 @@ def documents(draw):
     return doc
 
 
-@settings(max_examples=250, deadline=None)
+@settings(max_examples=examples(250), deadline=None)
 @given(documents())
 def test_fast_check_implies_schema_valid(doc):
     if fits_schema_fast(copy.deepcopy(doc)):

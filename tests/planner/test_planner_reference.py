@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 import vineplan
 from tests.planner.planner_helpers import (
     BUNDLED,
@@ -122,7 +123,7 @@ def test_grid_network_against_the_reference(long_reach):
         assert assert_same_optimum(net, long_reach, "n2_3", goal, "length") is not None
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(st.sampled_from([0.040, 0.053, 0.1]), min_size=17, max_size=17),
        st.integers(0, 11), st.integers(0, 11), st.sampled_from(["default", "length"]))
 def test_random_grids_against_the_reference(robot, diameters, a, b, cost):
