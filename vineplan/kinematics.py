@@ -161,6 +161,9 @@ def as_direction(direction: Any, name: str = "direction") -> np.ndarray:
         raise InvalidInputError(name, direction, f"shape (3,), got shape {d.shape}")
     if not np.all(np.isfinite(d)):
         raise InvalidInputError(name, direction, "finite components (no NaN or infinity)")
+    big = float(np.abs(d).max())
+    if big > 1e150:  # |d|^2 would overflow (a direction of 1e300 is still a direction)
+        d = d / big
     n = float(np.linalg.norm(d))
     if n <= 1e-12:
         raise InvalidInputError(name, direction, "a non-zero vector")
@@ -303,7 +306,13 @@ def world_to_device(heading: np.ndarray, vector: np.ndarray, up: np.ndarray = (0
     return device_frame(heading, up).T @ np.asarray(vector, dtype=float)
 
 
-def _stack(xp: Any, *items: Any) -> Any:
+def stack_components(xp: Any, *items: Any) -> Any:
+    """The components ``items`` (scalars or equal-shape arrays) stacked along a new first
+    axis: a numpy array when ``xp`` is numpy, a CasADi column (``vertcat``) otherwise.
+    What the symbolic-safe model functions return their vectors with."""
     if xp is np:
         return np.array(np.broadcast_arrays(*[np.asarray(i, dtype=float) for i in items]))
     return xp.vertcat(*items)
+
+
+_stack = stack_components  # the module's own short name

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.kinematics import _stack, tendon_jacobian
+from vineplan.kinematics import stack_components, tendon_jacobian
 from vineplan.robot import Robot
 
 #: standard gravity (m/s^2), ISO 80000-3
@@ -93,13 +93,13 @@ def gravity_torque(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     # d d/d theta and d d/d beta, with d = [sb ct, -st, cb ct]
     q_theta = m * (g[0] * (-sb * st) + g[1] * (-ct) + g[2] * (-cb * st))
     q_beta = m * (g[0] * (cb * ct) + g[2] * (-sb * ct))
-    return _stack(xp, q_theta, q_beta)
+    return stack_components(xp, q_theta, q_beta)
 
 
 def stiffness_torque(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     """Generalised torque of the silicone joint's rotational stiffness, ``-k q``, (2,). Symbolic-safe."""
     k = robot.joint_stiffness
-    return _stack(xp, -k * theta, -k * beta)
+    return stack_components(xp, -k * theta, -k * beta)
 
 
 def tendon_torque(robot: Robot, theta: Any, beta: Any, tensions: Any, xp: Any = np) -> Any:

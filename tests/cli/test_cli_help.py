@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import pytest
 
-from vineplan.cli import COMMANDS, build_parser, main
+from vineplan.cli import COMMANDS, main
 
 
-def test_every_command_is_registered():
-    sub = next(a for a in build_parser()._actions if a.dest == "command")
-    assert set(sub.choices) == set(COMMANDS)
+def test_every_command_is_registered(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    listed = {line.split()[0] for line in capsys.readouterr().out.splitlines()
+              if line.startswith("    ") and not line.startswith("     ")}
+    assert listed == set(COMMANDS)
 
 
 @pytest.mark.parametrize("command", [None, *COMMANDS])
@@ -19,4 +22,4 @@ def test_help(command, capsys):
         main(argv)
     assert exit_.value.code == 0
     out = capsys.readouterr().out
-    assert out.startswith("usage: vineplan")
+    assert out.startswith("usage: vineplan" + ("" if command is None else f" {command}"))

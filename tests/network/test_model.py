@@ -196,7 +196,8 @@ def test_centreline_geometry_properties(net):
 @settings(max_examples=examples(40), deadline=None)
 @given(polyline_networks())
 def test_flattened_polylines_match_per_pipe(net):
-    points, off = polyline_points(net._pos, net._start, net._end, net._voff, net._vert)
+    a = net.arrays
+    points, off = polyline_points(a.positions, a.start, a.end, a.vertex_offsets, a.vertices)
     lengths = polyline_lengths(points, off)
     for i, pid in enumerate(net.pipes):
         np.testing.assert_array_equal(points[off[i]:off[i + 1]], net.centreline(pid))

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import copy
 
+import jsonschema
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.conftest import examples
-from vineplan.network.io import _validator, fits_schema_fast
+from vineplan.network.io import fits_schema_fast, network_schema
 
 number = st.one_of(st.integers(-3, 3), st.floats(-2, 2), st.floats(allow_nan=True), st.booleans())
 anything = st.one_of(st.none(), number, st.text(max_size=3), st.lists(number, max_size=4))
@@ -50,11 +51,14 @@ def documents(draw):
     return doc
 
 
+VALIDATOR = jsonschema.validators.validator_for(network_schema())(network_schema())
+
+
 @settings(max_examples=examples(250), deadline=None)
 @given(documents())
 def test_fast_check_implies_schema_valid(doc):
     if fits_schema_fast(copy.deepcopy(doc)):
-        assert _validator().is_valid(doc), doc
+        assert VALIDATOR.is_valid(doc), doc
 
 
 def test_fast_check_accepts_the_bundled_files(bundled):

@@ -32,6 +32,8 @@ OWN_EXTENSIONS = (".yaml", ".yml", ".json")
 EPANET_EXTENSIONS = (".inp",)
 #: length units of the own format -> metres
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+#: the own format's JSON Schema, inside the installed package ``vineplan``
+SCHEMA_RESOURCE = "schemas/network.schema.json"
 
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
@@ -187,12 +189,17 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
                                       exc.element, exc.problem) from None
 
 
+def network_schema() -> dict[str, Any]:
+    """The JSON Schema of the own format, as shipped in the package
+    (``vineplan/schemas/network.schema.json``)."""
+    return json.loads(resources.files("vineplan").joinpath(SCHEMA_RESOURCE).read_text(encoding="utf-8"))
+
+
 @lru_cache(maxsize=1)
 def _validator() -> Any:
     import jsonschema
 
-    schema = json.loads(resources.files("vineplan").joinpath("schemas/network.schema.json")
-                        .read_text(encoding="utf-8"))
+    schema = network_schema()
     cls = jsonschema.validators.validator_for(schema)
     cls.check_schema(schema)
     return cls(schema)
@@ -494,6 +501,7 @@ __all__ = [
     "EPANET_EXTENSIONS",
     "LENGTH_UNITS",
     "OWN_EXTENSIONS",
+    "SCHEMA_RESOURCE",
     "InvalidNetworkFileError",
     "bundled_network_path",
     "bundled_networks",
@@ -502,5 +510,6 @@ __all__ = [
     "load_network",
     "load_own",
     "network_from_dict",
+    "network_schema",
     "save_network",
 ]
