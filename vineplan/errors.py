@@ -63,6 +63,20 @@ class NetworkValidationError(VineplanError):
         super().__init__(f"{element}: {problem}")
 
 
+class InvalidNetworkFileError(NetworkFileError, NetworkValidationError):
+    """A network file parses and fits the schema, but its content is inconsistent.
+
+    Both a :class:`NetworkFileError` (``path``, ``where``, ``expected``) and a
+    :class:`NetworkValidationError` (``element``, ``problem``).
+    """
+
+    def __init__(self, path: str | Path, where: str, element: str, problem: str):
+        # set both parents' context without running their (incompatible) initialisers
+        self.path, self.where, self.expected = Path(path), where, problem
+        self.element, self.problem = element, problem
+        Exception.__init__(self, f"{self.path}: {where}: {problem}")
+
+
 class UnknownIdError(VineplanError, KeyError):
     """An id (node, pipe, motor...) that does not exist; ``suggestions`` lists near matches."""
 
@@ -76,6 +90,19 @@ class UnknownIdError(VineplanError, KeyError):
         super().__init__(msg)
 
     def __str__(self) -> str:  # KeyError would repr() the message
+        return self.args[0]
+
+
+class UnknownCostError(InvalidInputError):
+    """A route cost name the planner does not know; ``available`` lists the known ones."""
+
+    def __init__(self, cost: object, available: tuple[str, ...] | list[str] = ()):
+        super().__init__("cost", cost, f"one of: {', '.join(available)}")
+        self.available = tuple(available)
+        known = f" Available: {', '.join(available)}." if available else ""
+        self.args = (f"Unknown cost {cost!r}.{known}",)
+
+    def __str__(self) -> str:
         return self.args[0]
 
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from vineplan.errors import InfeasibleRouteError, InvalidInputError, SolverError
+from vineplan.errors import InfeasibleRouteError, InvalidInputError, SolverError, UnknownCostError
 from vineplan.feasibility import (
     ACTIVE,
     COMPLIANT,
@@ -54,17 +54,6 @@ from vineplan.tolerances import tol
 
 #: time limit (s) handed to OMPL for the exact search (it normally needs far less)
 SOLVE_TIME_LIMIT = 600.0
-
-
-class UnknownCostError(InvalidInputError):
-    """A cost name that :func:`plan_route` does not know."""
-
-    def __init__(self, cost: object):
-        super().__init__("cost", cost, f"one of: {', '.join(COSTS)}")
-        self.args = (f"Unknown cost {cost!r}. Available: {', '.join(COSTS)}.",)
-
-    def __str__(self) -> str:
-        return self.args[0]
 
 
 # ----------------------------------------------------------------------------- OMPL glue
@@ -289,7 +278,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     unknown cost, :class:`InfeasibleRouteError` listing what blocked when no route exists.
     """
     if cost not in COSTS:
-        raise UnknownCostError(cost)
+        raise UnknownCostError(cost, COSTS)
     s_idx = network.nodes.index(start)
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
@@ -505,7 +494,7 @@ def benchmark_with_ompl(network: Any, robot: Robot, start: str, goal: str, log_p
     import ompl.util as ou
 
     if cost not in COSTS:
-        raise UnknownCostError(cost)
+        raise UnknownCostError(cost, COSTS)
     graph = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                         COSTS[cost])
     problem = OmplRouteProblem(graph, RouteSearch(graph, robot, None), network)

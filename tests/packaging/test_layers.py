@@ -253,6 +253,24 @@ def test_no_module_uses_another_modules_private_names():
                        + ", ".join(f"{m}: {q}" for m, q in stale))
 
 
+def test_every_error_class_lives_in_errors_py():
+    """The project's exceptions are all in vineplan/errors.py (BRIEF: add subclasses there)."""
+    error_names = {node.name for node in ast.walk(modules()["vineplan.errors"].tree)
+                   if isinstance(node, ast.ClassDef)}
+    bad = []
+    for mod in modules().values():
+        if not _in(mod.name, ("vineplan", "hardware_io", "sims")) or mod.name == "vineplan.errors":
+            continue
+        for node in ast.walk(mod.tree):
+            if not isinstance(node, ast.ClassDef):
+                continue
+            bases = {ast.unparse(b).split(".")[-1] for b in node.bases}
+            if node.name.endswith("Error") or bases & error_names:
+                bad.append(f"{mod.rel}:{node.lineno}: {mod.name} defines the exception "
+                           f"{node.name} (expected in vineplan/errors.py)")
+    assert not bad, "\n".join(bad)
+
+
 def test_vineplan_import_graph_has_no_cycle():
     cycle = find_cycle(import_graph())
     assert cycle is None, "import cycle: " + " -> ".join(cycle or ())

@@ -24,7 +24,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
+from vineplan.errors import (  # InvalidNetworkFileError: importable from here too
+    InvalidInputError,
+    InvalidNetworkFileError,
+    NetworkFileError,
+    NetworkValidationError,
+)
 from vineplan.network.model import PipeNetwork, near_ids
 
 #: own-format extensions and EPANET's
@@ -37,20 +42,6 @@ SCHEMA_RESOURCE = "schemas/network.schema.json"
 
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-
-
-class InvalidNetworkFileError(NetworkFileError, NetworkValidationError):
-    """A network file parses and fits the schema, but its content is inconsistent.
-
-    Both a :class:`NetworkFileError` (``path``, ``where``, ``expected``) and a
-    :class:`NetworkValidationError` (``element``, ``problem``).
-    """
-
-    def __init__(self, path: str | Path, where: str, element: str, problem: str):
-        # set both parents' context without running their (incompatible) initialisers
-        self.path, self.where, self.expected = Path(path), where, problem
-        self.element, self.problem = element, problem
-        Exception.__init__(self, f"{self.path}: {where}: {problem}")
 
 
 # --- public entry points -----------------------------------------------------------
