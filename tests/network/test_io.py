@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,7 @@ from vineplan.network.io import (
     bundled_networks,
     load_network,
     save_network,
+    schema_path,
 )
 
 GOOD = """\
@@ -127,6 +129,17 @@ def test_json_that_breaks_the_schema(tmp_path):
         load_network(path)
 
 
+def test_schema_errors_cite_the_schema_the_package_ships(tmp_path):
+    """Not docs/networks.md, which an installed wheel does not have."""
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"nodes": [], "pipes": "none"}))
+    with pytest.raises(NetworkFileError) as err:
+        load_network(path)
+    assert "docs/" not in str(err.value)
+    cited = Path(str(err.value).rsplit("JSON Schema: ", 1)[1].rstrip(")"))
+    assert cited == schema_path() and cited.is_file()
+
+
 def test_missing_sections(tmp_path):
     path = tmp_path / "empty.yaml"
     path.write_text("name: nothing\n")
@@ -168,3 +181,16 @@ def test_validation_errors_in_a_file(tmp_path, old, new, element, line, problem)
     assert err.value.element == element and problem in err.value.problem
     assert err.value.where.startswith(f"line {line}, ")
     assert str(err.value).startswith(str(path))
+
+
+def test_wntr_is_imported_only_to_read_an_epanet_file():
+    """wntr costs ~2 s to import: the own format, and the CLI on it, never pay for it."""
+    import subprocess
+    import sys
+
+    code = ("import sys, vineplan.network, vineplan.cli;"
+            "vineplan.network.load_network('maze2d');"
+            "vineplan.cli.main(['network', 'lab3d', '--json']);"
+            "print('wntr' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split()[-1] == "False"

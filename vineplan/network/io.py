@@ -90,7 +90,8 @@ def save_network(network: PipeNetwork, path: str | Path) -> Path:
     if suffix == ".json":
         text = json.dumps(data, indent=1, allow_nan=False) + "\n"
     else:
-        text = ("# vineplan pipe network (docs/networks.md): SI units, z up, gravity -z\n"
+        text = ("# vineplan pipe network (schema: vineplan/schemas/network.schema.json): SI units, "
+                "z up, gravity -z\n"
                 + yaml.dump(data, Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None,
                             width=100, allow_unicode=True))
     path.write_text(text, encoding="utf-8")
@@ -148,8 +149,8 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
         if line is not None:
             where = f"line {line}, {where}"
         messages = list(dict.fromkeys(_schema_message(e) for e in errors))
-        raise NetworkFileError(shown, where, "; ".join(messages[:3]) + " (layout: docs/networks.md, "
-                               "vineplan/schemas/network.schema.json)")
+        raise NetworkFileError(shown, where, "; ".join(messages[:3])
+                               + f" (the format's JSON Schema: {schema_path()})")
     scale = LENGTH_UNITS[data.get("length_unit", "m")]
     nodes, pipes = data["nodes"], data["pipes"]
 
@@ -181,9 +182,13 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
 
 
 def network_schema() -> dict[str, Any]:
-    """The JSON Schema of the own format, as shipped in the package
-    (``vineplan/schemas/network.schema.json``)."""
+    """The JSON Schema of the own format, as shipped in the package (:func:`schema_path`)."""
     return json.loads(resources.files("vineplan").joinpath(SCHEMA_RESOURCE).read_text(encoding="utf-8"))
+
+
+def schema_path() -> Path:
+    """Where the installed package keeps the own format's JSON Schema (what errors cite)."""
+    return Path(str(resources.files("vineplan").joinpath(SCHEMA_RESOURCE)))
 
 
 @lru_cache(maxsize=1)
@@ -502,5 +507,6 @@ __all__ = [
     "load_own",
     "network_from_dict",
     "network_schema",
+    "schema_path",
     "save_network",
 ]
