@@ -23,6 +23,7 @@ from vineplan.errors import (
     ModelFileError,
     NetworkFileError,
     NetworkValidationError,
+    OutputFileError,
     ProtocolError,
     SolverError,
     UnknownCostError,
@@ -37,11 +38,14 @@ _LAZY = {
     "Robot": "vineplan.robot",
     "load_robot": "vineplan.robot",
     "default_robot_path": "vineplan.robot",
+    "bundled_robot_path": "vineplan.robot",
+    "bundled_robots": "vineplan.robot",
     "solve_ik": "vineplan.ik",
     "IKSolution": "vineplan.ik",
     "PipeNetwork": "vineplan.network",
     "load_network": "vineplan.network",
     "bundled_network_path": "vineplan.network",
+    "save_network": "vineplan.network",
     "plan_route": "vineplan.planner",
     "BranchPlan": "vineplan.plan",
 }
@@ -57,6 +61,7 @@ __all__ = [
     "ModelFileError",
     "NetworkFileError",
     "NetworkValidationError",
+    "OutputFileError",
     "PipeNetwork",
     "ProtocolError",
     "Robot",
@@ -65,10 +70,13 @@ __all__ = [
     "UnknownIdError",
     "VineplanError",
     "bundled_network_path",
+    "bundled_robot_path",
+    "bundled_robots",
     "default_robot_path",
     "load_network",
     "load_robot",
     "plan_route",
+    "save_network",
     "solve_ik",
 ]
 
@@ -80,3 +88,8 @@ def __getattr__(name: str) -> Any:
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value
     return value
+
+
+def __dir__() -> list[str]:
+    """The module's attributes and the lazily imported public API (for dir() and completion)."""
+    return sorted(set(globals()) | set(__all__))

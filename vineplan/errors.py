@@ -47,6 +47,16 @@ class ModelFileError(VineplanError):
         super().__init__(f"{loc}: {expected}")
 
 
+class OutputFileError(VineplanError):
+    """A file or folder the program should write cannot be (bad name, missing folder,
+    not writable). ``path`` is the file, ``problem`` what is wrong and what was expected."""
+
+    def __init__(self, path: str | Path, problem: str):
+        self.path = Path(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
 class NetworkFileError(ModelFileError):
     """A pipe-network file cannot be loaded (missing, unknown type, schema, EPANET content)."""
 

@@ -25,6 +25,7 @@ the machine's C compiler and cached on disk). :func:`solve_ik` returns an
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import os
 import shutil
@@ -32,7 +33,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -41,6 +42,7 @@ import numpy as np
 
 from vineplan.allocation import (
     CasadiOps,
+    least_effort_tensions,
     least_of,
     tension_candidates,
     tension_ends,
@@ -59,11 +61,15 @@ from vineplan.robot import Robot
 from vineplan.statics import (
     equilibrium_residual,
     gravity_moment,
+    gravity_torque,
     motor_torques,
+    stiffness_torque,
     tension_limit,
     validate_gravity,
 )
 from vineplan.tolerances import tol
+
+_log = logging.getLogger(__name__)
 
 #: the solver backends of :func:`solve_ik`
 BACKENDS = ("ipopt", "fast")
@@ -104,7 +110,9 @@ class IKSolution:
     (3,) achieved unit tip direction, ``target`` : (3,) the normalised request, ``error``
     : angle between them (rad). ``reachable`` : converged and ``error <= tol.angle``.
     ``limiting`` : active limits among ``"joint"``, ``"torque"``, ``"gravity"`` (the up
-    tendon is slack and the tip cannot droop further). ``status`` :
+    tendon is slack and the tip cannot droop further); an unreachable answer with none
+    active names why the target itself cannot be held (:func:`target_limits`), so it is
+    never empty when ``reachable`` is False. ``status`` :
     the solver's status text, ``converged`` whether the KKT conditions hold,
     ``solve_time`` : wall time of the call (s).
     """
@@ -177,7 +185,11 @@ def solve_ik(
                                 "None or an IKSolution from an earlier solve_ik call")
     engine = _engine(robot, backend)
     p = np.concatenate([target, gravity_moment(robot, float(payload)) * g])
-    return engine.solve(target, p, warm_start, start)
+    sol = engine.solve(target, p, warm_start, start)
+    if not sol.reachable and not sol.limiting:  # no bound is active where it stopped: say
+        # why the target itself cannot be held (an unreachable answer always names its limit)
+        sol = replace(sol, limiting=target_limits(robot, target, g, float(payload)))
+    return sol
 
 
 # ----------------------------------------------------------------------------- problem
@@ -597,6 +609,8 @@ def _fast_solver(problem: IKProblem) -> tuple[Any, Any]:
     name = "vineplan_ik_fast"
     library = cache_dir() / f"{name}_{key}.so"
     if not library.is_file():
+        _log.info("compiling the fast IK solver for robot %r (first use of this model; "
+                  "cached in %s)", problem.robot.name, library.parent)
         solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
         _compile([solver, problem.evaluate], name, library)
     return ca.external(name, str(library)), ca.external(EVALUATE_NAME, str(library))
@@ -655,6 +669,37 @@ def active_limits(theta: float, beta: float, tensions: np.ndarray, direction: np
     return tuple(out)
 
 
+def target_limits(robot: Robot, target: np.ndarray, gravity: np.ndarray,
+                  payload: float = 0.0) -> tuple[str, ...]:
+    """Why the pose pointing exactly at ``target`` cannot be held, for an unreachable
+    answer that stopped where no bound is active (:func:`active_limits` found none).
+
+    ``target`` : (3,) unit direction in frame {2}; ``gravity`` : (3,) m/s^2 in frame {2};
+    ``payload`` : kg. At the target's closed-form joint angles: ``"joint"`` beyond the
+    joint limit; ``"torque"`` held only by tensions above the motors' holding limit;
+    ``"antagonist"`` only by co-contracting the right/left pair beyond its pretension;
+    ``"gravity"`` by no pulling tendons at all (gravity and the joint's stiffness would
+    need a push, e.g. a tip bent up while it points up with a payload: there is no down
+    tendon); ``"solver"`` the target can be held and the solver stopped short of it.
+    """
+    theta, beta = (float(a) for a in unit_joint_angles(np.asarray(target, dtype=float)))
+    if max(abs(theta), abs(beta)) > robot.joint_limit:
+        return ("joint",)
+    needed = -(gravity_torque(robot, theta, beta, gravity, payload)
+               + stiffness_torque(robot, theta, beta))
+    jac = tendon_jacobian(robot, theta, beta)
+    f_max, pre, unlimited = tension_limit(robot), robot.antagonist_pretension, 1e12
+    if least_effort_tensions(jac, needed, f_max, pre) is not None:
+        return ("solver",)
+    if least_effort_tensions(jac, needed, unlimited, pre) is not None:
+        return ("torque",)
+    if least_effort_tensions(jac, needed, f_max, unlimited) is not None:
+        return ("antagonist",)
+    if least_effort_tensions(jac, needed, unlimited, unlimited) is not None:
+        return ("torque", "antagonist")
+    return ("gravity",)
+
+
 __all__ = [
     "BACKENDS",
     "IKProblem",
@@ -663,4 +708,5 @@ __all__ = [
     "cache_dir",
     "ik_problem",
     "solve_ik",
+    "target_limits",
 ]

@@ -15,6 +15,7 @@ expected.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -162,25 +163,47 @@ _FIELD_OF = {("tip", "mass"): "tip_mass", ("brace", "extended_diameter"): "brace
 
 def default_robot_path() -> Path:
     """Path of the bundled default robot (the paper's device)."""
-    return Path(str(resources.files("vineplan._bundled.robots") / "default.yaml"))
+    return bundled_robot_path("default")
+
+
+def bundled_robots() -> tuple[str, ...]:
+    """Names of the robot models bundled in ``models/robots/`` (``"default"`` among them)."""
+    folder = resources.files("vineplan._bundled.robots")
+    return tuple(sorted(p.name.removesuffix(".yaml") for p in folder.iterdir()
+                        if p.name.endswith(".yaml")))
 
 
 def bundled_robot_path(name: str) -> Path:
-    """Path of a bundled robot model by stem, e.g. ``"long_reach"``."""
+    """Path of a bundled robot model by name, e.g. ``"long_reach"``."""
     path = Path(str(resources.files("vineplan._bundled.robots") / f"{name}.yaml"))
     if not path.is_file():
-        available = sorted(
-            p.name.removesuffix(".yaml")
-            for p in resources.files("vineplan._bundled.robots").iterdir()
-            if p.name.endswith(".yaml")
-        )
-        raise ModelFileError(path, None, f"no bundled robot {name!r}; available: {', '.join(available)}")
+        raise ModelFileError(path, None, f"no bundled robot {name!r}; available: "
+                             f"{', '.join(bundled_robots())}")
     return path
 
 
+def resolve_robot(robot: str | Path | None) -> Path:
+    """The model file meant by ``robot``: None for the default, a bundled name
+    (``"long_reach"``) or a path. A name that is neither raises ModelFileError naming the
+    bundled robots and the near ones."""
+    if robot is None:
+        return default_robot_path()
+    path = Path(robot)
+    if path.is_file() or path.suffix or len(path.parts) > 1:
+        return path
+    if path.name in bundled_robots():
+        return bundled_robot_path(path.name)
+    near = difflib.get_close_matches(path.name, bundled_robots(), n=3, cutoff=0.6)
+    hint = f"did you mean: {', '.join(near)}? " if near else ""
+    raise ModelFileError(path, None, f"no such file and no bundled robot {path.name!r} ({hint}"
+                         f"expected a robot model .yaml file or one of: "
+                         f"{', '.join(bundled_robots())})")
+
+
 def load_robot(path: str | Path | None = None) -> Robot:
-    """Load a robot model file (YAML), or the bundled default when ``path`` is None."""
-    path = default_robot_path() if path is None else Path(path)
+    """Load a robot model: a YAML file, a bundled name (:func:`bundled_robots`), or the
+    bundled default when ``path`` is None."""
+    path = resolve_robot(path)
     if not path.is_file():
         raise ModelFileError(path, None, "file not found (expected a robot model YAML file)")
     try:
@@ -192,6 +215,13 @@ def load_robot(path: str | Path | None = None) -> Robot:
     except UnicodeDecodeError:
         raise ModelFileError(path, None, "not a UTF-8 text file") from None
     return robot_from_dict(data, path)
+
+
+def is_paper_device(robot: Robot) -> bool:
+    """Whether ``robot`` has the parameters of the paper's device (the bundled default),
+    whatever its name: then the paper's figures are a fair comparison."""
+    paper = load_robot()
+    return replace(robot, name=paper.name, description=paper.description) == paper
 
 
 def robot_from_dict(data: Any, path: str | Path | None = None) -> Robot:
@@ -271,8 +301,11 @@ def robot_summary(robot: Robot) -> list[tuple[str, str, str]]:
 __all__ = [
     "Robot",
     "bundled_robot_path",
+    "bundled_robots",
     "default_robot_path",
+    "is_paper_device",
     "load_robot",
     "robot_from_dict",
+    "resolve_robot",
     "robot_summary",
 ]

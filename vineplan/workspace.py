@@ -22,6 +22,7 @@ import numpy as np
 
 from vineplan.errors import InvalidInputError
 from vineplan.kinematics import joint_angles_from_direction, tip_direction
+from vineplan.pictures import picture_path, save_figure
 from vineplan.robot import Robot
 from vineplan.tolerances import tol
 
@@ -110,15 +111,16 @@ def workspace_summary(robot: Robot, samples: int = 200_000) -> WorkspaceSummary:
 
 
 def plot_workspace(robot: Robot, path: str | Path, n: int = 41) -> Path:
-    """Draw the workspace surface and its boundary in frame {2} to a PNG file."""
-    import matplotlib
+    """Draw the workspace surface and its boundary in frame {2} to a picture file
+    (.png, .svg or .pdf, :mod:`vineplan.pictures`); returns the path."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    path = picture_path(path)  # checked before the drawing
     pts = sample_workspace(robot, n) * 1e3
     edge = workspace_boundary(robot) * 1e3
-    fig = plt.figure(figsize=(7, 6))
+    fig = Figure(figsize=(7, 6))
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(projection="3d")
     ax.plot_surface(pts[..., 0], pts[..., 2], pts[..., 1], color="tab:red", alpha=0.35, linewidth=0)
     ax.plot(edge[:, 0], edge[:, 2], edge[:, 1], color="tab:red", lw=2, label="boundary")
@@ -136,10 +138,7 @@ def plot_workspace(robot: Robot, path: str | Path, n: int = 41) -> Path:
     ax.set_box_aspect((1, 1, 0.6))
     ax.view_init(elev=20, azim=-60)
     ax.legend(loc="upper left")
-    path = Path(path)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120, bbox_inches="tight")
 
 
 __all__ = [

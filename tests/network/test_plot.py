@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from vineplan.errors import InvalidInputError, UnknownIdError
+from vineplan.errors import InvalidInputError, OutputFileError, UnknownIdError
 from vineplan.network.plot import MARKER_STYLES, plot_network
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -35,6 +35,17 @@ def test_plot_rejects_unknown_ids_and_styles(bundled, tmp_path):
         plot_network(net, tmp_path / "x.png", markers=[("J1", "", "sparkle")])
     with pytest.raises(InvalidInputError, match="triple"):
         plot_network(net, tmp_path / "x.png", markers=["J1"])
-    with pytest.raises(InvalidInputError, match="png"):
+    with pytest.raises(OutputFileError, match="unsupported picture format '.jpg'"):
         plot_network(net, tmp_path / "x.jpg")
     assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF"), (".PNG", PNG)])
+def test_plot_writes_every_picture_format(bundled, tmp_path, suffix, magic):
+    path = plot_network(bundled["lab3d"], tmp_path / f"lab3d{suffix}")
+    assert path.read_bytes().startswith(magic)
+
+
+def test_plot_into_a_missing_folder_is_one_clear_error(bundled, tmp_path):
+    with pytest.raises(OutputFileError, match="folder .*nowhere.* does not exist"):
+        plot_network(bundled["lab3d"], tmp_path / "nowhere" / "x.png")

@@ -8,6 +8,7 @@ the supervisor would send at each junction. Pictures go to ``--out`` (default ``
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -15,12 +16,13 @@ import numpy as np
 from vineplan.cli.ik import format_solution
 from vineplan.cli.plan import format_plan, plan_markers
 from vineplan.cli.workspace import format_summary
+from vineplan.errors import OutputFileError
 from vineplan.ik import solve_ik
 from vineplan.kinematics import MOTOR_NAMES
 from vineplan.network.io import load_network
 from vineplan.network.plot import plot_network
 from vineplan.planner import plan_route
-from vineplan.robot import load_robot, robot_summary
+from vineplan.robot import is_paper_device, load_robot, robot_summary
 from vineplan.workspace import plot_workspace, workspace_summary
 
 #: (bundled network, start, goal) planned by the demo: the paper's Sec. VII-B and VII-C set-ups
@@ -38,21 +40,43 @@ def _heading(text: str) -> None:
     print(f"== {text}")
 
 
+def output_folder(path: str | Path) -> Path:
+    """The demo's picture folder, created if missing; anything else is an OutputFileError."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise OutputFileError(out, "exists and is not a folder (expected a folder for the "
+                              "pictures, or a name to create one)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputFileError(out, f"cannot create the folder ({exc.strerror or exc})") from None
+    return out
+
+
+def describe_direction(v: np.ndarray) -> str:
+    """What a frame-{2} direction (3,) is, in words: azimuth right of the device axis and
+    elevation above its horizontal plane (deg), and the unit vector."""
+    u = np.asarray(v, dtype=float) / np.linalg.norm(v)
+    right = math.degrees(math.atan2(u[0], u[2]))
+    up = math.degrees(math.asin(u[1]))
+    return (f"{abs(right):.1f} deg {'right' if right >= 0 else 'left'} and {abs(up):.1f} deg "
+            f"{'up' if up >= 0 else 'down'} (direction [{', '.join(f'{c:.3f}' for c in u)}])")
+
+
 def run(args: argparse.Namespace) -> int:
+    out = output_folder(args.out)
     robot = load_robot(args.robot)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
 
     _heading(f"Robot model: {robot.name} ({robot.source_path})")
     for name, value, source in robot_summary(robot):
         print(f"  {name:<22} {value:>12}   {source.split(':')[0]}")
 
     _heading("Steering workspace")
-    print(format_summary(workspace_summary(robot)))
+    print(format_summary(workspace_summary(robot), paper=is_paper_device(robot)))
     print(f"  picture                        : {plot_workspace(robot, out / 'workspace.png')}")
 
-    _heading("Inverse kinematics: 30 deg right and 20 deg up, device horizontal")
     target = np.array([np.sin(np.radians(30)), np.sin(np.radians(20)), 1.0])
+    _heading(f"Inverse kinematics: {describe_direction(target)}, device horizontal")
     print(format_solution(solve_ik(robot, target)))
 
     for name, start, goal in DEMO_ROUTES:

@@ -21,11 +21,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="gravity in frame {2}, m/s^2 (default: device horizontal, 0 -9.81 0)")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG", help="extra tip mass, kg")
     p.add_argument("--backend", choices=BACKENDS, default="ipopt", help="solver (default: ipopt)")
-    p.add_argument("--json", action="store_true", help="print the solution as one JSON object (SI, rad)")
+    p.add_argument("--json", action="store_true", help="print the solution as one JSON object (SI, rad; "
+                   "solve_time of a warm call, first_call_time of the first, which builds the solver)")
     p.set_defaults(func=run)
 
 
-def format_solution(sol: IKSolution) -> str:
+def format_solution(sol: IKSolution, first_call_s: float | None = None) -> str:
+    """Human-readable lines; ``first_call_s`` (s): the time of the first call, which built
+    (fast: compiled or loaded) the solver, when ``sol`` is a second, warm call."""
     deg = math.degrees
     lines = [
         (f"IK ({sol.backend}): {'reachable' if sol.reachable else 'NOT reachable'}, "
@@ -38,13 +41,26 @@ def format_solution(sol: IKSolution) -> str:
     for name, phi, f, tau in zip(MOTOR_NAMES, sol.spool_angles, sol.tendon_tensions,
                                  sol.motor_torques, strict=True):
         lines.append(f"  {name:<6} {deg(phi):>12.3f} {f:>13.4f} {tau * 1e3:>15.4f}")
-    lines.append(f"  solve time                : {sol.solve_time * 1e3:.3f} ms")
+    if first_call_s is None:
+        lines.append(f"  solve time                : {sol.solve_time * 1e3:.3f} ms "
+                     "(first call: includes building the solver)")
+    else:
+        lines.append(f"  solve time                : {sol.solve_time * 1e3:.3f} ms (a second call; "
+                     f"the first, building the solver, took {first_call_s * 1e3:.1f} ms)")
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace, robot=None) -> int:
     robot = load_robot(args.robot) if robot is None else robot
-    sol = solve_ik(robot, [args.x, args.y, args.z], gravity=args.gravity, payload=args.payload,
-                   backend=args.backend)
-    print(json.dumps(sol.to_dict()) if args.json else format_solution(sol))
+
+    def solve() -> IKSolution:
+        return solve_ik(robot, [args.x, args.y, args.z], gravity=args.gravity,
+                        payload=args.payload, backend=args.backend)
+
+    first = solve()  # builds the solver (the fast backend compiles C the first time)
+    sol = solve()    # the same call again, on the built solver: the time a caller sees
+    if args.json:
+        print(json.dumps({**sol.to_dict(), "first_call_time": first.solve_time}))
+    else:
+        print(format_solution(sol, first_call_s=first.solve_time))
     return 0

@@ -1,4 +1,4 @@
-"""`vineplan network NETWORK [--plot FILE.png] [--json]`: summarise a pipe network and draw it.
+"""`vineplan network NETWORK [--plot FILE] [--json] [--ids]`: summarise a pipe network and draw it.
 
 NETWORK is a file (.yaml/.yml/.json in the project's format, or EPANET .inp) or the name
 of a bundled network (lab3d, maze2d, antigravity, burrow).
@@ -12,6 +12,12 @@ from typing import Any
 
 from vineplan.network import PipeNetwork
 from vineplan.network.io import bundled_networks, load_network
+from vineplan.pictures import PICTURE_FORMATS, picture_path
+
+#: headings of :meth:`PipeNetwork.ids_by_kind`'s groups
+ID_GROUPS = {"entries": "entries", "reservoirs": "reservoirs", "tanks": "tanks",
+             "dead_ends": "dead ends", "junctions": "junctions", "others": "other nodes",
+             "pipes": "pipes"}
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,9 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "and draw it")
     p.add_argument("network", metavar="NETWORK",
                    help=f"network file (.yaml, .yml, .json, .inp) or bundled name ({', '.join(bundled_networks())})")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the network in 3D to a PNG file")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the network in 3D to a picture "
+                   f"({', '.join(PICTURE_FORMATS)}, by extension)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object (SI units)")
-    p.add_argument("--ids", action="store_true", help="label node and pipe ids in the picture")
+    p.add_argument("--ids", action="store_true", help="list the node ids by kind (entries, reservoirs, "
+                   "tanks, dead ends, junctions) and the pipe ids; label them in the picture")
     p.add_argument("--xy-scale", metavar="S", default=None,
                    help="EPANET only: metres per drawing unit of the coordinates, or 'auto' (default 1)")
     p.set_defaults(func=run)
@@ -49,6 +57,8 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
     """Run the command; ``network`` may be injected (then NETWORK is not loaded)."""
+    if args.plot:
+        picture_path(args.plot)
     if network is None:
         options: dict[str, Any] = {}
         if args.xy_scale is not None:
@@ -60,13 +70,24 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
         from vineplan.network.plot import plot_network
 
         picture = str(plot_network(network, args.plot, show_ids=args.ids))
+    ids = network.ids_by_kind() if args.ids else None
     if args.json:
-        print(json.dumps({**summary, **({"plot": picture} if picture else {})}))
+        print(json.dumps({**summary, **({"plot": picture} if picture else {}),
+                          **({"ids": ids} if ids is not None else {})}))
     else:
         print(format_summary(summary))
         if picture:
             print(f"  picture        : {picture}")
+        if ids is not None:
+            print(format_ids(ids))
     return 0
+
+
+def format_ids(ids: dict[str, list[str]]) -> str:
+    """Lines of :meth:`PipeNetwork.ids_by_kind`: one per group, ``(none)`` for an empty one."""
+    return "\n".join(f"  {ID_GROUPS[group] + ' (' + str(len(members)) + ')':<17}: "
+                     f"{' '.join(members) if members else '(none)'}"
+                     for group, members in ids.items())
 
 
 def _scale(text: str) -> float:

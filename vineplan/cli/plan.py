@@ -1,20 +1,26 @@
-"""`vineplan plan NETWORK --start ID --goal ID [--cost default|length] [--json] [--plot FILE.png]`.
+"""`vineplan plan NETWORK --start ID --goal ID [--cost default|length] [--json] [--plot FILE]`.
 
 Plans the exact cheapest feasible route (:func:`vineplan.plan_route`) and prints the
 decisions the robot must take at each junction (or one JSON object with ``--json``).
-NETWORK is a network file or a bundled network name; ``--robot FILE.yaml`` (top-level
-option) picks the robot model.
+NETWORK is a network file or a bundled network name; ``--robot NAME|FILE.yaml`` picks
+the robot model; ``--plot`` takes a .png, .svg or .pdf name.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 from typing import Any
 
 from vineplan.network.io import bundled_networks, load_network
 from vineplan.planner import COSTS, plan_route
+from vineplan.pictures import PICTURE_FORMATS, picture_path
 from vineplan.robot import load_robot
+
+#: networks with this many pipes or more get a progress line before planning (may take s)
+LARGE_NETWORK_PIPES = 1000
+_log = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,7 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--cost", default="default", metavar="|".join(COSTS),
                    help="route cost: default (length + steer, brace and tension penalties) or length")
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
-    p.add_argument("--plot", metavar="FILE.png", help="draw the network with the route to a PNG")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the network with the route to a picture "
+                   f"({', '.join(PICTURE_FORMATS)}, by extension)")
     p.set_defaults(func=run)
 
 
@@ -59,8 +66,13 @@ def plan_markers(plan: Any) -> list[tuple[str, str, str]]:
 
 def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int:
     """Run the command; ``network`` and ``robot`` may be injected."""
+    if args.plot:
+        picture_path(args.plot)  # a bad picture name fails before the planning, not after
     robot = load_robot(getattr(args, "robot", None)) if robot is None else robot
     network = load_network(args.network) if network is None else network
+    if len(network.pipes) >= LARGE_NETWORK_PIPES:
+        _log.info("planning %s -> %s on %d pipes (%s)...", args.start, args.goal,
+                  len(network.pipes), network.name)
     plan = plan_route(network, robot, args.start, args.goal, cost=args.cost)
     picture = None
     if args.plot:

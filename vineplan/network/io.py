@@ -14,6 +14,7 @@ EPANET files are read by wntr (never a hand parser). See docs/networks.md.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import re
 from functools import lru_cache
@@ -40,6 +41,7 @@ LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
 #: the own format's JSON Schema, inside the installed package ``vineplan``
 SCHEMA_RESOURCE = "schemas/network.schema.json"
 
+_log = logging.getLogger(__name__)
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
@@ -359,9 +361,10 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
     EPANET draws them as a point. ``xy_scale="auto"`` scales the drawing so the median
     pipe's drawn plan length equals its real length.
     """
-    import wntr
-
     path = Path(path)
+    _log.info("reading EPANET file %s through wntr", path)
+    import wntr  # only here: it takes ~2 s to import
+
     try:
         wn = wntr.network.WaterNetworkModel(str(path))
     except Exception as exc:  # noqa: BLE001 - wntr raises many types; all mean a bad file

@@ -498,6 +498,29 @@ class PipeNetwork:
             "bounds_m": self.bounds.tolist(),
         }
 
+    def ids_by_kind(self) -> dict[str, list[str]]:
+        """Node ids grouped by role, and the pipe ids, each in file order (JSON-ready).
+
+        ``entries``, ``reservoirs``, ``tanks`` by node kind; of the plain junction nodes,
+        ``dead_ends`` (one pipe), ``junctions`` (three or more: where a route branches, as
+        in :meth:`summary`) and ``others`` (two pipes, or none); ``pipes``.
+        """
+        degree = np.diff(self._aoff)
+        kind = self._node_kind
+        plain = kind == NODE_KINDS.index("junction")
+        groups = {
+            "entries": kind == NODE_KINDS.index("entry"),
+            "reservoirs": kind == NODE_KINDS.index("reservoir"),
+            "tanks": kind == NODE_KINDS.index("tank"),
+            "dead_ends": plain & (degree == 1),
+            "junctions": plain & (degree >= 3),
+            "others": plain & ((degree == 2) | (degree == 0)),
+        }
+        ids = self._node_ids
+        out = {name: [ids[i] for i in np.flatnonzero(mask)] for name, mask in groups.items()}
+        out["pipes"] = list(self._pipe_ids)
+        return out
+
     def to_mesh(self, sections: int = 16) -> Any:
         """A trimesh.Trimesh of the pipe walls (open tubes, normals outward).
 

@@ -1,4 +1,4 @@
-"""3D picture of a pipe network (PNG), pipes drawn to scale, for the CLI and reports.
+"""3D picture of a pipe network (PNG, SVG or PDF), pipes drawn to scale, for the CLI and reports.
 
 Uses matplotlib's Agg canvas directly (no pyplot, no display), so it works headless.
 
@@ -21,6 +21,7 @@ import numpy as np
 
 from vineplan.errors import InvalidInputError
 from vineplan.network.model import PIPE_KINDS, PipeNetwork
+from vineplan.pictures import picture_path, save_figure
 
 #: marker style name -> matplotlib scatter keywords
 MARKER_STYLES: dict[str, dict[str, Any]] = {
@@ -40,7 +41,7 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
                  markers: Iterable[Sequence[str]] = (), show_ids: bool = False,
                  title: str | None = None, dpi: int = 150,
                  figsize: tuple[float, float] = (7.0, 6.0)) -> Path:
-    """Write a 3D PNG of ``network`` to ``path`` and return the path.
+    """Write a 3D picture of ``network`` to ``path`` (.png, .svg or .pdf) and return the path.
 
     Pipes are lines whose width is the inner diameter at the scale of the view's centre
     (at least :data:`MIN_LINEWIDTH` pt); ``route_pipes`` (pipe ids) are highlighted;
@@ -56,9 +57,7 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
     marks = [_marker(m) for m in markers]
     for node_id, _, _ in marks:
         network.node_index(node_id)
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise InvalidInputError("path", str(path), "a .png file name")
+    path = picture_path(path)  # checked before the (slow) drawing
 
     fig = Figure(figsize=figsize, dpi=dpi)
     FigureCanvasAgg(fig)
@@ -126,8 +125,7 @@ def plot_network(network: PipeNetwork, path: str | Path, *, route_pipes: Iterabl
                  f"{summary['total_length_m']:.3g} m", fontsize=10)
     if route or marks:
         ax.legend(loc="upper left", fontsize=7)
-    fig.savefig(path, dpi=dpi)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 def _marker(m: Sequence[str]) -> tuple[str, str, str]:
