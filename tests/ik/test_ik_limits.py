@@ -1,0 +1,37 @@
+"""An unreachable IK answer always names its limit (issue 8: "limiting: none" never
+printed for NOT reachable)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from tests.conftest import examples
+from vineplan.ik import solve_ik, target_limits
+
+component = st.floats(-1, 1, allow_nan=False)
+directions = st.tuples(component, component, component).filter(lambda v: np.linalg.norm(v) > 0.1)
+gravities = st.sampled_from([(0, -9.81, 0), (0, 0, -9.81), (0, 0, 9.81), (9.81, 0, 0),
+                             (0, 9.81, 0), (0, 0, 0)])
+
+
+@settings(max_examples=examples(40), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(directions, gravities, st.sampled_from([0.0, 0.02, 0.05, 0.2]))
+@example(direction=(0.5, 0.3, 1.0), gravity=(0, 0, -9.81), payload=0.05)  # "limiting: none" on main
+def test_unreachable_always_names_a_limit(robot, direction, gravity, payload):
+    sol = solve_ik(robot, direction, gravity=gravity, payload=payload)
+    assert sol.reachable or sol.limiting, (direction, gravity, payload, sol.status)
+
+
+@pytest.mark.parametrize("direction, gravity, payload, expected", [
+    ((0.5, 0.3, 1.0), (0, 0, -9.81), 0.05, ("gravity",)),  # bent up while pointing up: no down tendon
+    ((1.0, 0.0, 0.0), (0, -9.81, 0), 0.0, ("joint",)),      # 90 deg right: beyond the joint limit
+    ((0.0, 0.0, 1.0), (0, -9.81, 0), 0.0, ("solver",)),     # straight ahead: holdable
+    ((0.0, 0.45, 1.0), (0, -9.81, 0), 5.0, ("torque",)),    # 5 kg at the tip: beyond the motors
+])
+def test_target_limits_of_known_cases(robot, direction, gravity, payload, expected):
+    d = np.asarray(direction, dtype=float)
+    assert target_limits(robot, d / np.linalg.norm(d), np.asarray(gravity, float), payload) == expected
