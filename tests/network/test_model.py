@@ -219,3 +219,13 @@ def test_arrays_view_matches_the_mappings():
         a.diameter[0] = 1.0  # read-only
     with pytest.raises(UnknownIdError):
         net.pipe_index("z")
+
+
+def test_one_store_of_arrays(bundled):
+    """The network keeps one NetworkArrays and hands out that very object, never a rebuild."""
+    net = bundled["lab3d"]
+    assert net.arrays is net.arrays
+    assert {k for k, v in vars(net).items() if isinstance(v, np.ndarray)} == set()
+    assert [type(v).__name__ for k, v in vars(net).items() if k.startswith("_")] == ["NetworkArrays"]
+    with pytest.raises(ValueError):
+        net.arrays.diameter[0] = 1.0  # read-only: one store nobody can change under the model

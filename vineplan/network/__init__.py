@@ -1,6 +1,8 @@
 """Pipe networks: one neutral model and everything that reads, writes, meshes or draws it.
 
-- ``model``: the frozen :class:`PipeNetwork` (nodes, pipes, polylines) and its checks;
+- ``arrays``: the one store of flat, read-only arrays behind a network (``NetworkArrays``),
+  built and validated vectorised, and the pure polyline functions on it;
+- ``model``: the immutable :class:`PipeNetwork` (nodes, pipes as views of the store);
 - ``io``: loaders (own YAML/JSON with a JSON Schema, EPANET ``.inp`` through wntr),
   ``save_network``, the bundled networks;
 - ``mesh``: wall meshes (trimesh); ``plot``: 3D pictures; ``generators``: grids.
