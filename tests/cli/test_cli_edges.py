@@ -41,13 +41,19 @@ def test_plot_into_a_missing_folder_is_one_line(capsys, command):
 
 @pytest.mark.parametrize("command", sorted(PLOTTING))
 def test_one_rule_for_picture_formats(capsys, tmp_path, command):
-    """jpg is refused by every command alike (it needs Pillow); png, svg, pdf written."""
+    """jpg is refused by every command alike (it needs Pillow), before any work."""
     assert main([*PLOTTING[command], "--plot", str(tmp_path / "x.jpg")]) == 2
     one_error_line(capsys, command, "unsupported picture format '.jpg'", ".png, .svg or .pdf")
     assert not (tmp_path / "x.jpg").exists()
-    svg = tmp_path / "x.svg"
-    assert main([*PLOTTING[command], "--plot", str(svg)]) == 0
-    assert svg.read_bytes().startswith(b"<?xml")
+    assert capsys.readouterr().out == ""
+
+
+@pytest.mark.parametrize("command", ["network", "workspace"])  # plan draws with network's plot
+@pytest.mark.parametrize("suffix, magic", [(".svg", b"<?xml"), (".pdf", b"%PDF")])
+def test_svg_and_pdf_are_written(capsys, tmp_path, command, suffix, magic):
+    picture = tmp_path / f"x{suffix}"
+    assert main([*PLOTTING[command], "--plot", str(picture)]) == 0
+    assert picture.read_bytes().startswith(magic)
 
 
 def test_demo_out_naming_a_file_is_one_line(capsys, tmp_path):
@@ -80,14 +86,6 @@ def test_huge_direction_is_normalised_without_overflow(capsys):
     assert out.returncode == 0, out.stderr
     assert out.stderr == ""  # no numpy overflow warning
     assert json.loads(out.stdout)["target"] == [1.0, 0.0, 1e-300]
-
-
-def test_unreachable_answer_names_its_limit(capsys):
-    argv = ["ik", "0.5", "0.3", "1", "--gravity", "0", "0", "-9.81", "--payload", "0.05"]
-    assert main(argv) == 0
-    out = capsys.readouterr().out
-    assert "NOT reachable" in out
-    assert "limiting                  : gravity" in out and "none" not in out
 
 
 def test_solve_time_is_a_warm_call_and_says_so(capsys):
@@ -203,13 +201,22 @@ def test_progress_goes_to_stderr_when_asked(capsys, monkeypatch):
 
 def test_progress_before_planning_a_large_network(capsys, monkeypatch):
     from vineplan.cli import plan as plan_cli
+    from vineplan.errors import InfeasibleRouteError
     from vineplan.network.generators import grid_network_with_pipes
+
+    def no_route(network, robot, start, goal, cost):  # the line comes before the search
+        raise InfeasibleRouteError(start, goal)
 
     monkeypatch.setenv("VINEPLAN_PROGRESS", "1")
     net = grid_network_with_pipes(plan_cli.LARGE_NETWORK_PIPES, diameter=0.1)
-    ends = net.ids_by_kind()
-    start, goal = (ends["dead_ends"] + ends["others"] + ends["junctions"])[:2]
+    start, goal = net.arrays.node_ids[:2]
     monkeypatch.setattr(plan_cli, "load_network", lambda name: net)
-    main(["plan", "grid", "--start", start, "--goal", goal, "--robot", "long_reach"])
-    err = capsys.readouterr().err
-    assert err.startswith(f"vineplan: planning {start} -> {goal} on {len(net.pipes)} pipes")
+    monkeypatch.setattr(plan_cli, "plan_route", no_route)
+    assert main(["plan", "grid", "--start", start, "--goal", goal]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith(f"vineplan: planning {start} -> {goal} on {len(net.pipes)} pipes")
+    assert err[1].startswith("vineplan plan: error: no feasible route")
+    small = grid_network_with_pipes(plan_cli.LARGE_NETWORK_PIPES // 10, diameter=0.1)
+    monkeypatch.setattr(plan_cli, "load_network", lambda name: small)
+    assert main(["plan", "grid", "--start", start, "--goal", goal]) == 2
+    assert "planning" not in capsys.readouterr().err

@@ -35,3 +35,15 @@ def test_unreachable_always_names_a_limit(robot, direction, gravity, payload):
 def test_target_limits_of_known_cases(robot, direction, gravity, payload, expected):
     d = np.asarray(direction, dtype=float)
     assert target_limits(robot, d / np.linalg.norm(d), np.asarray(gravity, float), payload) == expected
+
+
+def test_cli_never_prints_limiting_none_for_an_unreachable_answer(capsys):
+    """Here, not in tests/cli: a cold unreachable solve builds the fast engine (IPOPT's
+    second opinion), which must land in this folder's private solver cache."""
+    from vineplan.cli import main
+
+    argv = ["ik", "0.5", "0.3", "1", "--gravity", "0", "0", "-9.81", "--payload", "0.05"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "NOT reachable" in out
+    assert "limiting                  : gravity" in out and "none" not in out
