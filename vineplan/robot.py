@@ -305,7 +305,7 @@ __all__ = [
     "default_robot_path",
     "is_paper_device",
     "load_robot",
-    "robot_from_dict",
     "resolve_robot",
+    "robot_from_dict",
     "robot_summary",
 ]

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 
-from tests.conftest import examples
 import vineplan
+from tests.conftest import examples
 from vineplan.allocation import least_effort_tensions, tension_candidates
 from vineplan.ik import active_limits
 from vineplan.kinematics import tendon_jacobian, tip_direction

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from tests.conftest import examples
 import vineplan
+from tests.conftest import examples
 from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError
 from vineplan.ik import BACKENDS, IKSolution, solve_ik

@@ -22,6 +22,7 @@ import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
 from functools import lru_cache
+from itertools import pairwise
 from pathlib import Path
 
 import pytest
@@ -164,8 +165,9 @@ def private_uses(mods: dict[str, Module] | None = None) -> list[tuple[str, str, 
                        if _is_private(p)]
             if private and imp.module != mod.name:
                 qual = imp.module if imp.name is None else f"{imp.module}.{imp.name}"
-                out.append((mod.name, qual, f"{mod.rel}:{imp.line}: {mod.name} imports the "
-                            f"private name {private[0]!r} ({qual})"))
+                message = (f"{mod.rel}:{imp.line}: {mod.name} imports the private name "
+                           f"{private[0]!r} ({qual})")
+                out.append((mod.name, qual, message))
         for node in ast.walk(mod.tree):
             if not isinstance(node, ast.Attribute) or not _is_private(node.attr):
                 continue
@@ -177,8 +179,9 @@ def private_uses(mods: dict[str, Module] | None = None) -> list[tuple[str, str, 
             if isinstance(base, ast.Name) and base.id in aliases and not _in(owner, PACKAGES):
                 continue  # another library's own business (argparse._SubParsersAction)
             qual = f"{owner}.{node.attr}"
-            out.append((mod.name, qual, f"{mod.rel}:{node.lineno}: {mod.name} uses the private "
-                        f"name {node.attr!r} of {owner} ({ast.unparse(node)})"))
+            message = (f"{mod.rel}:{node.lineno}: {mod.name} uses the private name "
+                       f"{node.attr!r} of {owner} ({ast.unparse(node)})")
+            out.append((mod.name, qual, message))
     return out
 
 
@@ -292,7 +295,7 @@ def test_find_cycle(graph, has_cycle):
     cycle = find_cycle(graph)
     assert (cycle is not None) == has_cycle
     if cycle:
-        assert cycle[0] == cycle[-1] and all(b in graph[a] for a, b in zip(cycle, cycle[1:]))
+        assert cycle[0] == cycle[-1] and all(b in graph[a] for a, b in pairwise(cycle))
 
 
 def test_relative_and_nested_imports_are_resolved(tmp_path):

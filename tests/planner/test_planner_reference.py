@@ -10,8 +10,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.conftest import examples
 import vineplan
+from tests.conftest import examples
 from tests.planner.planner_helpers import (
     BUNDLED,
     EPANET,

@@ -14,8 +14,8 @@ import logging
 from typing import Any
 
 from vineplan.network.io import bundled_networks, load_network
-from vineplan.planner import COSTS, plan_route
 from vineplan.pictures import PICTURE_FORMATS, picture_path
+from vineplan.planner import COSTS, plan_route
 from vineplan.robot import load_robot
 
 #: networks with this many pipes or more get a progress line before planning (may take s)

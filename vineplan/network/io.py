@@ -510,6 +510,6 @@ __all__ = [
     "load_own",
     "network_from_dict",
     "network_schema",
-    "schema_path",
     "save_network",
+    "schema_path",
 ]
