@@ -47,3 +47,19 @@ def test_cli_never_prints_limiting_none_for_an_unreachable_answer(capsys):
     out = capsys.readouterr().out
     assert "NOT reachable" in out
     assert "limiting                  : gravity" in out and "none" not in out
+
+
+def test_first_compilation_of_the_fast_backend_is_announced(robot, tmp_path, monkeypatch, caplog):
+    """A progress line (logger vineplan.ik, INFO; the CLI shows it on stderr) before the
+    seconds-long compilation; here the compiler is missing, so it stops right after."""
+    import logging
+
+    from vineplan.errors import SolverError
+
+    monkeypatch.setenv("VINEPLAN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-vineplan")
+    with caplog.at_level(logging.INFO, logger="vineplan.ik"), pytest.raises(SolverError):
+        solve_ik(robot.with_(tip_mass=0.071), [0, 0, 1], backend="fast")
+    assert [r.getMessage() for r in caplog.records if r.name == "vineplan.ik"] == [
+        f"compiling the fast IK solver for robot {robot.name!r} (first use of this model; "
+        f"cached in {tmp_path})"]
