@@ -280,7 +280,7 @@ def test_vineplan_import_graph_has_no_cycle():
 
 
 # --- the checker checks itself on small cases -------------------------------------------
-def _fake(name: str, source: str, tmp_path: Path) -> Module:
+def _fake(name: str, source: str) -> Module:
     path = ROOT / (name.replace(".", "/") + ".py")
     return Module(name, path, ast.parse(source))
 
@@ -298,26 +298,25 @@ def test_find_cycle(graph, has_cycle):
         assert cycle[0] == cycle[-1] and all(b in graph[a] for a, b in pairwise(cycle))
 
 
-def test_relative_and_nested_imports_are_resolved(tmp_path):
-    mod = _fake("vineplan.network.io", "def f():\n    from .model import x\n    from .. import ik\n",
-                tmp_path)
+def test_relative_and_nested_imports_are_resolved():
+    mod = _fake("vineplan.network.io", "def f():\n    from .model import x\n    from .. import ik\n")
     assert [(i.module, i.name) for i in imports(mod)] == [("vineplan.network.model", "x"),
                                                          ("vineplan", "ik")]
 
 
-def test_a_private_use_is_reported_with_module_and_import(tmp_path):
+def test_a_private_use_is_reported_with_module_and_import():
     fake = {"tests.x": _fake("tests.x", "from vineplan.kinematics import _stack\n"
-                             "def f(net):\n    return net._pos\n", tmp_path)}
+                             "def f(net):\n    return net._pos\n")}
     found = [msg for _, _, msg in private_uses(fake)]
     assert any("tests.x imports the private name '_stack' (vineplan.kinematics._stack)" in m
                for m in found), found
     assert any("private name '_pos' of net (net._pos)" in m for m in found), found
 
 
-def test_a_layer_violation_is_reported(tmp_path):
-    fake = {"vineplan.ik": _fake("vineplan.ik", "def f():\n    import sims.world\n", tmp_path),
-            "vineplan.cli.sim": _fake("vineplan.cli.sim", "import sims.world\n", tmp_path),
-            "sims.world": _fake("sims.world", "from hardware_io import link\n", tmp_path)}
+def test_a_layer_violation_is_reported():
+    fake = {"vineplan.ik": _fake("vineplan.ik", "def f():\n    import sims.world\n"),
+            "vineplan.cli.sim": _fake("vineplan.cli.sim", "import sims.world\n"),
+            "sims.world": _fake("sims.world", "from hardware_io import link\n")}
     found = layer_violations(fake)
     assert len(found) == 2, found
     assert "vineplan/ik.py:2: vineplan.ik imports sims.world" in found[0]
