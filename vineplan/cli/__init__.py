@@ -66,9 +66,13 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMANDS:
         importlib.import_module(f"vineplan.cli.{name}").register(sub)
     for name, command in sub.choices.items():
-        if name not in NO_ROBOT:  # after the sub-command too; SUPPRESS keeps a value given before
+        if name in NO_ROBOT:
+            continue
+        try:  # after the sub-command too; SUPPRESS keeps a value given before it
             command.add_argument("--robot", metavar="NAME|FILE.yaml", default=argparse.SUPPRESS,
                                  help=ROBOT_HELP)
+        except argparse.ArgumentError:  # the command declares its own --robot
+            pass
     return parser
 
 
