@@ -106,3 +106,33 @@ class ProtocolError(VineplanError):
     def __init__(self, message: str, data: bytes = b""):
         self.data = data
         super().__init__(f"{message} (data={data!r})" if data else message)
+
+
+class LinkLostError(LinkError):
+    """The link to the robot is down (unplugged, device silent); ``reason`` says why.
+
+    Raised at once by every ``send`` and ``poll`` until ``reconnect()`` succeeds."""
+
+    def __init__(self, reason: str):
+        self.reason = reason
+        super().__init__(f"link lost: {reason}")
+
+
+class LinkTimeoutError(LinkError):
+    """A command got no acknowledgement after all its tries; ``command``, ``tries``."""
+
+    def __init__(self, command: object, tries: int):
+        self.command = command
+        self.tries = tries
+        super().__init__(f"no acknowledgement for {command!r} after {tries} tries")
+
+
+class CommandRefusedError(LinkError):
+    """The robot refused a command (negative acknowledgement), or the protocol in use
+    cannot express it. ``command``, ``code`` (RANGE, UNSUPPORTED, ...), ``reason``."""
+
+    def __init__(self, command: object, code: str, reason: str):
+        self.command = command
+        self.code = code
+        self.reason = reason
+        super().__init__(f"{command!r} refused ({code}): {reason}")
