@@ -29,7 +29,6 @@ import math
 import re
 from collections import Counter, deque
 from dataclasses import dataclass
-from typing import Union
 
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, ProtocolError
@@ -154,8 +153,8 @@ class StateReport:
     faults: frozenset[P.Fault] = frozenset()
 
 
-Body = Union[P.Command, Hello, Caps, Ack, Nak, DeviceHeartbeat, ImuReport, EnvReport,
-             LinkReport, StateReport]
+Body = (P.Command | Hello | Caps | Ack | Nak | DeviceHeartbeat | ImuReport | EnvReport
+        | LinkReport | StateReport)
 
 
 @dataclass(frozen=True)

@@ -22,11 +22,10 @@ from __future__ import annotations
 from collections import Counter, OrderedDict, deque
 from dataclasses import dataclass
 
-from vineplan import port as P
-from vineplan.errors import InvalidInputError, VineplanError
-
 from hardware_io import codec as C
 from hardware_io import paper as PP
+from vineplan import port as P
+from vineplan.errors import InvalidInputError, VineplanError
 
 PROTOCOLS = ("robust", "paper")
 _CLOCK_SLACK_S = 1e-6

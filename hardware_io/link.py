@@ -40,18 +40,22 @@ import threading
 import time
 from collections import Counter, deque
 from dataclasses import dataclass, field
+from typing import Self
 
 import serial
 import serial.threaded
 
-from vineplan import port as P
-from vineplan.errors import (
-    CommandRefusedError, InvalidInputError, LinkError, LinkLostError, LinkTimeoutError,
-)
-
 from hardware_io import codec as C
 from hardware_io import paper as PP
 from hardware_io.firmware import check_protocol
+from vineplan import port as P
+from vineplan.errors import (
+    CommandRefusedError,
+    InvalidInputError,
+    LinkError,
+    LinkLostError,
+    LinkTimeoutError,
+)
 
 log = logging.getLogger(__name__)
 
@@ -497,7 +501,7 @@ class SerialLink:
         with self._cond:
             self._cond.notify_all()
 
-    def __enter__(self) -> SerialLink:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -31,10 +31,9 @@ import re
 from collections import Counter, deque
 from dataclasses import dataclass
 
+from hardware_io.codec import MAX_LINE, RESOLUTION, LineSplitter, fmt
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, ProtocolError
-
-from hardware_io.codec import MAX_LINE, RESOLUTION, LineSplitter, fmt
 
 log = logging.getLogger(__name__)
 

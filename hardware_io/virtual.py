@@ -24,11 +24,11 @@ import time
 import tty
 from collections import Counter
 from pathlib import Path
-
-from vineplan import port as P
-from vineplan.errors import InvalidInputError, LinkError
+from typing import Self
 
 from hardware_io.firmware import Firmware
+from vineplan import port as P
+from vineplan.errors import InvalidInputError, LinkError
 
 MAX_PENDING = 1 << 20     # bytes queued for a host that does not read, then dropped
 
@@ -134,7 +134,7 @@ class VirtualDevice:
             wfds = [master] if master is not None and self._pending else []
             wait = max(0.0, min(self.tick_s, (fw.next_due - fw.now) / self.speed))
             try:
-                readable, writable, _ = select.select(fds, wfds, [], wait)
+                readable, _, _ = select.select(fds, wfds, [], wait)
             except (OSError, ValueError):      # fd closed under us by unplug()
                 continue
             if self._wake_r in readable:
@@ -193,7 +193,7 @@ class VirtualDevice:
                 pass
         self.firmware.port.close()
 
-    def __enter__(self) -> VirtualDevice:
+    def __enter__(self) -> Self:
         return self.start()
 
     def __exit__(self, *exc) -> None:

@@ -6,7 +6,6 @@ import pytest
 
 from hardware_io.link import SerialLink
 from hardware_io.virtual import VirtualDevice
-
 from tests.hardware_io.doubles import SensorPort
 
 

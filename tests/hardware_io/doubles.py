@@ -5,9 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from vineplan import port as P
-
 from tests.port.fake_port import FakePort
+from vineplan import port as P
 
 
 class SensorPort(FakePort):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import pytest
 
+from hardware_io import codec as C
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, ProtocolError
-
-from hardware_io import codec as C
 
 IMU = P.ImuSample((0.70711, 0.0, 0.0, -0.70711), (0.0125, -1.5, 3.0),
                   (0.01, -9.81, 0.5), (2.5e-05, -4.012e-05, 1e-07), (3, 2, 1, 0))

@@ -7,13 +7,11 @@ import random
 
 import pytest
 
-from vineplan import port as P
-
 from hardware_io import codec as C
 from hardware_io.firmware import DeviceLimits, Firmware
-
 from tests.hardware_io.doubles import SensorPort
 from tests.port.fake_port import FakePort
+from vineplan import port as P
 
 
 class StubbornPort(FakePort):

@@ -6,17 +6,14 @@ from __future__ import annotations
 
 import random
 
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vineplan import port as P
-from vineplan.errors import ProtocolError
-
 from hardware_io import codec as C
 from hardware_io import paper as PP
-
 from tests.hardware_io.test_codec import BODIES
+from vineplan import port as P
+from vineplan.errors import ProtocolError
 
 CORPUS = [C.encode(C.Frame(i, b)) for i, b in enumerate(BODIES)]
 

@@ -6,15 +6,13 @@ from __future__ import annotations
 
 import pytest
 
-from vineplan import port as P
-from vineplan.errors import CommandRefusedError, LinkError, LinkLostError, LinkTimeoutError
-
 from hardware_io import codec as C
 from hardware_io.firmware import DeviceLimits, Firmware
 from hardware_io.link import SerialLink
-
 from tests.hardware_io.doubles import SensorPort
 from tests.port.contract import PortContract, poll_until
+from vineplan import port as P
+from vineplan.errors import CommandRefusedError, LinkError, LinkLostError, LinkTimeoutError
 
 
 class TestLinkOverVirtualDevice(PortContract):
