@@ -1,0 +1,302 @@
+"""The robot's sensors with their rates, resolutions and noise (sources per parameter).
+
+* **BNO055** at the tip (paper Sec. V-B): fusion output at 100 Hz (datasheet, NDOF
+  mode). Orientation is the truth disturbed by a slow heading error (an
+  Ornstein-Uhlenbeck process: the gyro's bias drift, pulled back by the magnetometer;
+  2 deg r.m.s., 30 s correlation, estimate against the datasheet's heading accuracy of
+  a few degrees), small tilt noise (0.1 deg, estimate) and, in steel pipes, the heading
+  offset a disturbing field gives the magnetometer (fusion then reports mag
+  calibration 1). Quaternion resolution 2^-14 (datasheet). Angular rate from the
+  orientation change plus bias (0.06 deg/s, estimate) and noise (0.014 deg/s/sqrt(Hz),
+  datasheet); linear acceleration noise 150 ug/sqrt(Hz) (datasheet) around zero (the
+  motion is quasi-static); magnetic field: the Earth's (47 uT, 62 deg inclination,
+  estimate for the habitat's latitude), plus disturbance, 0.3 uT noise (estimate).
+  Frame: {imu} x right, y forward along the tip, z up (vineplan.port).
+* **Base encoder** on the body spool (paper Sec. V-C): 1024 counts per revolution on
+  an 80 mm spool, so about 4074 counts per metre of material (estimate; the paper gives
+  none). Slip (a fault) loses a fraction of the material it should count.
+* **DHT22** (paper Sec. VII-D): 0.1 C and 0.1 % RH resolution (paper), one reading
+  per 2 s at most (datasheet's sampling period), accuracy +-0.5 C and +-2 % RH as a
+  fixed per-unit offset (datasheet), and a first-order lag of 10 s (estimate: the
+  sensor sits inside the tip housing).
+* **Pressure**: the QB3 regulator's monitor output through the base board's ADC,
+  25 Pa resolution and 20 Pa noise (estimate: 0-100 kPa over 12 bits).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vineplan.port import Environment, ImuSample
+
+Quat = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Rates, resolutions and noise of the sensors (module docstring for the sources).
+
+    ``telemetry_period_s``: one telemetry report per period (50 Hz, estimate of the
+    tip board's report rate over its wireless link; each report carries the newest
+    100 Hz IMU fusion output). Set any noise to 0 for an ideal sensor.
+    """
+
+    telemetry_period_s: float = 0.02
+    imu_period_s: float = 0.01
+    imu_tilt_noise_rad: float = math.radians(0.1)
+    imu_heading_drift_rad: float = math.radians(2.0)
+    imu_heading_tau_s: float = 30.0
+    gyro_bias_rad_s: float = math.radians(0.06)
+    gyro_noise_density: float = math.radians(0.014)      # rad/s/sqrt(Hz)
+    accel_noise_density: float = 150e-6 * 9.80665        # m/s^2/sqrt(Hz)
+    earth_field_t: tuple[float, float, float] = (0.0, 22.1e-6, -41.5e-6)
+    mag_noise_t: float = 0.3e-6
+    steel_pipes: frozenset[str] = frozenset()
+    steel_disturbance_t: tuple[float, float, float] = (15e-6, 0.0, 0.0)
+    encoder_counts_per_m: float = 1024.0 / (math.pi * 0.08)
+    dht_period_s: float = 2.0
+    dht_temperature_accuracy_c: float = 0.5
+    dht_humidity_accuracy: float = 0.02
+    dht_time_constant_s: float = 10.0
+    pressure_resolution_pa: float = 25.0
+    pressure_noise_pa: float = 20.0
+    report_stall: bool = True
+
+    @classmethod
+    def ideal(cls, **changes) -> SensorConfig:
+        """Noise-free sensors (resolution kept), for tests of the physics."""
+        base = dict(imu_tilt_noise_rad=0.0, imu_heading_drift_rad=0.0, gyro_bias_rad_s=0.0,
+                    gyro_noise_density=0.0, accel_noise_density=0.0, mag_noise_t=0.0,
+                    dht_temperature_accuracy_c=0.0, dht_humidity_accuracy=0.0,
+                    pressure_noise_pa=0.0)
+        base.update(changes)
+        return cls(**base)
+
+
+class Noise:
+    """Standard normal draws from a seeded generator, in blocks (cheap per draw)."""
+
+    def __init__(self, rng: np.random.Generator, block: int = 4096):
+        self._rng = rng
+        self._block = block
+        self._buf: list[float] = []
+        self._i = 0
+
+    def __call__(self) -> float:
+        if self._i >= len(self._buf):
+            self._buf = self._rng.standard_normal(self._block).tolist()
+            self._i = 0
+        v = self._buf[self._i]
+        self._i += 1
+        return v
+
+
+# ---------------------------------------------------------------- quaternions
+def quat_from_matrix(m) -> Quat:
+    """Unit quaternion (w, x, y, z) of a rotation matrix given as rows m[i][j], w >= 0."""
+    m00, m01, m02 = m[0]
+    m10, m11, m12 = m[1]
+    m20, m21, m22 = m[2]
+    tr = m00 + m11 + m22
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        q = (0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s)
+    elif m00 > m11 and m00 > m22:
+        s = math.sqrt(1.0 + m00 - m11 - m22) * 2
+        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
+    elif m11 > m22:
+        s = math.sqrt(1.0 + m11 - m00 - m22) * 2
+        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
+    else:
+        s = math.sqrt(1.0 + m22 - m00 - m11) * 2
+        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
+    if q[0] < 0:
+        q = (-q[0], -q[1], -q[2], -q[3])
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+
+
+def quat_mul(a: Quat, b: Quat) -> Quat:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def quat_rotate(q: Quat, v) -> tuple[float, float, float]:
+    """``R(q) @ v`` for a unit quaternion ``q`` and a (3,) vector."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # t = 2 q_vec x v; v' = v + w t + q_vec x t
+    tx, ty, tz = 2 * (y * vz - z * vy), 2 * (z * vx - x * vz), 2 * (x * vy - y * vx)
+    return (vx + w * tx + y * tz - z * ty, vy + w * ty + z * tx - x * tz,
+            vz + w * tz + x * ty - y * tx)
+
+
+def quat_conj(q: Quat) -> Quat:
+    return (q[0], -q[1], -q[2], -q[3])
+
+
+def small_rotation(rx: float, ry: float, rz: float) -> Quat:
+    """Quaternion of the rotation vector (rx, ry, rz) (rad)."""
+    a = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if a < 1e-12:
+        return (1.0, 0.5 * rx, 0.5 * ry, 0.5 * rz)
+    s = math.sin(0.5 * a) / a
+    return (math.cos(0.5 * a), rx * s, ry * s, rz * s)
+
+
+def _q14(v: float) -> float:
+    return round(v * 16384.0) / 16384.0
+
+
+# ---------------------------------------------------------------- sensors
+class Imu:
+    """BNO055 fusion output (module docstring). ``sample(t, q_true, steel)``."""
+
+    def __init__(self, config: SensorConfig, noise: Noise):
+        self.c = config
+        self.n = noise
+        self.heading_error = config.imu_heading_drift_rad * noise()
+        self.bias = tuple(config.gyro_bias_rad_s * noise() for _ in range(3))
+        self._t: float | None = None
+        self._q_prev: Quat | None = None
+        self._last: ImuSample | None = None
+        self._last_key: tuple | None = None
+
+    def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
+        """The fusion output of the 100 Hz frame at or before ``t``."""
+        c, n = self.c, self.n
+        tk = math.floor(t / c.imu_period_s + 1e-9) * c.imu_period_s
+        key = (tk, q_true, steel)
+        if key == self._last_key and self._last is not None:
+            return self._last
+        dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
+        if dt > 0 and c.imu_heading_drift_rad > 0:
+            a = math.exp(-dt / c.imu_heading_tau_s)
+            self.heading_error = (self.heading_error * a
+                                  + c.imu_heading_drift_rad * math.sqrt(1 - a * a) * n())
+        field = c.earth_field_t
+        yaw = self.heading_error
+        if steel:
+            d = c.steel_disturbance_t
+            field = (field[0] + d[0], field[1] + d[1], field[2] + d[2])
+            # the fusion turns the heading to the disturbed field's horizontal direction
+            yaw += math.atan2(c.earth_field_t[0], c.earth_field_t[1]) - math.atan2(field[0], field[1])
+        tilt = c.imu_tilt_noise_rad
+        err = small_rotation(tilt * n(), tilt * n(), yaw) if tilt > 0 else small_rotation(0, 0, yaw)
+        q = quat_mul(err, q_true)
+        if q[0] < 0:
+            q = (-q[0], -q[1], -q[2], -q[3])
+        q = (_q14(q[0]), _q14(q[1]), _q14(q[2]), _q14(q[3]))
+        # angular rate in {imu}: from the true orientation change over the frame
+        if self._q_prev is not None and dt > 0:
+            dq = quat_mul(quat_conj(self._q_prev), q_true)
+            sgn = 2.0 if dq[0] >= 0 else -2.0
+            w = (sgn * dq[1] / dt, sgn * dq[2] / dt, sgn * dq[3] / dt)
+        else:
+            w = (0.0, 0.0, 0.0)
+        gs = c.gyro_noise_density * math.sqrt(0.5 / c.imu_period_s)
+        rate = tuple(round((w[i] + self.bias[i] + gs * n()) * 900.0) / 900.0 for i in range(3))
+        sa = c.accel_noise_density * math.sqrt(0.5 / c.imu_period_s)
+        acc = tuple(round(sa * n() * 100.0) / 100.0 for _ in range(3))
+        b = quat_rotate(quat_conj(q_true), field)
+        mag = tuple(round((b[i] + c.mag_noise_t * n()) * 16e6) / 16e6 for i in range(3))
+        cal = (2, 3, 3, 1) if steel else (3, 3, 3, 3)
+        self._t, self._q_prev = tk, q_true
+        self._last = ImuSample(q, rate, acc, mag, cal)  # type: ignore[arg-type]
+        self._last_key = key
+        return self._last
+
+
+class FrozenImu:
+    """IMU fault: the fusion output stops changing (the last sample repeats)."""
+
+    def __init__(self, inner: Imu):
+        self.inner = inner
+        self._held: ImuSample | None = None
+
+    def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
+        if self._held is None:
+            self._held = self.inner.sample(t, q_true, steel)
+        return self._held
+
+
+class NanImu:
+    """IMU fault: the sensor returns non-finite numbers (a failed I2C read decoded)."""
+
+    NAN = ImuSample((math.nan,) * 4, (math.nan,) * 3, (math.nan,) * 3, (math.nan,) * 3,
+                    (0, 0, 0, 0))
+
+    def __init__(self, inner: Imu):
+        self.inner = inner
+
+    def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
+        return self.NAN
+
+
+class Encoder:
+    """Base-spool encoder: counts of the material it sees, ``slip`` fraction lost."""
+
+    def __init__(self, config: SensorConfig):
+        self.cpm = config.encoder_counts_per_m
+        self.seen_m = 0.0
+        self.slip = 0.0
+
+    def update(self, released_delta_m: float) -> None:
+        self.seen_m += released_delta_m * (1.0 - self.slip)
+
+    @property
+    def count(self) -> int:
+        return math.floor(self.seen_m * self.cpm + 1e-9)
+
+    @property
+    def length_m(self) -> float:
+        return self.count / self.cpm
+
+
+class Dht22:
+    """DHT22 with lag, offsets and resolution; a reading at most every ``dht_period_s``."""
+
+    def __init__(self, config: SensorConfig, noise: Noise):
+        self.c = config
+        self.offset_c = config.dht_temperature_accuracy_c * max(-1.0, min(1.0, noise() / 2))
+        self.offset_rh = config.dht_humidity_accuracy * max(-1.0, min(1.0, noise() / 2))
+        self.state: tuple[float, float] | None = None
+        self.next_t = 0.0
+        self._t = 0.0
+
+    def update(self, t: float, air: tuple[float, float]) -> None:
+        """Let the sensing element follow the air at the tip up to time ``t``."""
+        if self.state is None:
+            self.state = air
+        else:
+            a = math.exp(-max(0.0, t - self._t) / self.c.dht_time_constant_s)
+            self.state = (air[0] + (self.state[0] - air[0]) * a,
+                          air[1] + (self.state[1] - air[1]) * a)
+        self._t = t
+
+    def reading(self, t: float) -> Environment | None:
+        """A new reading if one is due at ``t``, else None."""
+        if t + 1e-9 < self.next_t or self.state is None:
+            return None
+        self.next_t = t + self.c.dht_period_s
+        temp = round((self.state[0] + self.offset_c) * 10.0) / 10.0
+        rh = round((self.state[1] + self.offset_rh) * 1000.0) / 1000.0
+        return Environment(temp, min(1.0, max(0.0, rh)))
+
+
+class PressureSensor:
+    def __init__(self, config: SensorConfig, noise: Noise):
+        self.c = config
+        self.n = noise
+
+    def read(self, pressure_pa: float) -> float:
+        c = self.c
+        v = pressure_pa + c.pressure_noise_pa * self.n() if c.pressure_noise_pa > 0 else pressure_pa
+        return round(max(0.0, v) / c.pressure_resolution_pa) * c.pressure_resolution_pa

@@ -1,0 +1,528 @@
+"""VineSim: the kinematic simulator of the vine robot in a pipe network, behind the port.
+
+It implements :class:`vineplan.port.RobotPort` on a clock of its own: simulated time
+advances only inside :meth:`VineSim.poll` (and :meth:`step`, :meth:`run_until`), so
+nothing waits on the wall clock. Physics (growth, motors, brace, roll, joint
+equilibrium) advances in steps of at most ``max_step_s`` (default 20 ms, the
+supervisor's 50 Hz), cut at every event (a motor's duration ending, the brace arriving,
+a fault falling due, the heartbeat deadline); while nothing moves (no motor, no feed,
+brace and roll at rest) a single step covers any span, the pressure and the DHT22 lag
+being closed forms. The joint equilibrium is re-solved only when one of its inputs
+changed. A telemetry report comes every ``sensors.telemetry_period_s``.
+
+Device-side safety, as the firmware: a motor stops when its duration ends; a host
+heartbeat missing for ``HEARTBEAT_MISSES`` periods (``capabilities.heartbeat_period_s``,
+the watchdog armed by the first Heartbeat) stops the motors and the feed and latches
+``Fault.HEARTBEAT_LOST``; ``EStop`` stops them and latches ``Fault.ESTOP``; both refuse
+motor and feed commands until ``Rearm``.
+
+Ground truth (:meth:`VineSim.truth`) is for tests and logs, never through the port.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from sims import models
+from sims.brace import Brace
+from sims.device import Device, GearmotorSpec, Walls
+from sims.environment import Climate, Obstruction, climate_for
+from sims.faults import FaultSpec
+from sims.pneumatics import Pneumatics
+from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig, quat_from_matrix
+from sims.world import World
+from vineplan import port as P
+from vineplan.errors import InvalidInputError, LinkError
+from vineplan.kinematics import joint_rotation
+from vineplan.network import PipeNetwork
+from vineplan.recording import Recorder
+from vineplan.robot import Robot
+
+#: the watchdog trips after this many heartbeat periods without a Heartbeat
+HEARTBEAT_MISSES = 3.0
+#: the body rolls towards its equilibrium with this time constant (s, estimate)
+ROLL_TIME_CONSTANT_S = 0.3
+#: firmware: the IMU is stale after this long without a changing sample (s)
+IMU_STALE_AFTER_S = 0.1
+#: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
+#: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
+PRESSURE_FAULT_AFTER_S = 1.0
+
+
+@dataclass(frozen=True)
+class Truth:
+    """Ground truth at time ``t``: tip ``tip_position`` (3,) m and ``tip_heading`` (3,)
+    unit in the world; ``pipe`` the tip is in; ``arc_m`` its arc from the start node;
+    ``roll`` (rad, right-handed about the heading); joint angles ``theta``, ``beta``
+    (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad; ``released_m`` material
+    released; ``pressure_pa``; ``braced`` (gripping); ``blocked`` why the tip stopped
+    (None, "dead_end", "wedged", "pressure"); ``route`` the pipes entered."""
+
+    t: float
+    tip_position: tuple[float, float, float]
+    tip_heading: tuple[float, float, float]
+    pipe: str
+    arc_m: float
+    roll: float
+    theta: float
+    beta: float
+    tensions: tuple[float, float, float]
+    spool_angles: tuple[float, float, float]
+    released_m: float
+    pressure_pa: float
+    braced: bool
+    blocked: str | None
+    route: tuple[str, ...]
+
+    def to_record(self) -> dict[str, Any]:
+        """Fields of a recording's ``"truth"`` line (vineplan.recording)."""
+        return {"tip_position": self.tip_position, "tip_heading": self.tip_heading,
+                "pipe": self.pipe, "arc_m": self.arc_m, "roll": self.roll,
+                "theta": self.theta, "beta": self.beta, "tensions": self.tensions,
+                "spool_angles": self.spool_angles, "released_m": self.released_m,
+                "pressure_pa": self.pressure_pa, "braced": self.braced,
+                "blocked": self.blocked, "route": list(self.route)}
+
+
+def default_start(network: PipeNetwork) -> str:
+    """The network's entry node (kind "entry"), else its first node with one pipe."""
+    for nid in network.nodes:
+        if network.nodes[nid].kind == "entry":
+            return nid
+    for nid in network.nodes:
+        if network.degree(nid) == 1:
+            return nid
+    return next(iter(network.nodes))
+
+
+class VineSim:
+    """The simulated robot (module docstring). Implements :class:`vineplan.port.RobotPort`.
+
+    ``robot`` : the robot model (default: the bundled paper device). ``network`` : a
+    PipeNetwork, or a file path / bundled name. ``start`` : node id, or ``(node, pipe)``
+    where the node has several pipes (default: the entry node). ``start_arc`` : the
+    tip's arc (m) into the first pipe at the start. ``seed`` : every random draw (sensor
+    noise) comes from it: same seed, same commands, same recording. ``sensors`` :
+    :class:`SensorConfig`. ``faults`` : :class:`sims.faults.FaultSpec` list.
+    ``climate``, ``obstructions`` : the environment (:mod:`sims.environment`).
+    ``recorder`` : a path, a text stream or a :class:`vineplan.recording.Recorder`:
+    telemetry, commands and truth (every ``truth_period_s``) as JSON lines.
+    """
+
+    def __init__(self, robot: Robot | None = None, network: PipeNetwork | str | Path = "maze2d",
+                 *, start: str | tuple[str, str] | None = None, start_arc: float = 0.0,
+                 seed: int = 0, sensors: SensorConfig | None = None,
+                 faults: Iterable[FaultSpec] = (), climate: Climate | None = None,
+                 obstructions: Iterable[Obstruction] = (), motor: GearmotorSpec | None = None,
+                 brace: Brace | None = None, heartbeat_period_s: float = 0.5,
+                 max_step_s: float = 0.02, name: str = "vinesim",
+                 recorder: str | Path | IO[str] | Recorder | None = None,
+                 truth_period_s: float = 0.1):
+        from vineplan.network.io import load_network
+        from vineplan.robot import load_robot
+
+        self.robot = load_robot() if robot is None else robot
+        self.network = network if isinstance(network, PipeNetwork) else load_network(network)
+        if start is None:
+            start = default_start(self.network)
+        if isinstance(start, str):
+            pipes = self.network.pipes_at(start)
+            if len(pipes) != 1:
+                raise InvalidInputError("start", start, f"a (node, pipe) pair: node {start!r} "
+                                        f"has pipes {', '.join(pipes) or 'none'}")
+            start = (start, pipes[0])
+        self.start = (str(start[0]), str(start[1]))
+        self.seed = int(seed)
+        self.sensors = SensorConfig() if sensors is None else sensors
+        for name_, v in (("heartbeat_period_s", heartbeat_period_s), ("max_step_s", max_step_s),
+                         ("truth_period_s", truth_period_s)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidInputError(name_, v, "a time > 0 s")
+        self.max_step_s = float(max_step_s)
+        self._caps = P.Capabilities(name=name, ground_truth=True,
+                                    heartbeat_period_s=float(heartbeat_period_s))
+        rng = np.random.default_rng(self.seed)
+        self._noise = Noise(rng)
+        # components
+        self.world = World(self.robot, self.network, self.start[0], self.start[1], start_arc)
+        self.device = Device(self.robot, motor)
+        self.brace = Brace(self.robot) if brace is None else brace
+        self.pneumatics = Pneumatics()
+        self.imu: Any = Imu(self.sensors, self._noise)
+        self.encoder = Encoder(self.sensors)
+        self.dht = Dht22(self.sensors, self._noise)
+        self.pressure_sensor = PressureSensor(self.sensors, self._noise)
+        self.climate = climate_for(self.network) if climate is None else climate
+        self._obstacles: list[tuple[float, float, float]] = []   # route arcs
+        self._pipe_obstructions = tuple(obstructions)
+        for o in self._pipe_obstructions:
+            self.network.pipes[o.pipe]  # unknown pipe: UnknownIdError now, not later
+        self._pending = sorted(faults, key=lambda f: (math.inf if f.at_t is None else f.at_t))
+        self.applied_faults: list[tuple[float, FaultSpec]] = []
+        # state
+        self._t = 0.0
+        self._next_report = self.sensors.telemetry_period_s
+        self.feed_rate = 0.0
+        self.roll = 0.0
+        self._estop = False
+        self._hb_lost = False
+        self._hb_armed = False
+        self._last_hb = 0.0
+        self._closed = False
+        self._frame_key: tuple | None = None
+        self._frame: np.ndarray = np.eye(3)
+        self._q_key: tuple | None = None
+        self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+        self._tip_world: tuple[float, float, float] = (1.0, 0.0, 0.0)
+        self._roll_key: tuple | None = None
+        self._roll_target = 0.0
+        self._resting = False
+        self._imu_same_since: float | None = None
+        self._last_imu: P.ImuSample | None = None
+        self._p_bad_since: float | None = None
+        self._motor_cache: dict[tuple, tuple[P.MotorState, P.MotorState, P.MotorState]] = {}
+        self.growth_blocked_by_pressure = False
+        self._apply_due_faults()
+        self._update_pose(0.0)
+        # recording
+        self._recorder: Recorder | None = None
+        self._truth_period = float(truth_period_s)
+        self._next_truth = 0.0
+        if recorder is not None:
+            self._recorder = recorder if isinstance(recorder, Recorder) else Recorder(recorder)
+            self._owns_recorder = not isinstance(recorder, Recorder)
+            self._recorder.write("meta", 0.0, **self.meta())
+            self._recorder.write("truth", 0.0, **self.truth().to_record())
+            self._next_truth = self._truth_period
+
+    # ------------------------------------------------------------------ port
+    @property
+    def capabilities(self) -> P.Capabilities:
+        return self._caps
+
+    def now(self) -> float:
+        return self._t
+
+    def close(self) -> None:
+        if not self._closed and self._recorder is not None and self._owns_recorder:
+            self._recorder.close()
+        self._closed = True
+
+    def send(self, command: P.Command) -> None:
+        P.check_command(command)
+        if self._closed:
+            raise LinkError("simulator is closed")
+        if self._recorder is not None:
+            self._recorder.command(self._t, command)
+        t = self._t
+        latched = self._estop or self._hb_lost
+        if isinstance(command, P.MotorPWM):
+            if not latched:
+                d = min(command.duration_s, self._caps.max_pwm_duration_s)
+                self.device.drive(command.motor, command.duty, t + d)
+        elif isinstance(command, P.StopMotors):
+            self.device.stop()
+        elif isinstance(command, P.SetPressure):
+            self.pneumatics.set_point_pa = command.pa
+        elif isinstance(command, P.Feed):
+            if not latched:
+                self.feed_rate = command.rate_m_s
+        elif isinstance(command, P.Brace):
+            self.brace.command(command.extend)
+        elif isinstance(command, P.Heartbeat):
+            self._hb_armed = True
+            self._last_hb = t
+        elif isinstance(command, P.EStop):
+            self._estop = True
+            self.device.stop()
+            self.feed_rate = 0.0
+        elif isinstance(command, P.Rearm):
+            self._estop = False
+            self._hb_lost = False
+            self._hb_armed = False
+
+    def poll(self, timeout_s: float) -> P.Telemetry | None:
+        if self._closed:
+            raise LinkError("simulator is closed")
+        try:
+            timeout = float(timeout_s)
+        except (TypeError, ValueError):
+            raise InvalidInputError("timeout_s", timeout_s, "seconds >= 0") from None
+        if not (math.isfinite(timeout) and timeout >= 0):
+            raise InvalidInputError("timeout_s", timeout_s, "finite seconds >= 0")
+        end = self._t + timeout
+        if self._next_report <= end + 1e-12:
+            self._advance_to(self._next_report)
+            self._next_report += self.sensors.telemetry_period_s
+            return self._report()
+        self._advance_to(end)
+        return None
+
+    # ------------------------------------------------------------------ scripted use
+    def step(self, dt: float) -> P.Telemetry | None:
+        """Advance ``dt`` s of simulated time; returns the last report in it (or None)."""
+        end = self._t + float(dt)
+        last = None
+        while self._t < end - 1e-12:
+            tm = self.poll(end - self._t)
+            if tm is not None:
+                last = tm
+        return last
+
+    def run_until(self, predicate: Callable[[P.Telemetry], bool],
+                  timeout_s: float) -> P.Telemetry | None:
+        """Poll until a report satisfies ``predicate`` (the report that did), or None
+        when ``timeout_s`` of simulated time passed first."""
+        end = self._t + float(timeout_s)
+        while self._t < end - 1e-12:
+            tm = self.poll(end - self._t)
+            if tm is not None and predicate(tm):
+                return tm
+        return None
+
+    def truth(self) -> Truth:
+        """Ground truth now (for tests and logs; never part of the port)."""
+        w = self.world
+        s = w.tip_arc
+        pose = self.device.pose
+        blocked = w.blocked or ("pressure" if self.growth_blocked_by_pressure else None)
+        return Truth(
+            t=self._t, tip_position=w.route.point(s), tip_heading=self._tip_world,
+            pipe=w.route.leg_at(s).pipe, arc_m=s, roll=self.roll,
+            theta=pose.theta, beta=pose.beta, tensions=pose.tensions,
+            spool_angles=tuple(m.phi for m in self.device.motors),  # type: ignore[arg-type]
+            released_m=w.released_m, pressure_pa=self.pneumatics.pressure_pa,
+            braced=self.brace.grips(self._device_diameter()), blocked=blocked,
+            route=tuple(leg.pipe for leg in w.route.legs))
+
+    def body_path(self) -> np.ndarray:
+        """Ground truth: the body's centreline from the start to the tip, (K, 3) m."""
+        return self.world.route.path(self.world.tip_arc)
+
+    def meta(self) -> dict[str, Any]:
+        """The recording's first line: what was simulated."""
+        import vineplan
+
+        return {"source": "sims.VineSim", "robot": self.robot.name,
+                "network": self.network.name, "start": list(self.start),
+                "seed": self.seed, "sensors": self.sensors,
+                "heartbeat_period_s": self._caps.heartbeat_period_s,
+                "faults": [{"fault": f.name, **f.__dict__} for f in self._pending],
+                "vineplan": getattr(vineplan, "__version__", "unknown")}
+
+    def add_obstruction(self, from_arc: float, to_arc: float, resistance_n: float) -> None:
+        """Resistance (N) to growth while the tip is within [from_arc, to_arc] of the route."""
+        self._obstacles.append((float(from_arc), float(to_arc), float(resistance_n)))
+
+    # ------------------------------------------------------------------ internals
+    def _device_diameter(self) -> float:
+        s = self.world.tip_arc - self.robot.r_eff - self.robot.joint_spacing
+        return self.world.route.leg_at(s).diameter
+
+    def _resistance(self) -> float:
+        s = self.world.tip_arc
+        f = 0.0
+        for a, b, r in self._obstacles:
+            if a <= s <= b:
+                f += r
+        if self._pipe_obstructions:
+            for o in self._pipe_obstructions:
+                for leg in self.world.route.legs:
+                    if leg.pipe != o.pipe:
+                        continue
+                    length = leg.arc1 - leg.arc0
+                    lo, hi = (o.from_m, o.to_m) if leg.forward else (length - o.to_m, length - o.from_m)
+                    if leg.arc0 + lo <= s <= leg.arc0 + hi:
+                        f += o.resistance_n
+        return f
+
+    def _quiescent(self) -> bool:
+        return (not self.device.active and self.feed_rate == 0.0
+                and self.brace.next_event(self._t) == math.inf
+                and self._roll_key is not None and abs(self.roll - self._roll_target) == 0.0)
+
+    def _advance_to(self, t_end: float) -> None:
+        while self._t < t_end - 1e-12:
+            t = self._t
+            nxt = t_end
+            if not self._quiescent():
+                nxt = min(nxt, t + self.max_step_s)
+            nxt = min(nxt, self.device.next_event(), self.brace.next_event(t))
+            if self._pending and self._pending[0].at_t is not None:
+                nxt = min(nxt, max(self._pending[0].at_t, t))
+            if self._hb_armed and not self._hb_lost:
+                nxt = min(nxt, self._last_hb + HEARTBEAT_MISSES * self._caps.heartbeat_period_s)
+            if nxt <= t + 1e-12:
+                nxt = min(t_end, t + 1e-9) if nxt < t_end else t_end
+            self._physics(t, nxt - t)
+            self._t = nxt
+            self._safety()
+            self._apply_due_faults()
+            if self._recorder is not None and self._t + 1e-12 >= self._next_truth:
+                self._recorder.write("truth", self._t, **self.truth().to_record())
+                self._next_truth += self._truth_period * max(
+                    1, math.floor((self._t - self._next_truth) / self._truth_period) + 1)
+
+    def _safety(self) -> None:
+        if (self._hb_armed and not self._hb_lost and self._t + 1e-12 >=
+                self._last_hb + HEARTBEAT_MISSES * self._caps.heartbeat_period_s):
+            self._hb_lost = True
+            self.device.stop()
+            self.feed_rate = 0.0
+
+    def _apply_due_faults(self) -> None:
+        if not self._pending:
+            return
+        keep = []
+        for f in self._pending:
+            if f.due(self._t, self.world.tip_arc):
+                f.apply(self)
+                self.applied_faults.append((self._t, f))
+                if self._recorder is not None:
+                    self._recorder.write("event", self._t, name="fault", fault=f.name,
+                                         **f.__dict__)
+            else:
+                keep.append(f)
+        self._pending = keep
+
+    def _physics(self, t: float, dt: float) -> None:
+        self.device.advance_motors(t + dt, dt)
+        self.brace.advance(dt)
+        self.pneumatics.advance(dt)
+        w = self.world
+        rate = self.feed_rate
+        moved = 0.0
+        self.growth_blocked_by_pressure = False
+        if rate > 0:
+            extra = self._resistance() + self.brace.drag(self._device_diameter())
+            if self.pneumatics.pressure_pa > w.needed_pressure(extra):
+                moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+            else:
+                self.growth_blocked_by_pressure = True
+        elif rate < 0:
+            moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+        if moved:
+            self.encoder.update(2.0 * moved)
+        self._update_pose(dt)
+
+    def _update_pose(self, dt: float) -> None:
+        """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s."""
+        robot, w = self.robot, self.world
+        s = w.tip_arc
+        heading = w.route.tangent(s - robot.r_eff)
+        g_world = (0.0, 0.0, -models.STANDARD_GRAVITY)
+        pose = self.device.pose
+        braced = self.brace.grips(self._device_diameter())
+        # roll: the brace holds it; a tip resting on the wall below it has its weight
+        # carried by the wall (friction holds the roll); otherwise the body rolls
+        # towards the roll model's equilibrium
+        if not braced and not self._resting:
+            rkey = (round(pose.theta, 7), round(pose.beta, 7), heading)
+            if rkey != self._roll_key:
+                self._roll_key = rkey
+                a0 = self._frame_for(heading, 0.0)
+                g0 = a0.T @ np.asarray(g_world)
+                self._roll_target = models.roll_equilibrium(
+                    robot, pose.theta, pose.beta, g0, w.route.leg_at(s).diameter, self.roll)
+            target = self._roll_target
+            if dt > 0:
+                self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
+            if abs(self.roll - target) < 1e-5:
+                self.roll = target
+        else:
+            self._roll_target = self.roll
+            self._roll_key = ("held", self.roll)
+        a = self._frame_for(heading, self.roll)
+        lumen = w.lumen()
+        at = a.T
+        walls = Walls(tuple(float(v) for v in at @ np.asarray(lumen.axis)), lumen.cone,
+                      (float(at[0, 2]), float(at[1, 2]), float(at[2, 2])), lumen.floor)
+        g2 = at @ np.asarray(g_world)
+        self.device.solve(g2, walls, key=(heading, round(self.roll, 9), lumen.key))
+        pose = self.device.pose
+        qkey = (pose.theta, pose.beta, self._frame_key)
+        if qkey != self._q_key:
+            self._q_key = qkey
+            m = a @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
+            self._q_true = quat_from_matrix(m.tolist())
+            self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
+        self._resting = pose.contact and (lumen.floor is not None
+                                          or self._tip_world[2] < lumen.axis[2])
+
+    def _frame_for(self, heading: tuple[float, float, float], roll: float) -> np.ndarray:
+        key = (heading, roll)
+        if key == self._frame_key:
+            return self._frame
+        a = models.device_frame(np.asarray(heading))
+        if roll:
+            c, sn = math.cos(roll), math.sin(roll)
+            x, y = a[:, 0].copy(), a[:, 1].copy()
+            # right-handed roll about the heading z; {2} is left-handed: z x x = -y
+            a[:, 0] = x * c - y * sn
+            a[:, 1] = y * c + x * sn
+        self._frame_key, self._frame = key, a
+        return a
+
+    def _report(self) -> P.Telemetry:
+        t = self._t
+        s = self.world.tip_arc
+        leg = self.world.route.leg_at(s)
+        steel = leg.pipe in self.sensors.steel_pipes
+        imu = self.imu.sample(t, self._q_true, steel)
+        faults: set[P.Fault] = set()
+        if self._estop:
+            faults.add(P.Fault.ESTOP)
+        if self._hb_lost:
+            faults.add(P.Fault.HEARTBEAT_LOST)
+        if not imu.is_finite():
+            faults.add(P.Fault.IMU_STALE)
+            self._imu_same_since = None
+        elif imu == self._last_imu:
+            if self._imu_same_since is None:
+                self._imu_same_since = t
+            if t - self._imu_same_since >= IMU_STALE_AFTER_S - 1e-9:
+                faults.add(P.Fault.IMU_STALE)
+        else:
+            self._imu_same_since = None
+        self._last_imu = imu
+        motors = self._motor_states()
+        if self.sensors.report_stall and any(m.stalled for m in motors):
+            faults.add(P.Fault.MOTOR_STALL)
+        pressure = self.pressure_sensor.read(self.pneumatics.pressure_pa)
+        sp = self.pneumatics.set_point_pa
+        band = max(300.0, 0.1 * sp)
+        if abs(pressure - sp) > band:
+            if self._p_bad_since is None:
+                self._p_bad_since = t
+            if t - self._p_bad_since >= PRESSURE_FAULT_AFTER_S - 1e-9:
+                faults.add(P.Fault.PRESSURE_LOW if pressure < sp else P.Fault.PRESSURE_HIGH)
+        else:
+            self._p_bad_since = None
+        self.dht.update(t, self.climate.at(s))
+        tm = P.Telemetry(
+            t=t, imu=imu, encoder_count=self.encoder.count,
+            released_length_m=self.encoder.length_m, pressure_pa=pressure,
+            brace=self.brace.state, brace_grip=None, motors=motors,
+            environment=self.dht.reading(t), link_quality=1.0,
+            faults=frozenset(faults))
+        if self._recorder is not None:
+            self._recorder.telemetry(tm)
+        return tm
+
+    def _motor_states(self) -> tuple[P.MotorState, P.MotorState, P.MotorState]:
+        key = tuple((m.running, m.duty, m.stalled) for m in self.device.motors)
+        hit = self._motor_cache.get(key)
+        if hit is None:
+            hit = tuple(P.MotorState(running=r, duty=d if r else 0.0,
+                                     stalled=st and self.sensors.report_stall)
+                        for r, d, st in key)  # type: ignore[assignment]
+            if len(self._motor_cache) < 256:
+                self._motor_cache[key] = hit  # type: ignore[assignment]
+        return hit  # type: ignore[return-value]
+
