@@ -156,6 +156,8 @@ class SerialLink:
         self._paper_until = [0.0, 0.0, 0.0]
         self._paper_duty = [0.0, 0.0, 0.0]
         self._host_latch = False
+        self._listening_since: float | None = None
+        self._last_touch = 0.0
         self._open()
 
     # ------------------------------------------------------------------ connection
@@ -470,15 +472,23 @@ class SerialLink:
 
     def poll(self, timeout_s: float) -> P.Telemetry | None:
         """The next report, or None if none came within ``timeout_s`` port seconds.
-        Raises LinkLostError at once while the link is lost."""
+        Raises LinkLostError at once while the link is lost. Reports are queued (in
+        order, none dropped while the queue has room) from the first ``poll`` on; the
+        ones taken before it are discarded, so every report is on the port clock at or
+        after the host began listening."""
         if self._closed:
             raise LinkError(f"link to {self.url!r} is closed")
         self._touch()
         deadline = time.monotonic() + max(0.0, timeout_s) / self.speed
         with self._cond:
+            if self._listening_since is None:
+                self._listening_since = self.now()
             while True:
                 if self._lost is not None:
                     raise LinkLostError(self._lost)
+                while self._queue and self._queue[0].t < self._listening_since:
+                    self._queue.popleft()            # taken before anyone listened
+                    self._stats["telemetry_unheard"] += 1
                 if self._queue:
                     return self._queue.popleft()
                 left = deadline - time.monotonic()

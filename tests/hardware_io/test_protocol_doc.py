@@ -13,11 +13,12 @@ from vineplan import port as P
 from vineplan.errors import ProtocolError
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "protocol.md"
-NS = dict(C=C, P=P, Frame=C.Frame, PaperCommand=PP.PaperCommand, PaperReport=PP.PaperReport)
+NS = {"C": C, "P": P, "Frame": C.Frame, "PaperCommand": PP.PaperCommand,
+      "PaperReport": PP.PaperReport}
 
 
 def block(tag: str) -> list[tuple[str, str]]:
-    m = re.search(rf"```{tag}\n(.*?)```", DOC.read_text(), re.S)
+    m = re.search(rf"```{tag}\n(.*?)```", DOC.read_text(), re.DOTALL)
     assert m, f"no ```{tag} block in {DOC}"
     return [tuple(line.split("  =>  ")) for line in m.group(1).splitlines()]
 
@@ -59,7 +60,7 @@ def test_paper_vectors(line, expr):
 
 
 def test_the_session_example_is_made_of_valid_lines():
-    lines = re.findall(r"^    (?:host|device) +(\$\S+)$", DOC.read_text(), re.M)
+    lines = re.findall(r"^    (?:host|device) +(\$\S+)$", DOC.read_text(), re.MULTILINE)
     assert len(lines) >= 5
     for line in lines:
         C.decode_line(line.encode())
