@@ -1,6 +1,7 @@
 """Command line: thin edges that parse, call the library and print.
 
-Each sub-command lives in its own module ``vineplan.cli.<name>`` exposing
+Each sub-command lives in its own module ``vineplan.cli.<name>`` (``-`` in a command's
+name is ``_`` in its module's) exposing
 ``register(subparsers)`` (adds its parser and sets ``func``). ``main(argv)`` returns
 the exit status and turns every :class:`vineplan.VineplanError` into one clear line
 on stderr (exit 2) instead of a traceback.
@@ -15,7 +16,7 @@ from collections.abc import Sequence
 
 from vineplan.errors import VineplanError
 
-COMMANDS = ("demo", "workspace", "ik", "network", "plan")
+COMMANDS = ("demo", "workspace", "ik", "network", "plan", "ports", "serve-virtual", "teleop")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -27,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="robot model file (default: the paper's device, bundled)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"vineplan.cli.{name}").register(sub)
+        importlib.import_module(f"vineplan.cli.{name.replace('-', '_')}").register(sub)
     return parser
 
 
