@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import binascii
 import logging
-import math
 import re
 from collections import Counter, deque
 from dataclasses import dataclass
@@ -176,18 +175,19 @@ def fmt(value: float, places: int) -> str:
     return "0" if s in ("-0", "") else s
 
 
+_DECIMAL = re.compile(r"-?[0-9]+(\.[0-9]+)?").fullmatch
+_INTEGER = re.compile(r"-?[0-9]{1,10}").fullmatch
+_HEX4 = re.compile(rb"[0-9A-F]{4}").fullmatch
+
+
 def _num(text: str, what: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise ProtocolError(f"field: {what}={text!r} is not a number") from None
-    if not math.isfinite(v) or not re.fullmatch(r"-?[0-9]+(\.[0-9]+)?", text):
+    if not _DECIMAL(text):               # also refuses nan, inf and exponents
         raise ProtocolError(f"field: {what}={text!r} is not a plain decimal number")
-    return v
+    return float(text)
 
 
 def _int(text: str, what: str, lo: int, hi: int) -> int:
-    if not re.fullmatch(r"-?[0-9]{1,10}", text):
+    if not _INTEGER(text):
         raise ProtocolError(f"field: {what}={text!r} is not an integer")
     v = int(text)
     if not lo <= v <= hi:
@@ -458,7 +458,7 @@ def decode_line(line: bytes) -> Frame:
     if star < 0 or len(line) - star != 5:
         raise ProtocolError("syntax: no '*XXXX' checksum at the end", line[:64])
     payload, crc_text = line[1:star], line[star + 1:]
-    if not re.fullmatch(rb"[0-9A-F]{4}", crc_text):
+    if not _HEX4(crc_text):
         raise ProtocolError("syntax: checksum is not 4 upper-case hex digits", line[:64])
     if crc16(payload) != int(crc_text, 16):
         raise ProtocolError("crc: checksum mismatch", line[:64])

@@ -286,6 +286,7 @@ class Firmware:
             self._last_imu = imu or self._last_imu
             if self._last_imu is None:
                 return b""
+            self.stats["reports"] += 1
             return PP.encode_report(PP.PaperReport(t_ms, self._last_imu, tm.encoder_count))
         out = bytearray()
         if imu is not None:
@@ -294,6 +295,7 @@ class Firmware:
             out += self._frame(C.EnvReport(t_ms, tm.environment))
         if tm.link_quality is not None:
             out += self._frame(C.LinkReport(t_ms, min(1.0, max(0.0, tm.link_quality))))
+        self.stats["reports"] += 1
         out += self._frame(C.StateReport(
             t_ms, tm.encoder_count, tm.released_length_m, tm.pressure_pa, tm.brace,
             tm.brace_grip, tm.motors, frozenset(faults)))
