@@ -20,6 +20,7 @@ Device-side safety, as firmware should enforce it:
 from __future__ import annotations
 
 from collections import Counter, OrderedDict, deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from hardware_io import codec as C
@@ -58,13 +59,15 @@ class Firmware:
     protocol : "robust" (default) or "paper". heartbeat_period_s : device time between
     DHB lines, and the period the host must keep (robust). report_period_s : device time
     between reports (the firmware's loop; each advances the wrapped port with poll).
+    on_latch : called with "estop" or "hb_lost" when a latch engages (tests wait on it).
     """
 
     def __init__(self, port: P.RobotPort, *, protocol: str = "robust",
                  board: str = "virtual-esp32", heartbeat_period_s: float = 0.1,
                  heartbeat_timeout_periods: float = 2.5, report_period_s: float = 0.01,
                  limits: DeviceLimits = DeviceLimits(),
-                 paper_full_scale: int = PP.PAPER_FULL_SCALE):
+                 paper_full_scale: int = PP.PAPER_FULL_SCALE,
+                 on_latch: Callable[[str], None] | None = None):
         self.port = port
         self.protocol = check_protocol(protocol)
         self.board = board
@@ -73,6 +76,7 @@ class Firmware:
         self.report_period_s = report_period_s
         self.limits = limits
         self.full_scale = paper_full_scale
+        self.on_latch = on_latch
         self._port_t0 = port.now()
         self._decoder: C.Decoder | PP.PaperDecoder = (
             C.Decoder() if protocol == "robust" else PP.PaperDecoder("command", paper_full_scale))
@@ -159,6 +163,11 @@ class Firmware:
         self.stats["executed"] += 1
         return C.Ack(seq)
 
+    def _latch(self, why: str) -> None:
+        self.latch = why
+        if self.on_latch is not None:
+            self.on_latch(why)
+
     def _range(self, seq: int, why: str) -> C.Nak:
         self.stats["refused"] += 1
         return C.Nak(seq, "RANGE", why)
@@ -171,7 +180,7 @@ class Firmware:
         elif isinstance(cmd, (P.StopMotors, P.EStop)):
             self._deadline = [0.0, 0.0, 0.0]
             if isinstance(cmd, P.EStop):
-                self.latch = "estop"
+                self._latch("estop")
         elif isinstance(cmd, P.Rearm):
             self.latch = "ok"
             self._host_seen_at = self.now
@@ -236,7 +245,7 @@ class Firmware:
         if self.protocol != "robust" or self._host_seen_at is None or self.latch != "ok":
             return
         if self.now - self._host_seen_at > self.heartbeat_timeout_s:
-            self.latch = "hb_lost"
+            self._latch("hb_lost")
             self.stats["heartbeat_trips"] += 1
             self._deadline = [0.0, 0.0, 0.0]
             self.port.send(P.StopMotors())

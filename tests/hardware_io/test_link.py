@@ -4,6 +4,9 @@ Every wait is a poll with a timeout on the link's clock, or an event."""
 
 from __future__ import annotations
 
+import random
+import threading
+
 import pytest
 
 from hardware_io import codec as C
@@ -197,3 +200,60 @@ def test_paper_mode_drives_motors_and_reads_the_imu(make_device, make_link):
     assert poll_until(link, lambda tm: P.Fault.ESTOP in tm.faults, 1.0) is not None
     assert P.MotorPWM(0, 0.5, 0.3) not in dev.firmware.port.sent
     assert sum(1 for _, c in dev.firmware.executed if c == P.StopMotors()) >= 3
+
+
+def test_a_host_that_stops_polling_loses_its_heartbeat(make_device, make_link):
+    tripped = threading.Event()
+    fw = Firmware(SensorPort(), on_latch=lambda why: why == "hb_lost" and tripped.set())
+    link = make_link(make_device(fw))               # auto heartbeat, while the host is active
+    link.send(P.MotorPWM(0, 0.5, 30.0))
+    assert poll_until(link, lambda tm: tm.motors[0].running, 1.0) is not None
+    assert not tripped.is_set()
+    assert tripped.wait(5.0), "the device kept running for a host that stopped calling"
+    tm = poll_until(link, lambda tm: P.Fault.HEARTBEAT_LOST in tm.faults, 1.0)
+    assert tm is not None and not tm.motors[0].running
+
+
+class BitFlipper(Firmware):
+    """Firmware whose outgoing lines get one flipped bit at ``rate`` (never a newline)."""
+
+    def __init__(self, port, rate: float, seed: int = 1, **kw):
+        super().__init__(port, **kw)
+        self.rng = random.Random(seed)
+        self.rate = rate
+        self.flipped = 0
+        self.active = False
+
+    def step(self, now: float) -> bytes:
+        out = super().step(now)
+        if not self.active:
+            return out
+        lines = []
+        for line in out.splitlines(keepends=True):
+            if self.rng.random() < self.rate:
+                b = bytearray(line)
+                i = self.rng.randrange(len(b) - 1)
+                b[i] ^= 1 << self.rng.randrange(8)
+                if b[i] != ord("\n"):
+                    line = bytes(b)
+                    self.flipped += 1
+            lines.append(line)
+        return b"".join(lines)
+
+
+def test_bit_flips_from_the_device_are_counted_and_dropped(make_device, make_link):
+    fw = BitFlipper(SensorPort(), rate=0.05)
+    dev = make_device(fw, speed=4.0)
+    link = make_link(dev)
+    with dev.lock:
+        fw.active = True
+    seen = []
+    poll_until(link, lambda tm: seen.append(tm) and False, 8.0)
+    with dev.lock:
+        fw.active = False
+    poll_until(link, lambda tm: False, 0.5)          # what was in flight
+    h = link.health()
+    assert fw.flipped > 20
+    assert sum(h.rx_errors.values()) == fw.flipped
+    assert h.seq_gaps == fw.flipped                  # each dropped line is one gap
+    assert all(tm.imu is None or tm.imu.is_finite() for tm in seen)
