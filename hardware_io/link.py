@@ -99,6 +99,40 @@ class _WireProtocol(serial.threaded.Protocol):
         self.link._on_connection_lost(exc, self.generation)
 
 
+class _Reader(serial.threaded.ReaderThread):
+    """pyserial's ReaderThread, except that an OSError from ``in_waiting`` (a pty or USB
+    adapter that vanished: EIO from the ioctl, which pyserial 3.5 does not wrap) ends
+    the thread through ``connection_lost`` like any SerialException, not as an
+    unhandled exception that would leave the link thinking it is still connected."""
+
+    def run(self) -> None:
+        if not hasattr(self.serial, "cancel_read"):
+            self.serial.timeout = 1
+        self.protocol = self.protocol_factory()
+        self.protocol.connection_made(self)
+        self._connection_made.set()
+        error: BaseException | None = None
+        while self.alive and self.serial.is_open:
+            try:
+                try:
+                    waiting = self.serial.in_waiting
+                except OSError as exc:
+                    raise serial.SerialException(f"in_waiting failed: {exc}") from exc
+                data = self.serial.read(waiting or 1)
+            except serial.SerialException as exc:
+                error = exc
+                break
+            if data:
+                try:
+                    self.protocol.data_received(data)
+                except Exception as exc:  # noqa: BLE001 -- as pyserial: report, then stop
+                    error = exc
+                    break
+        self.alive = False
+        self.protocol.connection_lost(error)
+        self.protocol = None
+
+
 PAPER_CAPABILITIES = P.Capabilities(
     name="paper-esp32", pressure_sensor=False, environment=False,
     max_pwm_duration_s=P.MAX_PWM_DURATION_S, heartbeat_period_s=None)
@@ -149,7 +183,7 @@ class SerialLink:
         self._closed = False
         self._lost: str | None = None
         self._generation = 0
-        self._reader: serial.threaded.ReaderThread | None = None
+        self._reader: _Reader | None = None
         self._keeper: threading.Thread | None = None
         self._stop_keeper = threading.Event()
         self._refresh: dict[int, tuple[float, float, float]] = {}  # motor -> duty, end, next
@@ -185,7 +219,7 @@ class SerialLink:
             self._device_latch: str | None = None
             self._lost = None
             self._refresh.clear()
-        self._reader = serial.threaded.ReaderThread(ser, lambda: _WireProtocol(self, gen))
+        self._reader = _Reader(ser, lambda: _WireProtocol(self, gen))
         self._reader.start()
         self._reader.connect()
         self._event(f"opened {self.url} ({self.protocol})")
@@ -357,7 +391,7 @@ class SerialLink:
         try:
             reader.write(data)
         except (serial.SerialException, OSError) as exc:
-            self._mark_lost(f"write failed: {exc}")
+            self._mark_lost(f"serial error: {exc}")
             raise LinkLostError(self._lost or str(exc)) from None
 
     def _request(self, body: C.Body, tries: int | None = None) -> C.Body:
