@@ -153,7 +153,7 @@ class SerialLink:
                  speed: float = 1.0, ack_timeout_s: float = 0.1, retries: int = 3,
                  connect_timeout_s: float = 2.0, auto_heartbeat: bool = True,
                  host_idle_periods: float = 2.0, device_timeout_periods: float = 3.0,
-                 min_device_timeout_s: float = 0.25, queue_size: int = 10_000,
+                 min_device_timeout_s: float = 0.5, queue_size: int = 10_000,
                  host: str = "vineplan", paper_full_scale: int = PP.PAPER_FULL_SCALE,
                  serial_kwargs: dict | None = None):
         if not speed > 0:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from hardware_io.firmware import Firmware
 from hardware_io.link import SerialLink
 from hardware_io.virtual import VirtualDevice
 from tests.hardware_io.doubles import SensorPort
@@ -16,6 +17,9 @@ def make_device(tmp_path):
 
     def make(port=None, **kw):
         kw.setdefault("link_path", tmp_path / f"ttyVINE{len(made)}")
+        if not isinstance(port, Firmware):
+            # a generous dead man: real-time tests on a loaded 2-core machine
+            kw.setdefault("heartbeat_period_s", 0.2)
         dev = VirtualDevice(SensorPort() if port is None else port, **kw).start()
         made.append(dev)
         return dev

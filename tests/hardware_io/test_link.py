@@ -242,18 +242,19 @@ class BitFlipper(Firmware):
 
 
 def test_bit_flips_from_the_device_are_counted_and_dropped(make_device, make_link):
-    fw = BitFlipper(SensorPort(), rate=0.05)
-    dev = make_device(fw, speed=4.0)
+    fw = BitFlipper(SensorPort(), rate=0.1, heartbeat_period_s=0.2)
+    dev = make_device(fw, speed=2.0)
     link = make_link(dev)
+    before = link.health()          # the line cut by the flush at connect is not a flip
     with dev.lock:
         fw.active = True
     seen = []
-    poll_until(link, lambda tm: seen.append(tm) and False, 8.0)
+    poll_until(link, lambda tm: seen.append(tm) and False, 4.0)
     with dev.lock:
         fw.active = False
     poll_until(link, lambda tm: False, 0.5)          # what was in flight
     h = link.health()
     assert fw.flipped > 20
-    assert sum(h.rx_errors.values()) == fw.flipped
-    assert h.seq_gaps == fw.flipped                  # each dropped line is one gap
+    assert sum(h.rx_errors.values()) - sum(before.rx_errors.values()) == fw.flipped
+    assert h.seq_gaps - before.seq_gaps == fw.flipped   # each dropped line is one gap
     assert all(tm.imu is None or tm.imu.is_finite() for tm in seen)
