@@ -60,6 +60,7 @@ class Firmware:
     DHB lines, and the period the host must keep (robust). report_period_s : device time
     between reports (the firmware's loop; each advances the wrapped port with poll).
     on_latch : called with "estop" or "hb_lost" when a latch engages (tests wait on it).
+    version : the protocol version the firmware speaks (a HELLO of another gets NAK).
     """
 
     def __init__(self, port: P.RobotPort, *, protocol: str = "robust",
@@ -67,7 +68,8 @@ class Firmware:
                  heartbeat_timeout_periods: float = 2.5, report_period_s: float = 0.01,
                  limits: DeviceLimits = DeviceLimits(),
                  paper_full_scale: int = PP.PAPER_FULL_SCALE,
-                 on_latch: Callable[[str], None] | None = None):
+                 on_latch: Callable[[str], None] | None = None,
+                 version: int = C.PROTOCOL_VERSION):
         self.port = port
         self.protocol = check_protocol(protocol)
         self.board = board
@@ -77,6 +79,7 @@ class Firmware:
         self.limits = limits
         self.full_scale = paper_full_scale
         self.on_latch = on_latch
+        self.version = version
         self._port_t0 = port.now()
         self._decoder: C.Decoder | PP.PaperDecoder = (
             C.Decoder() if protocol == "robust" else PP.PaperDecoder("command", paper_full_scale))
@@ -141,9 +144,9 @@ class Firmware:
     def _execute(self, seq: int, body) -> C.Body:
         lim = self.limits
         if isinstance(body, C.Hello):
-            if body.version != C.PROTOCOL_VERSION:
-                return C.Nak(seq, "VERSION", f"device speaks {C.PROTOCOL_VERSION}")
-            return C.Caps(seq, C.PROTOCOL_VERSION, self.board, self.capabilities)
+            if body.version != self.version:
+                return C.Nak(seq, "VERSION", f"device speaks {self.version}")
+            return C.Caps(seq, self.version, self.board, self.capabilities)
         moving = isinstance(body, P.MotorPWM) or (isinstance(body, P.Feed) and body.rate_m_s)
         if moving and self.latch != "ok":
             self.stats["refused"] += 1

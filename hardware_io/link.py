@@ -62,7 +62,13 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class LinkHealth:
-    """A snapshot of the link. Ages in port seconds, round trips in wall seconds."""
+    """A snapshot of the link. Ages in port seconds, round trips in wall seconds.
+
+    device_heartbeat_age_s: since the last valid line from the device (its heartbeat or
+    any other). rx_errors: bad lines by kind (hardware_io.codec.Decoder). seq_gaps:
+    device lines missing by their sequence numbers. late_acks: answers to no waiting
+    command (doubled or after the timeout). events: the last 200 (port time, text).
+    """
 
     connected: bool
     lost: str | None
@@ -244,6 +250,11 @@ class SerialLink:
                 self._caps = reply.capabilities
                 self._event(f"handshake: {reply.board} v{reply.version}, {reply.capabilities}")
                 return
+            if isinstance(reply, C.Nak):
+                self._teardown()
+                raise LinkError(f"{self.url!r} refused the handshake ({reply.code}): "
+                                f"{reply.reason}; this host speaks protocol "
+                                f"{C.PROTOCOL_VERSION}")
         self._teardown()
         raise LinkError(f"no handshake from {self.url!r} within {self.connect_timeout_s:g} s "
                         f"({tries} HELLO sent): is it a vineplan device in robust mode?")

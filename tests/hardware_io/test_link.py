@@ -258,3 +258,9 @@ def test_bit_flips_from_the_device_are_counted_and_dropped(make_device, make_lin
     assert sum(h.rx_errors.values()) - sum(before.rx_errors.values()) == fw.flipped
     assert h.seq_gaps - before.seq_gaps == fw.flipped   # each dropped line is one gap
     assert all(tm.imu is None or tm.imu.is_finite() for tm in seen)
+
+
+def test_a_device_of_another_protocol_version_is_named(make_device):
+    dev = make_device(version=C.PROTOCOL_VERSION + 1)
+    with pytest.raises(LinkError, match=f"VERSION.*device speaks {C.PROTOCOL_VERSION + 1}"):
+        SerialLink(dev.path)
