@@ -48,6 +48,7 @@ import serial.threaded
 from hardware_io import codec as C
 from hardware_io import paper as PP
 from hardware_io.firmware import check_protocol
+from hardware_io.reader import reader_thread
 from vineplan import port as P
 from vineplan.errors import (
     CommandRefusedError,
@@ -93,52 +94,6 @@ class LinkHealth:
     events: tuple[tuple[float, str], ...] = field(default=())
 
 
-class _WireProtocol(serial.threaded.Protocol):
-    def __init__(self, link: SerialLink, generation: int):
-        self.link = link
-        self.generation = generation
-
-    def data_received(self, data: bytes) -> None:
-        self.link._on_data(data, self.generation)
-
-    def connection_lost(self, exc: BaseException | None) -> None:
-        self.link._on_connection_lost(exc, self.generation)
-
-
-class _Reader(serial.threaded.ReaderThread):
-    """pyserial's ReaderThread, except that an OSError from ``in_waiting`` (a pty or USB
-    adapter that vanished: EIO from the ioctl, which pyserial 3.5 does not wrap) ends
-    the thread through ``connection_lost`` like any SerialException, not as an
-    unhandled exception that would leave the link thinking it is still connected."""
-
-    def run(self) -> None:
-        if not hasattr(self.serial, "cancel_read"):
-            self.serial.timeout = 1
-        self.protocol = self.protocol_factory()
-        self.protocol.connection_made(self)
-        self._connection_made.set()
-        error: BaseException | None = None
-        while self.alive and self.serial.is_open:
-            try:
-                try:
-                    waiting = self.serial.in_waiting
-                except OSError as exc:
-                    raise serial.SerialException(f"in_waiting failed: {exc}") from exc
-                data = self.serial.read(waiting or 1)
-            except serial.SerialException as exc:
-                error = exc
-                break
-            if data:
-                try:
-                    self.protocol.data_received(data)
-                except Exception as exc:  # noqa: BLE001 -- as pyserial: report, then stop
-                    error = exc
-                    break
-        self.alive = False
-        self.protocol.connection_lost(error)
-        self.protocol = None
-
-
 PAPER_CAPABILITIES = P.Capabilities(
     name="paper-esp32", pressure_sensor=False, environment=False,
     max_pwm_duration_s=P.MAX_PWM_DURATION_S, heartbeat_period_s=None)
@@ -161,6 +116,7 @@ class SerialLink:
                  host_idle_periods: float = 2.0, device_timeout_periods: float = 3.0,
                  min_device_timeout_s: float = 0.5, queue_size: int = 10_000,
                  host: str = "vineplan", paper_full_scale: int = PP.PAPER_FULL_SCALE,
+                 paper_silence_s: float = 1.0,
                  serial_kwargs: dict | None = None):
         if not speed > 0:
             raise InvalidInputError("speed", speed, "a time scale > 0")
@@ -177,6 +133,7 @@ class SerialLink:
         self.min_device_timeout_s = min_device_timeout_s
         self.host = host
         self.full_scale = paper_full_scale
+        self.paper_silence_s = paper_silence_s
         self._serial_kwargs = dict(serial_kwargs or {})
         self._t0 = time.monotonic()
         self._lock = threading.RLock()
@@ -189,7 +146,7 @@ class SerialLink:
         self._closed = False
         self._lost: str | None = None
         self._generation = 0
-        self._reader: _Reader | None = None
+        self._reader: serial.threaded.ReaderThread | None = None
         self._keeper: threading.Thread | None = None
         self._stop_keeper = threading.Event()
         self._refresh: dict[int, tuple[float, float, float]] = {}  # motor -> duty, end, next
@@ -225,9 +182,8 @@ class SerialLink:
             self._device_latch: str | None = None
             self._lost = None
             self._refresh.clear()
-        self._reader = _Reader(ser, lambda: _WireProtocol(self, gen))
-        self._reader.start()
-        self._reader.connect()
+        self._reader = reader_thread(ser, lambda data: self._on_data(data, gen),
+                                     lambda exc: self._on_connection_lost(exc, gen))
         self._event(f"opened {self.url} ({self.protocol})")
         if self.protocol == "robust":
             self._handshake()
@@ -529,6 +485,8 @@ class SerialLink:
             if self._listening_since is None:
                 self._listening_since = self.now()
             while True:
+                if self._lost is None and self.protocol == "paper":
+                    self._paper_watchdog()
                 if self._lost is not None:
                     raise LinkLostError(self._lost)
                 while self._queue and self._queue[0].t < self._listening_since:
@@ -540,6 +498,13 @@ class SerialLink:
                 if left <= 0:
                     return None
                 self._cond.wait(left)
+
+    def _paper_watchdog(self) -> None:
+        """Paper mode has no heartbeat: a device silent for ``paper_silence_s`` port
+        seconds (and the wall-time floor) is a lost link."""
+        silent = self.now() - self._device_seen
+        if silent > max(self.paper_silence_s, self.min_device_timeout_s * self.speed):
+            self._mark_lost(f"no report from the device for {silent:.3f} s")
 
     def drain(self) -> list[P.Telemetry]:
         """All queued reports (also after a loss, when poll raises)."""

@@ -128,3 +128,13 @@ def test_serve_virtual_end_to_end_prints_the_port_first_and_stops_on_ctrl_c():
         if proc.poll() is None:
             proc.kill()
         proc.stdout.close()
+
+
+def test_teleop_in_paper_mode_says_what_the_protocol_cannot_do():
+    out = io.StringIO()
+    with VirtualDevice(FakePort(), protocol="paper") as dev:
+        args = argparse.Namespace(port=dev.path, protocol="paper", speed=1.0,
+                                  status_period=0.05)
+        assert teleop.run(args, lines=["p 5500", "0,30,0.2", "w 0.1", "q"], out=out) == 0
+        assert P.MotorPWM(0, 0.3, 0.2) in dev.firmware.port.sent
+    assert "! " in out.getvalue() and "UNSUPPORTED" in out.getvalue()

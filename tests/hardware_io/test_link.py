@@ -264,3 +264,12 @@ def test_a_device_of_another_protocol_version_is_named(make_device):
     dev = make_device(version=C.PROTOCOL_VERSION + 1)
     with pytest.raises(LinkError, match=f"VERSION.*device speaks {C.PROTOCOL_VERSION + 1}"):
         SerialLink(dev.path)
+
+
+def test_a_silent_paper_device_is_a_lost_link(make_device, make_link):
+    dev = make_device(protocol="paper")
+    link = make_link(dev, paper_silence_s=0.2, min_device_timeout_s=0.1)
+    assert link.poll(1.0) is not None
+    dev.stop()
+    with pytest.raises(LinkLostError, match="no report"):
+        poll_until(link, lambda tm: False, 5.0)

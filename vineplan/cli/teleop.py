@@ -18,7 +18,7 @@ from collections.abc import Iterable
 from typing import TextIO
 
 from vineplan import port as P
-from vineplan.errors import InvalidInputError, LinkError, VineplanError
+from vineplan.errors import InvalidInputError, LinkLostError, VineplanError
 
 HELP = """commands (one a line):
   M,PWM,DUR   motor M (0 right, 1 left, 2 up) at PWM % duty (-100..100, + winds in)
@@ -155,9 +155,9 @@ def teleop(port: P.RobotPort, lines: Iterable[str], out: TextIO,
                 else:
                     port.send(cmd)
                     print(f"> {cmd!r}", file=out, flush=True)
-            except LinkError:
+            except LinkLostError:
                 raise
-            except VineplanError as exc:             # a typo or a refused value: go on
+            except VineplanError as exc:             # a typo, a refused value, a timeout: go on
                 print(f"! {exc}", file=out, flush=True)
     finally:
         try:
