@@ -246,16 +246,20 @@ class SerialLink:
                 continue
             self._stats["reconnects"] += 1
             return
+        with self._cond:
+            self._lost = f"reconnect failed: {last}"      # still lost: poll and send say so
+            self._cond.notify_all()
         raise LinkError(f"reconnect to {self.url!r} failed after {attempts} attempts: {last}")
 
     def _mark_lost(self, reason: str) -> None:
         with self._cond:
-            if self._lost is None:
-                self._lost = reason
-                self._stats["losses"] += 1
-                for slot in self._pending.values():
-                    slot[1].set()
-                self._cond.notify_all()
+            if self._lost is not None:
+                return
+            self._lost = reason
+            self._stats["losses"] += 1
+            for slot in self._pending.values():
+                slot[1].set()
+            self._cond.notify_all()
         self._event(f"link lost: {reason}")
         log.error("link %s lost: %s", self.url, reason)
 

@@ -142,6 +142,8 @@ def test_unplug_is_reported_at_once_and_replug_reconnects(make_device, make_link
         link.send(P.Heartbeat())
     with pytest.raises(LinkError):                  # still unplugged: back-off, then give up
         link.reconnect(attempts=2, backoff_s=0.01)
+    with pytest.raises(LinkLostError, match="reconnect failed"):
+        link.poll(0.1)
     dev.replug()
     link.reconnect(attempts=5, backoff_s=0.01)
     assert link.health().connected and link.health().reconnects == 1
