@@ -150,6 +150,7 @@ class SerialLink:
         self._keeper: threading.Thread | None = None
         self._stop_keeper = threading.Event()
         self._refresh: dict[int, tuple[float, float, float]] = {}  # motor -> duty, end, next
+        self._motion = threading.Lock()   # motor commands and their refreshes, one at a time
         self._paper_until = [0.0, 0.0, 0.0]
         self._paper_duty = [0.0, 0.0, 0.0]
         self._host_latch = False
@@ -393,7 +394,8 @@ class SerialLink:
             with self._lock:
                 self._pending.pop(seq, None)
 
-    def _command(self, cmd: P.Command) -> None:
+    def _command(self, cmd: P.Command) -> bool:
+        """Send and wait; True if taken, False if refused for a latch (module doc)."""
         reply = self._request(cmd)
         if isinstance(reply, C.Nak):
             self._stats["naks"] += 1
@@ -401,8 +403,9 @@ class SerialLink:
                 self._event(f"{cmd!r} refused: {reply.reason}")
                 with self._lock:
                     self._refresh.clear()
-                return
+                return False
             raise CommandRefusedError(cmd, reply.code, reply.reason)
+        return True
 
     # ------------------------------------------------------------------ the port
 
@@ -436,19 +439,22 @@ class SerialLink:
             return
         cap = self.capabilities.max_pwm_duration_s
         if isinstance(command, P.MotorPWM):
-            with self._lock:
-                self._refresh.pop(command.motor, None)
-            first = P.MotorPWM(command.motor, command.duty, min(command.duration_s, cap))
-            self._command(first)
-            if command.duration_s > cap:
-                now = self.now()
+            with self._motion:            # no refresh of the old motion slips in between
                 with self._lock:
-                    self._refresh[command.motor] = (
-                        command.duty, now + command.duration_s, now + 0.5 * cap)
+                    self._refresh.pop(command.motor, None)
+                first = P.MotorPWM(command.motor, command.duty, min(command.duration_s, cap))
+                if self._command(first) and command.duration_s > cap:
+                    now = self.now()
+                    with self._lock:
+                        self._refresh[command.motor] = (
+                            command.duty, now + command.duration_s, now + 0.5 * cap)
             return
         if isinstance(command, (P.StopMotors, P.EStop, P.Rearm)):
-            with self._lock:
-                self._refresh.clear()
+            with self._motion:
+                with self._lock:
+                    self._refresh.clear()
+                self._command(command)
+            return
         self._command(command)
 
     def _send_paper(self, cmd: P.Command) -> None:
@@ -554,17 +560,18 @@ class SerialLink:
                     self._write(C.encode(C.Frame(next(self._seq) % C.SEQ_MODULO,
                                                  P.Heartbeat())))
                     next_hb = now + period
-                with self._lock:
-                    due = [(m, d, end) for m, (d, end, nxt) in self._refresh.items()
-                           if now >= nxt]
-                for m, duty, end in due:
-                    left = end - now
+                with self._motion:
                     with self._lock:
-                        if left <= 1e-3:
-                            self._refresh.pop(m, None)
-                            continue
-                        self._refresh[m] = (duty, end, now + 0.5 * cap)
-                    self._command(P.MotorPWM(m, duty, min(left, cap)))
+                        due = [(m, d, end) for m, (d, end, nxt) in self._refresh.items()
+                               if now >= nxt]
+                        for m, duty, end in due:
+                            if end - now <= 1e-3:
+                                self._refresh.pop(m, None)
+                            else:
+                                self._refresh[m] = (duty, end, now + 0.5 * cap)
+                    for m, duty, end in due:
+                        if end - now > 1e-3:
+                            self._command(P.MotorPWM(m, duty, min(end - now, cap)))
             except LinkError as exc:                 # reported by the next send/poll
                 self._event(f"keeper: {exc}")
 

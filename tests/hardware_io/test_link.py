@@ -275,3 +275,18 @@ def test_a_silent_paper_device_is_a_lost_link(make_device, make_link):
     dev.stop()
     with pytest.raises(LinkLostError, match="no report"):
         poll_until(link, lambda tm: False, 5.0)
+
+
+def test_a_new_motion_replaces_a_refreshed_one(make_device, make_link):
+    dev = make_device(speed=2.0)
+    link = make_link(dev)
+    link.send(P.MotorPWM(0, 0.4, 3.0))
+    assert poll_until(link, lambda tm: tm.motors[0].duty == 0.4, 1.0) is not None
+    link.send(P.MotorPWM(0, -0.3, 0.2))
+    n = len(dev.firmware.executed)
+    assert poll_until(link, lambda tm: not tm.motors[0].running, 1.0) is not None
+    poll_until(link, lambda tm: False, 1.0)          # long enough for any stale refresh
+    later = [c for _, c in list(dev.firmware.executed)[n:] if isinstance(c, P.MotorPWM)]
+    assert later == []
+    tm = link.poll(0.5)
+    assert tm is not None and not tm.motors[0].running
