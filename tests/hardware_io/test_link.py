@@ -290,3 +290,11 @@ def test_a_new_motion_replaces_a_refreshed_one(make_device, make_link):
     assert later == []
     tm = link.poll(0.5)
     assert tm is not None and not tm.motors[0].running
+
+
+def test_the_link_opens_any_serial_for_url_transport():
+    # loop:// echoes: in paper mode the link reads its own command back, as noise
+    with SerialLink("loop://", protocol="paper") as link:
+        link.send(P.MotorPWM(0, 0.5, 0.3))
+        assert poll_until(link, lambda tm: True, 0.3) is None
+        assert link.health().rx_errors == {"noise": 1}
