@@ -5,6 +5,7 @@ Every wait is a poll with a timeout on the link's clock, or an event."""
 from __future__ import annotations
 
 import random
+import socket
 import threading
 
 import pytest
@@ -298,3 +299,49 @@ def test_the_link_opens_any_serial_for_url_transport():
         link.send(P.MotorPWM(0, 0.5, 0.3))
         assert poll_until(link, lambda tm: True, 0.3) is None
         assert link.health().rx_errors == {"noise": 1}
+
+
+class TcpBridge:
+    """A TCP server on localhost relaying one client to a serial port (ser2net's job)."""
+
+    def __init__(self, path: str):
+        import serial as pyserial
+
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.port = self.server.getsockname()[1]
+        self.ser = pyserial.serial_for_url(path, timeout=0.01)
+        self.stop = threading.Event()
+        threading.Thread(target=self._run, daemon=True).start()
+
+    def _run(self):
+        conn, _ = self.server.accept()
+        conn.settimeout(0.01)
+        while not self.stop.is_set():
+            data = self.ser.read(4096)
+            if data:
+                conn.sendall(data)
+            try:
+                data = conn.recv(4096)
+            except TimeoutError:
+                continue
+            if not data:
+                break
+            self.ser.write(data)
+        conn.close()
+        self.ser.close()
+
+    def close(self):
+        self.stop.set()
+        self.server.close()
+
+
+def test_the_link_works_over_socket_url(make_device):
+    dev = make_device()
+    bridge = TcpBridge(dev.path)
+    try:
+        with SerialLink(f"socket://127.0.0.1:{bridge.port}") as link:
+            assert link.capabilities.name == "virtual-esp32"
+            link.send(P.SetPressure(3000.0))
+            assert poll_until(link, lambda tm: abs(tm.pressure_pa - 3000.0) < 300, 3.0)
+    finally:
+        bridge.close()
