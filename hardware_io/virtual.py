@@ -17,6 +17,7 @@ them) and ``replug()`` (a new pty behind the same name) can be tested.
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import select
 import threading
@@ -29,6 +30,8 @@ from typing import Self
 from hardware_io.firmware import Firmware
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
+
+log = logging.getLogger(__name__)
 
 MAX_PENDING = 1 << 20     # bytes queued for a host that does not read, then dropped
 
@@ -59,6 +62,8 @@ class VirtualDevice:
         self._thread: threading.Thread | None = None
         self._t0 = time.monotonic()
         self.pty_name = ""
+        #: what stopped the device's thread, if it died (the wrapped port raised...)
+        self.error: BaseException | None = None
         self._plug()
 
     # ------------------------------------------------------------------ pty
@@ -123,6 +128,13 @@ class VirtualDevice:
         return self
 
     def _run(self) -> None:
+        try:
+            self._loop()
+        except Exception as exc:  # a dead device thread must say why
+            self.error = exc
+            log.exception("virtual device stopped")
+
+    def _loop(self) -> None:
         fw = self.firmware
         while not self._stop.is_set():
             with self.lock:

@@ -345,3 +345,18 @@ def test_the_link_works_over_socket_url(make_device):
             assert poll_until(link, lambda tm: abs(tm.pressure_pa - 3000.0) < 300, 3.0)
     finally:
         bridge.close()
+
+
+class BrokenPort(SensorPort):
+    def poll(self, timeout_s):
+        if self.n >= 5:
+            raise RuntimeError("simulator bug")
+        return super().poll(timeout_s)
+
+
+def test_a_device_whose_port_fails_says_why_and_falls_silent(make_device, make_link):
+    dev = make_device(BrokenPort())
+    link = make_link(dev, min_device_timeout_s=0.1)
+    with pytest.raises(LinkLostError, match="heartbeat"):
+        poll_until(link, lambda tm: False, 5.0)
+    assert isinstance(dev.error, RuntimeError)

@@ -35,7 +35,7 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None,
     """Serve until ``stop`` is set (tests) or the user interrupts (Ctrl-C)."""
     from hardware_io.virtual import VirtualDevice
     from sims import VineSim
-    from vineplan.errors import InvalidInputError
+    from vineplan.errors import InvalidInputError, LinkError
     from vineplan.robot import load_robot
 
     if not args.speed > 0:
@@ -50,7 +50,8 @@ def run(args: argparse.Namespace, stop: threading.Event | None = None,
               file=out, flush=True)
         try:
             while not stop.wait(0.5):
-                pass
+                if dev.error is not None:
+                    raise LinkError(f"the virtual device stopped: {dev.error}")
         except KeyboardInterrupt:
             pass
     return 0
