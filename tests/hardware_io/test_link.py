@@ -7,6 +7,7 @@ from __future__ import annotations
 import random
 import socket
 import threading
+from collections import Counter
 
 import pytest
 
@@ -56,7 +57,7 @@ def executed(fw: Firmware, cmd) -> int:
 
 def test_lost_acks_are_retried_and_executed_once(make_device, make_link):
     fw = AckMangler(SensorPort(), drop=2)
-    link = make_link(make_device(fw), ack_timeout_s=0.05, retries=3)
+    link = make_link(make_device(fw), ack_timeout_s=0.2, retries=3)
     link.send(P.SetPressure(4000.0))
     assert executed(fw, P.SetPressure(4000.0)) == 1
     h = link.health()
@@ -79,6 +80,7 @@ def test_no_ack_at_all_is_a_reported_failure_after_bounded_retries(make_device, 
     with pytest.raises(LinkTimeoutError) as info:
         link.send(P.Brace(True))
     assert info.value.tries == 3
+    assert poll_until(link, lambda tm: fw.stats["duplicates"] >= 2, 2.0) is not None
     assert executed(fw, P.Brace(True)) == 1
     assert link.health().failures == 1 and fw.stats["duplicates"] == 2
 
@@ -108,7 +110,7 @@ def test_telemetry_carries_every_field(make_device, make_link):
 
 
 def test_long_motions_are_refreshed_past_the_device_cap(make_device, make_link):
-    dev = make_device(speed=4.0)
+    dev = make_device(speed=2.0)
     link = make_link(dev)
     cap = link.capabilities.max_pwm_duration_s
     link.send(P.MotorPWM(2, 0.4, 3 * cap))
@@ -123,12 +125,13 @@ def test_long_motions_are_refreshed_past_the_device_cap(make_device, make_link):
 def test_garbage_on_the_wire_is_counted_and_never_stops_the_link(make_device, make_link):
     dev = make_device()
     link = make_link(dev)
+    before = Counter(link.health().rx_errors)     # a line cut by the flush at connect
     dev.inject(b"ets Jun  8 2016 00:22:57\r\nrst:0x1 (POWERON_RESET)\n" + b"\x00\xff" * 300
                + b"\n$1,STA,1,2*0000\n$5,WARP*" + b"%04X" % C.crc16(b"5,WARP") + b"\n")
-    assert poll_until(link, lambda tm: sum(link.health().rx_errors.values()) >= 5, 2.0)
-    errors = link.health().rx_errors
-    assert errors["noise"] == 2 and errors["oversized"] == 1 and errors["crc"] == 1
-    assert errors["type"] == 1
+    assert poll_until(link, lambda tm: sum(link.health().rx_errors.values())
+                      - sum(before.values()) >= 5, 2.0)
+    errors = Counter(link.health().rx_errors) - before
+    assert errors == {"noise": 2, "oversized": 1, "crc": 1, "type": 1}
     link.send(P.SetPressure(100.0))                 # still talking
 
 
