@@ -1,6 +1,7 @@
 """Command line: thin edges that parse, call the library and print.
 
-Each sub-command lives in its own module ``vineplan.cli.<name>`` exposing
+Each sub-command lives in its own module ``vineplan.cli.<name>`` (``-`` in a command's
+name is ``_`` in its module's) exposing
 ``register(subparsers)`` (adds its parser and sets ``func``). ``main(argv)`` returns
 the exit status and turns every :class:`vineplan.VineplanError` into one clear line
 on stderr (exit 2) instead of a traceback.
@@ -24,9 +25,10 @@ from typing import Any
 
 from vineplan.errors import VineplanError
 
-COMMANDS = ("demo", "workspace", "ik", "network", "plan", "robots")
+COMMANDS = ("demo", "workspace", "ik", "network", "plan", "robots", "ports", "serve-virtual",
+            "teleop")
 #: sub-commands that do not use a robot model (so take no --robot)
-NO_ROBOT = ("network", "robots")
+NO_ROBOT = ("network", "robots", "ports", "teleop")
 #: environment variable forcing progress messages on (1) or off (0)
 PROGRESS_ENV = "VINEPLAN_PROGRESS"
 
@@ -64,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--robot", metavar="NAME|FILE.yaml", default=None, help=ROBOT_HELP)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name in COMMANDS:
-        importlib.import_module(f"vineplan.cli.{name}").register(sub)
+        importlib.import_module(f"vineplan.cli.{name.replace('-', '_')}").register(sub)
     for name, command in sub.choices.items():
         if name in NO_ROBOT:
             continue
