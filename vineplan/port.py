@@ -195,7 +195,9 @@ class ImuSample:
     orientation : (4,) unit quaternion (w, x, y, z), {imu} to world (module docstring).
     angular_rate : (3,) rad/s in {imu}. linear_acceleration : (3,) m/s^2 in {imu}, gravity
     removed. magnetic_field : (3,) T in {imu}. calibration : (sys, gyro, accel, mag),
-    each 0..3 as the BNO055 reports it.
+    each 0..3 as the BNO055 reports it. acceleration : (3,) m/s^2 in {imu}, the raw
+    accelerometer (gravity included: about (0, 0, +9.81) when level and still), or None
+    where the robot does not report it; an AHRS fusing raw sensors needs it.
     """
 
     orientation: tuple[float, float, float, float]
@@ -203,11 +205,12 @@ class ImuSample:
     linear_acceleration: tuple[float, float, float]
     magnetic_field: tuple[float, float, float]
     calibration: tuple[int, int, int, int] = (3, 3, 3, 3)
+    acceleration: tuple[float, float, float] | None = None
 
     def is_finite(self) -> bool:
         """True if every number of the sample is finite (a NaN from the sensor is not)."""
         values = (*self.orientation, *self.angular_rate, *self.linear_acceleration,
-                  *self.magnetic_field)
+                  *self.magnetic_field, *(self.acceleration or ()))
         return all(math.isfinite(v) for v in values)
 
 

@@ -69,6 +69,8 @@ def telemetry_from_dict(d: dict[str, Any]) -> P.Telemetry:
             linear_acceleration=tuple(_nan(v) for v in imu["linear_acceleration"]),
             magnetic_field=tuple(_nan(v) for v in imu["magnetic_field"]),
             calibration=tuple(int(v) for v in imu.get("calibration", (3, 3, 3, 3))),
+            acceleration=None if imu.get("acceleration") is None
+            else tuple(_nan(v) for v in imu["acceleration"]),
         ),
         encoder_count=int(d.get("encoder_count", 0)),
         released_length_m=_nan(d.get("released_length_m", 0.0)),
