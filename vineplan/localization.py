@@ -272,7 +272,7 @@ class DeadReckoning:
     def __init__(self, *, origin: Sequence[float] = (0.0, 0.0, 0.0), frame: str = "world",
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
-                 frozen_samples: int | None = 50, max_step_m: float = 0.05,
+                 frozen_samples: int | None = 10, max_step_m: float = 0.05,
                  ahrs_gain: float = 0.033):
         o = np.asarray(origin, dtype=float)
         if o.shape != (3,) or not np.isfinite(o).all():
@@ -380,8 +380,11 @@ class MapMatcher:
     stream. ``heading_sigma_deg``: spread of the measured heading about the pipe's
     direction (IMU error and the tip's play in the pipe); ``scale_sigma``: prior spread
     of the odometry scale (relative); ``walk_m_per_sqrt_m``: arc random walk per square
-    root of metre travelled; ``slip_tolerance_m``: flag ENCODER_SLIP when the map moves
-    the arc this far from the odometry within ``slip_window_m`` of travel. Sensor
+    root of metre travelled; ``slip_tolerance_m``: flag ENCODER_SLIP (for ``slip_hold_m``
+    of travel) when the map's arc moves away from the odometry's by more than this plus
+    3 ``scale_sigma`` of the travel since the last check (checked while the particles'
+    arcs agree within the tolerance, after the first ``slip_window_m`` of travel, where
+    the initial belief settles). Sensor
     options as :class:`DeadReckoning` (always in the world frame).
     """
 
@@ -393,9 +396,10 @@ class MapMatcher:
                  scale_sigma: float = 0.03, walk_m_per_sqrt_m: float = 0.005,
                  off_route_probability: float = 0.05, lost_samples: int = 3,
                  slip_tolerance_m: float = 0.02, slip_window_m: float = 0.1,
+                 slip_hold_m: float = 0.01,
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
-                 frozen_samples: int | None = 50, max_step_m: float = 0.05,
+                 frozen_samples: int | None = 10, max_step_m: float = 0.05,
                  ahrs_gain: float = 0.033):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
@@ -413,10 +417,10 @@ class MapMatcher:
         self.n = n_particles
         sigma = math.radians(heading_sigma_deg)
         self.kappa = 1.0 / sigma ** 2
-        self.lost_loglik = -self.kappa * (1.0 - math.cos(3.0 * sigma))
+        self.lost_lik = math.exp(-self.kappa * (1.0 - math.cos(3.0 * sigma)))
         self.scale_sigma, self.walk = float(scale_sigma), float(walk_m_per_sqrt_m)
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
-        self.slip_window = float(slip_window_m)
+        self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
         arr = network.arrays
         try:
             route = tuple(route) if route is not None else default_route(network, start)
@@ -440,13 +444,18 @@ class MapMatcher:
         self.state = np.full(self.n, d0, dtype=np.intp)
         self.s = np.abs(self.rng.normal(0.0, 0.002, self.n))
         self.scale = 1.0 + self.rng.normal(0.0, self.scale_sigma, self.n)
-        self.travel = self.s.copy()
-        self.logw = np.zeros(self.n)
+        self.travel = self.s + np.nan_to_num(self.route_base[d0])
+        self.w = np.full(self.n, 1.0 / self.n)
+        self.w = np.full(self.n, 1.0 / self.n)
         self.odometry_arc = 0.0
         self.bad = 0
         self._lost_at = 0.0
-        self._gap_slow = 0.0
+        self._gap_ref: float | None = None
+        self._ref_arc = 0.0
+        self._slip_until = -1.0
         self.estimate: Estimate | None = None
+        self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
+        self._partner = np.arange(len(self.table.length)) ^ 1
 
     def _transition_choices(self, route: tuple[str, ...], s_node: int,
                             p_off: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -460,6 +469,10 @@ class MapMatcher:
             d = 2 * i + (0 if arr.start[i] == node else 1)
             directed.append(d)
             node = int(tb.node_to[d])
+        # arc along the route at the start of each of its directed pipes (NaN: off route)
+        self.route_base = np.full(len(tb.length), np.nan)
+        self.route_base[directed] = np.concatenate(([0.0], np.cumsum(tb.length[directed])[:-1])) \
+            if directed else []
         for a, b in zip(directed, directed[1:]):
             route_next[a] = b
         choices = {}
@@ -522,14 +535,21 @@ class MapMatcher:
         m = self.n // 2
         k = self.rng.choice(self.n, m, replace=False)
         seg = self.rng.choice(len(prior), m, p=prior / prior.sum())
-        # half near the closest point to the estimate, half anywhere on the segment
-        u = np.where(self.rng.random(m) < 0.5,
-                     np.clip(f[seg] + self.rng.normal(0.0, radius, m) / ln[seg], 0.0, 1.0),
-                     self.rng.random(m))
+        # half near the closest point to the estimate, half just past the segment's start
+        # (a lost filter has most often missed a corner: the tip has just turned)
+        u = np.where(self.rng.random(m) < 0.5, f[seg] + self.rng.normal(0.0, radius, m) / ln[seg],
+                     np.abs(self.rng.normal(0.0, radius, m)) / ln[seg])
+        u = np.clip(u, 0.0, 1.0)
         self.state[k] = tb.seg_state[seg]
         self.s[k] = tb.seg_lo[seg] + u * tb.seg_len[seg]
-        self.travel[k] = self.estimate.arc_m if self.estimate is not None else self.s[k]
-        self.logw[k] = np.max(self.logw)
+        # arc from the start: along the route where the new place is on it, else the old
+        # arc plus the signed distance from the old estimate to the new place
+        old = self.estimate.arc_m if self.estimate is not None else 0.0
+        gap = tb.seg_a[seg] + (self.s[k] - tb.seg_lo[seg])[:, None] * tb.seg_dir[seg] - centre
+        sign = np.where(gap @ heading < 0.0, -1.0, 1.0)
+        on = self.route_base[self.state[k]]
+        self.travel[k] = np.where(np.isfinite(on), on + self.s[k],
+                                  old + sign * np.linalg.norm(gap, axis=1))
 
     def update(self, tm: P.Telemetry) -> Estimate:
         """Advance by one sample and return the estimate (bounded work: n_particles)."""
@@ -540,27 +560,25 @@ class MapMatcher:
         tb = self.table
         seg = self._segments()
         if fresh:
-            loglik = self.kappa * (tb.seg_dir[seg] @ heading - 1.0)
-            w = np.exp(self.logw - self.logw.max())
-            w /= w.sum()
-            predictive = float(np.log(np.dot(w, np.exp(loglik)) + 1e-300))
-            self.bad = self.bad + 1 if predictive < self.lost_loglik else 0
-            self.logw += np.maximum(loglik, -50.0)
+            lik = np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
+            predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
+            self.bad = self.bad + 1 if predictive < self.lost_lik else 0
             if self.bad >= self.lost_samples:
                 flags.add(Flag.LOST)
                 centre = self.estimate.position if self.estimate is not None else tb.seg_a[0]
                 moved = max(self.odometry_arc - self._lost_at, 0.0)
-                self._reseed(heading, centre, 0.05 + moved)
+                self._reseed(heading, centre, 0.02 + moved)
                 seg = self._segments()
-                self.logw = self.kappa * (tb.seg_dir[seg] @ heading - 1.0)
+                self.w = np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
                 self.bad = 0
-            elif self.bad == 0:
-                self._lost_at = self.odometry_arc
-        self.logw -= self.logw.max()
-        w = np.exp(self.logw)
-        w /= w.sum()
+            else:
+                if self.bad == 0:
+                    self._lost_at = self.odometry_arc
+                self.w = self.w * lik
+            self.w /= self.w.sum()
+        w = self.w
         est = self._estimate(tm.t, w, seg, heading, flags, dl)
-        if 1.0 / np.dot(w, w) < self.n / 2:
+        if 1.0 / (w @ w) < self.n / 2:
             self._resample(w)
         self.estimate = est
         return est
@@ -571,61 +589,89 @@ class MapMatcher:
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), self.n - 1)
         self.state, self.s, self.travel = self.state[idx], self.s[idx], self.travel[idx]
         self.scale = self.scale[idx] + self.rng.normal(0.0, 0.1 * self.scale_sigma, self.n)
-        self.logw = np.zeros(self.n)
+        self.w = np.full(self.n, 1.0 / self.n)
 
     def _estimate(self, t: float, w: np.ndarray, seg: np.ndarray, heading: np.ndarray,
                   flags: set[Flag], dl: float) -> Estimate:
         tb = self.table
-        pipe = self.state // 2
-        uniq, inv = np.unique(pipe, return_inverse=True)
-        mass = np.bincount(inv, weights=w)
-        best = int(np.argmax(mass))
-        sel = inv == best
-        ws = w[sel] / w[sel].sum()
-        off = self.s[sel] - tb.seg_lo[seg[sel]]
-        pts = tb.seg_a[seg[sel]] + off[:, None] * tb.seg_dir[seg[sel]]
-        position = ws @ pts
-        states = self.state[sel]
-        d = int(states[np.argmax(np.bincount(np.searchsorted(np.unique(states), states),
-                                             weights=ws))])
-        in_d = states == d
-        s_mean = float(np.dot(ws[in_d], self.s[sel][in_d]) / ws[in_d].sum())
-        arc = float(ws @ self.travel[sel])
-        # odometry check: a sudden gap between map and odometry is a slip
+        n_states = len(tb.length)
+        if n_states <= 8 * self.n:
+            states, inv = None, self.state
+            mass_state = np.bincount(self.state, weights=w, minlength=n_states)
+        else:  # a big network: count only the states particles are in (bounded by n)
+            states, inv = np.unique(self.state, return_inverse=True)
+            mass_state = np.bincount(inv, weights=w)
+        pair = mass_state + mass_state[self._partner] if states is None else None
+        if pair is not None:
+            k = int(np.argmax(pair))              # a state of the most likely pipe
+            k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
+            d, mass = k, float(pair[k])
+            sel = (self.state >> 1) == (d >> 1)
+        else:
+            pipe_of = states >> 1
+            pm = np.bincount(np.searchsorted(np.unique(pipe_of), pipe_of), weights=mass_state)
+            best = np.unique(pipe_of)[int(np.argmax(pm))]
+            cand = np.flatnonzero(pipe_of == best)
+            k = int(cand[np.argmax(mass_state[cand])])
+            d, mass = int(states[k]), float(pm.max())
+            sel = (self.state >> 1) == best
+        ws = w[sel]
+        ws = ws / ws.sum()
+        sg = seg[sel]
+        ss = self.s[sel]
+        position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
+        in_d = self.state[sel] == d
+        s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
+        travel = self.travel[sel]
+        arc = float(ws @ travel)
+        spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
+        # odometry check: when the cloud is tight, the gap between the map's arc and the
+        # odometry's may drift by the scale error, more is a slip (after the first
+        # slip_window of travel: before, the initial belief settles)
         gap = arc - self.odometry_arc
-        alpha = min(1.0, abs(dl) / self.slip_window) if self.slip_window > 0 else 1.0
-        self._gap_slow += alpha * (gap - self._gap_slow)
-        if abs(gap - self._gap_slow) > self.slip_tol:
+        if spread < self.slip_tol and self.odometry_arc > self.slip_window:
+            if self._gap_ref is not None:
+                allowed = self.slip_tol + 3.0 * self.scale_sigma * (self.odometry_arc - self._ref_arc)
+                if abs(gap - self._gap_ref) > allowed:
+                    self._slip_until = self.odometry_arc + self.slip_hold
+            self._gap_ref, self._ref_arc = gap, self.odometry_arc
+        if self.odometry_arc <= self._slip_until:
             flags.add(Flag.ENCODER_SLIP)
-        pid = int(uniq[best])
-        if len(self.route) and not self.on_route[pid] and mass[best] > 0.5:
+        pid = d >> 1
+        if len(self.route) and not self.on_route[pid] and mass > 0.5:
             flags.add(Flag.OFF_ROUTE)
-        ids = self.network.arrays
-        return Estimate(t, position, heading, arc, pipe=ids.pipe_ids[pid],
-                        confidence=float(mass[best]), to_node=ids.node_ids[int(tb.node_to[d])],
+        return Estimate(t, position, heading, arc, pipe=self._pipe_ids[pid],
+                        confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],
                         remaining_m=max(float(tb.length[d]) - s_mean, 0.0), pipe_arc_m=s_mean,
                         flags=frozenset(flags))
 
 
 def make_estimator(method: str, network: PipeNetwork | None = None,
                    route: Sequence[str] | None = None, **options: Any) -> DeadReckoning | MapMatcher:
-    """``"dead-reckoning"`` (``network`` optional: it gives the origin and the anchor
-    heading, the route's start node and first pipe direction) or ``"map"``."""
-    if method == "map":
-        if network is None:
-            raise InvalidInputError("network", None, "a pipe network for method 'map'")
-        return MapMatcher(network, route, **options)
-    if method == "dead-reckoning":
-        if network is not None and "origin" not in options and options.get("frame") != "initial":
-            from vineplan.route_geometry import route_path
+    """``"dead-reckoning"`` or ``"map"`` (which needs ``network``). With a network, the
+    world frame is anchored at the route's start: the dead reckoning's ``origin`` is the
+    start node, and both estimators' ``anchor_heading`` the first pipe's direction
+    (options given explicitly win)."""
+    if method not in METHODS:
+        raise InvalidInputError("method", method, f"one of {', '.join(METHODS)}")
+    if method == "map" and network is None:
+        raise InvalidInputError("network", None, "a pipe network for method 'map'")
+    if network is not None and options.get("frame", "world") == "world":
+        from vineplan.route_geometry import route_path
 
-            path = route_path(network, route, options.pop("start", None))
-            options["origin"] = path.points[0]
+        try:
+            path = route_path(network, route, options.get("start"))
+        except InvalidInputError:
+            path = None  # no single route: no anchor
+        if path is not None:
+            if method == "dead-reckoning":
+                options.setdefault("origin", path.points[0])
             options.setdefault("anchor_heading", path.heading_at(0.0))
-        options.pop("seed", None)
-        options.pop("start", None)
-        return DeadReckoning(**options)
-    raise InvalidInputError("method", method, f"one of {', '.join(METHODS)}")
+    if method == "map":
+        return MapMatcher(network, route, **options)
+    options.pop("seed", None)
+    options.pop("start", None)
+    return DeadReckoning(**options)
 
 
 def run(estimator: DeadReckoning | MapMatcher, telemetry: Iterable[P.Telemetry]) -> list[Estimate]:
