@@ -12,8 +12,9 @@ tip's step is ``dL_k = advance_ratio * (released_k - released_(k-1))`` from
 Orientation. The tip heading is the IMU's forward axis in the world, ``R(q) @ (0, 1, 0)``
 (vineplan.port's frame convention), from the BNO055's fused quaternion, or, with
 ``orientation="ahrs"``, from a Madgwick filter (the ``ahrs`` package) fusing the raw
-gyroscope, accelerometer (``ImuSample.acceleration``) and magnetometer, aligned to the
-fused quaternion at the first sample. Frames: ``frame="world"`` keeps the world frame
+gyroscope, accelerometer (``ImuSample.acceleration``) and magnetometer, started from the
+first sample's accelerometer and magnetometer and turned about z onto the fused
+quaternion's yaw at that sample. Frames: ``frame="world"`` keeps the world frame
 (``anchor_heading`` optionally turns the yaw so the first heading points along a known
 direction, e.g. the entry pipe, cancelling the magnetometer's constant heading bias);
 ``frame="initial"`` is the paper's initial pose frame: origin at the start, z up
@@ -187,12 +188,22 @@ class _SensorFront:
         acc = np.asarray(imu.acceleration, dtype=float)
         mag = np.asarray(imu.magnetic_field, dtype=float) * 1e6  # ahrs works in uT
         if self._ahrs is None:
+            # start from the accelerometer and magnetometer alone, in the filter's own
+            # frame (x magnetic north, z up), and turn that frame about z onto the world
+            # of the fused quaternion (its yaw at the first sample)
             self._ahrs = Madgwick(gain=self.ahrs_gain)
-            self._q_ahrs = _q_from_matrix(fused)   # start at the fused orientation
+            up = acc / np.linalg.norm(acc)
+            north = mag - (mag @ up) * up
+            north /= np.linalg.norm(north)
+            r0 = np.vstack((north, np.cross(up, north), up))
+            self._q_ahrs = _q_from_matrix(r0)
+            a_fused, a_ahrs = _azimuth(fused[:, 1]), _azimuth(r0[:, 1])
+            if a_fused is not None and a_ahrs is not None:
+                self._ahrs_align = _rot_z(a_fused - a_ahrs)
         else:
             dt = max(t - (self.t_prev if self.t_prev is not None else t), 1e-4)
             self._q_ahrs = self._ahrs.updateMARG(self._q_ahrs, gyr=gyr, acc=acc, mag=mag, dt=dt)
-        return np.asarray(q2R(self._q_ahrs))
+        return self._ahrs_align @ np.asarray(q2R(self._q_ahrs))
 
     def step(self, tm: P.Telemetry) -> tuple[float, np.ndarray, set[Flag], bool]:
         """(dL, rotation, flags, heading_fresh) for one sample."""

@@ -150,7 +150,7 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
 
     # raw sensors from the true motion
     rel = (r_true[:-1].inv() * r_true[1:]).as_rotvec() / dt
-    gyro = np.vstack((rel, rel[-1:] if n > 1 else np.zeros((1, 3))))
+    gyro = np.vstack((np.zeros((1, 3)), rel))  # the turn from the previous sample to this one
     vel = np.gradient(pos, dt, axis=0) if n > 1 else np.zeros((1, 3))
     acc_world = np.gradient(vel, dt, axis=0) if n > 1 else np.zeros((1, 3))
     lin = r_true.inv().apply(acc_world)
