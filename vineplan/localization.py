@@ -395,7 +395,9 @@ class MapMatcher:
     of travel) when the map's arc moves away from the odometry's by more than this plus
     3 ``scale_sigma`` of the travel since the last check (checked while the particles'
     arcs agree within the tolerance, after the first ``slip_window_m`` of travel, where
-    the initial belief settles). Sensor
+    the initial belief settles). ``dead_end_sigma_m``: a particle whose odometry pushes
+    it this far past a dead end has lost most of its weight (a real tip there stops and
+    the body buckles; the estimate stays at the end). Sensor
     options as :class:`DeadReckoning` (always in the world frame).
     """
 
@@ -411,7 +413,7 @@ class MapMatcher:
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
-                 ahrs_gain: float = 0.033):
+                 ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
         if not (0 < heading_sigma_deg < 90):
@@ -430,6 +432,7 @@ class MapMatcher:
         self.kappa = 1.0 / sigma ** 2
         self.lost_lik = math.exp(-self.kappa * (1.0 - math.cos(3.0 * sigma)))
         self.scale_sigma, self.walk = float(scale_sigma), float(walk_m_per_sqrt_m)
+        self.dead_end_sigma = float(dead_end_sigma_m)
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
         self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
         arr = network.arrays
@@ -467,6 +470,7 @@ class MapMatcher:
         self.estimate: Estimate | None = None
         self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
         self._partner = np.arange(len(self.table.length)) ^ 1
+        self._open = np.diff(self.table.soff) > 0     # states with a way on at their end
 
     def _transition_choices(self, route: tuple[str, ...], s_node: int,
                             p_off: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -508,15 +512,12 @@ class MapMatcher:
         self.travel += step
         tb = self.table
         for _ in range(8):  # pipes shorter than one step are crossed in turn
-            over = self.s > tb.length[self.state]
+            over = (self.s > tb.length[self.state]) & self._open[self.state]
             if not over.any():
                 break
             for d in np.unique(self.state[over]):
                 idx = np.flatnonzero(over & (self.state == d))
                 choice = self._choices.get(int(d))
-                if choice is None:  # dead end: the tip stops, the body buckles
-                    self.s[idx] = tb.length[d]
-                    continue
                 nxt, cum = choice
                 pick = np.searchsorted(cum, self.rng.random(len(idx)) * cum[-1], side="right")
                 self.s[idx] -= tb.length[d]
@@ -538,9 +539,10 @@ class MapMatcher:
         f = np.clip(np.einsum("ij,ij->i", centre - a, d) / ln, 0.0, 1.0)
         near = a + f[:, None] * d * ln[:, None]
         dist2 = np.einsum("ij,ij->i", near - centre, near - centre)
-        prior = like * np.exp(-dist2 / (2.0 * radius ** 2))
-        if not prior.sum() > 0:
-            prior = like
+        # segments whose direction explains the heading (within about 3 sigma), the near
+        # ones preferred, the far ones kept possible (a wrong belief may be far off)
+        prior = np.where(like >= self.lost_lik, like, 0.0) * (
+            np.exp(-dist2 / (2.0 * radius ** 2)) + 1e-3)
         if not prior.sum() > 0:
             return
         m = self.n // 2
@@ -573,6 +575,10 @@ class MapMatcher:
         if fresh:
             lik = np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
             predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
+            # a particle pushed past a dead end claims the tip grows into the wall
+            push = np.maximum(self.s - tb.length[self.state], 0.0)
+            if push.any():
+                lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
             self.bad = self.bad + 1 if predictive < self.lost_lik else 0
             if self.bad >= self.lost_samples:
                 flags.add(Flag.LOST)
@@ -629,7 +635,7 @@ class MapMatcher:
         ws = w[sel]
         ws = ws / ws.sum()
         sg = seg[sel]
-        ss = self.s[sel]
+        ss = np.minimum(self.s[sel], tb.length[self.state[sel]])
         position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
         in_d = self.state[sel] == d
         s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())

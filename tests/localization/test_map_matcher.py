@@ -1,0 +1,127 @@
+"""Map matching: accuracy on the lab system, recovery, wrong branches, fault flags."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.localization.helpers import positions, truth_positions
+from vineplan.errors import InvalidInputError, UnknownIdError
+from vineplan.localization import Flag, MapMatcher, make_estimator, run
+from vineplan.synthetic import synthetic_stream
+
+#: maze2d: straight on through J1..J2, then right at J2 (the chain M1..M8)
+CHAIN = ("M1", "M2", "M3", "M4", "M5", "M6", "M7", "M8")
+
+
+def right_pipe(estimates, stream) -> np.ndarray:
+    return np.array([e.pipe == r["pipe"] for e, r in zip(estimates, stream.truth)])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_lab_system_targets(lab3d, seed):
+    """Issue 14's targets with BNO055-like noise: mean error <= 10 mm, right pipe >= 99 %."""
+    s = synthetic_stream(lab3d, seed=100 + seed)
+    est = run(make_estimator("map", lab3d, seed=seed), s.telemetry)
+    err = np.linalg.norm(positions(est) - truth_positions(s), axis=1)
+    assert err.mean() <= 0.010
+    assert right_pipe(est, s).mean() >= 0.99
+    assert not any(Flag.ENCODER_SLIP in e.flags or Flag.OFF_ROUTE in e.flags for e in est)
+    # better than dead reckoning on the same stream
+    dr = run(make_estimator("dead-reckoning", lab3d), s.telemetry)
+    assert err.mean() < np.linalg.norm(positions(dr) - truth_positions(s), axis=1).mean()
+
+
+def test_estimate_fields(lab3d, lab3d_noisy):
+    mm = make_estimator("map", lab3d, seed=0)
+    est = run(mm, lab3d_noisy.telemetry[:1500])     # 0.3 m: in P2 heading for C2
+    e = est[-1]
+    assert e.pipe == "P2" and e.to_node == "C2" and e.confidence > 0.9
+    assert e.pipe_arc_m + e.remaining_m == pytest.approx(lab3d.drawn_length("P2"), abs=1e-9)
+    assert e.arc_m == pytest.approx(lab3d_noisy.truth[1499]["arc_m"], abs=0.01)
+    assert e.remaining_m == pytest.approx(0.1, abs=0.01)
+
+
+def test_same_seed_same_answer(lab3d, lab3d_noisy):
+    a = run(MapMatcher(lab3d, seed=5), lab3d_noisy.telemetry[:800])
+    b = run(MapMatcher(lab3d, seed=5), lab3d_noisy.telemetry[:800])
+    assert np.array_equal(positions(a), positions(b))
+
+
+def test_recovers_after_a_wrong_initial_pipe(lab3d, lab3d_noisy):
+    est = run(MapMatcher(lab3d, seed=2, initial_pipe="P4"), lab3d_noisy.telemetry)
+    assert est[0].pipe == "P4"
+    assert any(Flag.LOST in e.flags for e in est[:20])
+    ok = right_pipe(est, lab3d_noisy)
+    assert ok[20:].mean() > 0.99
+    err = np.linalg.norm(positions(est) - truth_positions(lab3d_noisy), axis=1)
+    first_corner = int(0.2 / 0.02 * 100) + 50
+    assert err[first_corner:].mean() < 0.01
+
+
+def test_wrong_branch_is_detected(maze2d):
+    """The plan says turn into the dead end S1 at J1; the tip went straight on (M2)."""
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=4)
+    est = run(MapMatcher(maze2d, ("M1", "S1"), start="IN", seed=0), s.telemetry)
+    ok = right_pipe(est, s)
+    assert ok.mean() > 0.98
+    past_j1 = [e for e, r in zip(est, s.truth) if r["arc_m"] > 0.17]
+    assert all(Flag.OFF_ROUTE in e.flags for e in past_j1[10:])
+    assert not any(Flag.OFF_ROUTE in e.flags for e, r in zip(est, s.truth) if r["arc_m"] < 0.14)
+
+
+def test_right_branch_on_the_planned_route(maze2d):
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=5)
+    est = run(make_estimator("map", maze2d, CHAIN, start="IN", seed=1), s.telemetry)
+    assert right_pipe(est, s).mean() >= 0.99
+    assert not any(Flag.OFF_ROUTE in e.flags for e in est)
+    err = np.linalg.norm(positions(est) - truth_positions(s), axis=1)
+    assert err.mean() < 0.01
+
+
+def test_no_route_still_picks_the_branch(maze2d):
+    """Without a plan every branch is equally likely a priori: headings decide."""
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=6)
+    est = run(MapMatcher(maze2d, start="IN", seed=3), s.telemetry)
+    assert right_pipe(est, s).mean() >= 0.97
+
+
+def test_encoder_slip_is_flagged(lab3d):
+    """The encoder misses 50 mm of tip travel in P2; the next corner gives it away."""
+    s = synthetic_stream(lab3d, seed=9, encoder_slip=(12.0, 14.5))
+    est = run(make_estimator("map", lab3d, seed=0), s.telemetry)
+    slip = [e.t for e in est if Flag.ENCODER_SLIP in e.flags]
+    assert slip and 20.0 <= slip[0] <= 21.0          # at C2 (arc 0.4 m, t = 20 s)
+    err = np.linalg.norm(positions(est) - truth_positions(s), axis=1)
+    assert err[2200:].mean() < 0.01                   # and the arc is right again after
+    dr = run(make_estimator("dead-reckoning", lab3d), s.telemetry)
+    assert np.linalg.norm(dr[-1].position - s.truth[-1]["tip_position"]) > 0.04
+
+
+def test_frozen_imu_is_flagged_and_bridged(lab3d):
+    s = synthetic_stream(lab3d, seed=10, imu_freeze=(19.0, 26.0))   # over the C2 corner
+    est = run(make_estimator("map", lab3d, seed=0), s.telemetry)
+    frozen = [e.t for e in est if Flag.IMU_FROZEN in e.flags]
+    assert frozen and frozen[0] < 19.2
+    assert right_pipe(est, s).mean() > 0.98
+    err = np.linalg.norm(positions(est) - truth_positions(s), axis=1)
+    assert err.mean() < 0.01
+
+
+@pytest.mark.parametrize("kwargs, error", [
+    ({"n_particles": 4}, InvalidInputError),
+    ({"heading_sigma_deg": 0.0}, InvalidInputError),
+    ({"off_route_probability": 1.0}, InvalidInputError),
+    ({"initial_pipe": "P9"}, UnknownIdError),
+    ({"start": "C9"}, UnknownIdError),
+])
+def test_bad_options(lab3d, kwargs, error):
+    with pytest.raises(error):
+        MapMatcher(lab3d, **kwargs)
+
+
+def test_map_needs_a_network():
+    with pytest.raises(InvalidInputError, match="network"):
+        make_estimator("map")
+    with pytest.raises(InvalidInputError, match="method"):
+        make_estimator("kalman")
