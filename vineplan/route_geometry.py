@@ -186,7 +186,8 @@ def closest_distances(points: np.ndarray, polyline: np.ndarray, *, chunk: int = 
 def frame_from_heading(heading: np.ndarray) -> np.ndarray:
     """(3, 3) rotation {imu} -> world of a tip with roll zero heading along ``heading``
     ((3,) unit, world): columns x right (horizontal), y = heading, z = x cross y (up-ish).
-    A vertical heading takes world +x... as its up vector's horizontal reference."""
+    For a vertical heading, x is world -y going up (+y going down), as for a tip heading
+    +x that pitched straight up (down)."""
     y = np.asarray(heading, dtype=float)
     y = y / np.linalg.norm(y)
     x = np.cross(y, (0.0, 0.0, 1.0))
