@@ -224,7 +224,7 @@ class _SensorFront:
             self.length = length
         imu = tm.imu
         fresh = False
-        if imu is None or not imu.is_finite() or P.Fault.IMU_STALE in tm.faults:
+        if imu is None or not _finite_imu(imu) or P.Fault.IMU_STALE in tm.faults:
             flags.add(Flag.IMU_MISSING)
         else:
             if self.last_imu is not None and imu == self.last_imu:
@@ -258,6 +258,13 @@ class _SensorFront:
             raise InvalidInputError("first heading", first[:, 1].tolist(),
                                     "a non-vertical tip at the start to fix the frame's yaw")
         self.correction = _rot_z(target - az)
+
+
+def _finite_imu(imu: P.ImuSample) -> bool:
+    """Every number finite (a sum is NaN or infinite if any term is; faster than a loop)."""
+    total = (sum(imu.orientation) + sum(imu.angular_rate) + sum(imu.linear_acceleration)
+             + sum(imu.magnetic_field) + (sum(imu.acceleration) if imu.acceleration else 0.0))
+    return math.isfinite(total)
 
 
 def _q_from_matrix(r: np.ndarray) -> np.ndarray:
@@ -471,6 +478,10 @@ class MapMatcher:
         self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
         self._partner = np.arange(len(self.table.length)) ^ 1
         self._open = np.diff(self.table.soff) > 0     # states with a way on at their end
+        self._dead_ends = not self._open.all()
+        self._straight = bool(np.array_equal(self.table.first, self.table.last))
+        self._block = np.zeros((0, self.n))
+        self._block_i = 0
 
     def _transition_choices(self, route: tuple[str, ...], s_node: int,
                             p_off: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -507,12 +518,17 @@ class MapMatcher:
     def _advance(self, dl: float) -> None:
         if dl == 0.0:
             return
-        step = dl * self.scale + self.walk * math.sqrt(abs(dl)) * self.rng.normal(0.0, 1.0, self.n)
+        step = self.scale * dl
+        if self.walk > 0:
+            step += (self.walk * math.sqrt(abs(dl))) * self._normal()
         self.s += step
         self.travel += step
         tb = self.table
         for _ in range(8):  # pipes shorter than one step are crossed in turn
-            over = (self.s > tb.length[self.state]) & self._open[self.state]
+            over = self.s > tb.length[self.state]
+            if not over.any():
+                break
+            over &= self._open[self.state]
             if not over.any():
                 break
             for d in np.unique(self.state[over]):
@@ -524,9 +540,28 @@ class MapMatcher:
                 self.state[idx] = nxt[np.minimum(pick, len(nxt) - 1)]
         np.maximum(self.s, 0.0, out=self.s)
 
+    def _likelihood(self, seg: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """(n,) von Mises-Fisher likelihood of ``heading`` for each particle's segment
+        (per segment, then gathered, when the network has fewer segments than 4n)."""
+        tb = self.table
+        if len(tb.seg_len) <= 4 * self.n:
+            per_seg = np.exp(np.maximum(self.kappa * (tb.seg_dir @ heading - 1.0), -50.0))
+            return per_seg[seg]
+        return np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
+
+    def _normal(self) -> np.ndarray:
+        """(n,) standard normal draws, from blocks drawn ahead (one draw per 64 samples)."""
+        if self._block_i >= len(self._block):
+            self._block = self.rng.standard_normal((64, self.n))
+            self._block_i = 0
+        self._block_i += 1
+        return self._block[self._block_i - 1]
+
     def _segments(self) -> np.ndarray:
         """Segment index of each particle (its state's segment holding its arc)."""
         tb = self.table
+        if self._straight:
+            return tb.first[self.state]
         j = np.searchsorted(tb.seg_g, tb.base[self.state] + self.s, side="right") - 1
         return np.clip(j, tb.first[self.state], tb.last[self.state])
 
@@ -573,12 +608,14 @@ class MapMatcher:
         tb = self.table
         seg = self._segments()
         if fresh:
-            lik = np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
+            lik = self._likelihood(seg, heading)
             predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
             # a particle pushed past a dead end claims the tip grows into the wall
-            push = np.maximum(self.s - tb.length[self.state], 0.0)
-            if push.any():
-                lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
+            if self._dead_ends:
+                push = self.s - tb.length[self.state]
+                if (push > 0).any():
+                    np.maximum(push, 0.0, out=push)
+                    lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
             self.bad = self.bad + 1 if predictive < self.lost_lik else 0
             if self.bad >= self.lost_samples:
                 flags.add(Flag.LOST)
@@ -586,7 +623,7 @@ class MapMatcher:
                 moved = max(self.odometry_arc - self._lost_at, 0.0)
                 self._reseed(heading, centre, 0.02 + moved)
                 seg = self._segments()
-                self.w = np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
+                self.w = self._likelihood(seg, heading)
                 self.bad = 0
             else:
                 if self.bad == 0:
@@ -623,7 +660,7 @@ class MapMatcher:
             k = int(np.argmax(pair))              # a state of the most likely pipe
             k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
             d, mass = k, float(pair[k])
-            sel = (self.state >> 1) == (d >> 1)
+            sel = None
         else:
             pipe_of = states >> 1
             pm = np.bincount(np.searchsorted(np.unique(pipe_of), pipe_of), weights=mass_state)
@@ -632,14 +669,28 @@ class MapMatcher:
             k = int(cand[np.argmax(mass_state[cand])])
             d, mass = int(states[k]), float(pm.max())
             sel = (self.state >> 1) == best
-        ws = w[sel]
-        ws = ws / ws.sum()
-        sg = seg[sel]
-        ss = np.minimum(self.s[sel], tb.length[self.state[sel]])
-        position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
-        in_d = self.state[sel] == d
-        s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
-        travel = self.travel[sel]
+        single = mass_state[d] >= 1.0 - 1e-9 if states is None else False
+        if single:  # (almost) all the weight in one state: no selection needed
+            ws, sg, st, ss, travel = w, seg, self.state, self.s, self.travel
+        else:
+            if sel is None:
+                sel = (self.state >> 1) == (d >> 1)
+            ws = w[sel]
+            ws = ws / ws.sum()
+            sg, st, ss, travel = seg[sel], self.state[sel], self.s[sel], self.travel[sel]
+        if self._dead_ends:
+            ss = np.minimum(ss, tb.length[st])
+        if single:  # one state: the point at the mean arc (the particles' mean point but
+            # for the curvature times the arc variance, micrometres)
+            s_mean = min(float(ws @ ss), float(tb.length[d]))
+            lo, hi = int(tb.first[d]), int(tb.last[d])
+            j = lo if lo == hi else lo + max(
+                int(np.searchsorted(tb.seg_lo[lo:hi + 1], s_mean, side="right")) - 1, 0)
+            position = tb.seg_a[j] + (s_mean - tb.seg_lo[j]) * tb.seg_dir[j]
+        else:
+            position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
+            in_d = st == d
+            s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
         arc = float(ws @ travel)
         spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
         # odometry check: when the cloud is tight, the gap between the map's arc and the
