@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sims import models
+from sims.floatmath import FLOAT
 from vineplan.kinematics import spool_domain
 from vineplan.robot import Robot
 
@@ -41,6 +42,8 @@ CONTACT_STIFFNESS = 5.0
 #: a stopped gearbox slips (is back-driven) above this multiple of its stall torque
 #: (estimate: a plastic planetary's holding limit)
 BACKDRIVE_FACTOR = 1.5
+#: a tendon slacker than this (m) at the last pose cannot change it (inputs_key)
+SLACK_MARGIN_M = 1e-4
 #: newton iterations stop below this residual (N*m/rad)
 RESIDUAL_TOLERANCE = 1e-8
 
@@ -112,6 +115,10 @@ class DevicePose:
 
 
 # ---------------------------------------------------------------- contact geometry
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
 def _angle(a, b) -> float:
     cx, cy, cz = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
@@ -159,7 +166,10 @@ class Device:
         self.pose = DevicePose()
         self.phi_min, self.phi_max = spool_domain(robot)
         self._key: tuple | None = None
+        self._jac: tuple[float, ...] | None = None
+        self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
+        self.evaluations = 0
 
     # ---------------------------------------------------------------- commands
     def drive(self, motor: int, duty: float, until: float) -> None:
@@ -182,7 +192,7 @@ class Device:
 
     # ---------------------------------------------------------------- physics
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        s = models.tendon_shortening(self.robot, theta, beta)
+        s = models.tendon_shortening(self.robot, theta, beta, FLOAT)
         rm = self.robot.r_m
         out = []
         for j, m in enumerate(self.motors):
@@ -209,13 +219,21 @@ class Device:
             if t + 1e-12 >= m.until:
                 m.running, m.duty, m.stalled = False, 0.0, False
 
+    def inputs_key(self) -> tuple:
+        """What the equilibrium depends on from the motors: the spool angle of every
+        tendon that is (nearly) taut at the last pose; a slack tendon winding in or
+        paying out changes nothing until it goes taut (so its angle is left out)."""
+        rm = self.robot.r_m
+        s = self._shortening
+        return tuple(
+            (m.phi if (m.tendon_intact and rm * m.phi - s[j] > -SLACK_MARGIN_M) else None)
+            for j, m in enumerate(self.motors))
+
     def solve(self, gravity2: np.ndarray, walls: Walls, key: tuple,
               max_iterations: int = 30) -> DevicePose:
         """Equilibrium joint angles for gravity ``gravity2`` (3,) m/s^2 in frame {2} and
         the ``walls``. Skipped when the inputs are those of the last solve (``key``)."""
-        phis = tuple(m.phi for m in self.motors)
-        intact = tuple(m.tendon_intact for m in self.motors)
-        full_key = (phis, intact, key)
+        full_key = (self.inputs_key(), key)
         if full_key == self._key:
             return self.pose
         self._key = full_key
@@ -224,35 +242,57 @@ class Device:
         limit = robot.joint_limit
         k = CONTACT_STIFFNESS
 
-        def energy(a: float, b: float) -> float:
-            """Contact energy (J) of the wall and the joint-limit stop at (a, b)."""
-            d = models.tip_direction(a, b)
-            w = walls.penetration((float(d[0]), float(d[1]), float(d[2])))
-            e = 0.5 * k * w * w if w > 0 else 0.0
-            over = models.bend_angle(a, b) - limit
-            return e + (0.5 * k * over * over if over > 0 else 0.0)
+        moment = models.gravity_moment(robot)
+        g0, g1, g2_ = (float(gravity2[0]), float(gravity2[1]), float(gravity2[2]))
 
         def residual(th: float, be: float) -> tuple[float, float]:
-            q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be), gravity2)
-            ct = cb = 0.0
-            if energy(th, be) > 0 or energy(th + 1e-3, be) + energy(th - 1e-3, be) \
-                    + energy(th, be + 1e-3) + energy(th, be - 1e-3) > 0:
-                # generalised contact force -dE/dq, central differences
-                h = 1e-7
-                ct = -(energy(th + h, be) - energy(th - h, be)) / (2 * h)
-                cb = -(energy(th, be + h) - energy(th, be - h)) / (2 * h)
-            return float(q[0]) + ct, float(q[1]) + cb
+            """Net generalised torque (2,) N*m/rad at (th, be), contact included.
+
+            A contact force at the tip is a force along a direction ``v`` (3,) in {2};
+            its generalised torque, ``|F| r v . dd/dq``, has the form of the gravity
+            term, so it enters statics' residual as an added effective gravity
+            ``K w v / M`` (penalty stiffness K, penetration w, M the gravity moment)."""
+            self.evaluations += 1
+            d = models.tip_direction(th, be, FLOAT)
+            w = walls.penetration(d)
+            gx, gy, gz = g0, g1, g2_
+            if w > 0.0:
+                f = k * w / moment
+                if walls.floor is None:
+                    # pushed back towards the axis: -dw/dd = axis / sin(angle)
+                    sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
+                    gx += f * walls.axis[0] / sa
+                    gy += f * walls.axis[1] / sa
+                    gz += f * walls.axis[2] / sa
+                else:
+                    gx += f * walls.up[0]
+                    gy += f * walls.up[1]
+                    gz += f * walls.up[2]
+            over = models.bend_angle(th, be) - limit
+            if over > 0.0:
+                # the rigid sections touch: pushed back towards the device axis e_z
+                sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
+                gz += k * over / moment / sb
+            q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be),
+                                            (gx, gy, gz), xp=FLOAT)
+            return float(q[0]), float(q[1])
+
+        def jacobian(th: float, be: float, r: tuple[float, float]) -> tuple[float, ...]:
+            h = 1e-6
+            rt = residual(th + h, be)
+            rb = residual(th, be + h)
+            return ((rt[0] - r[0]) / h, (rb[0] - r[0]) / h, (rt[1] - r[1]) / h, (rb[1] - r[1]) / h)
 
         th, be = self.pose.theta, self.pose.beta
         r = residual(th, be)
         it = 0
+        jac = self._jac
+        fresh = False
         while abs(r[0]) + abs(r[1]) > RESIDUAL_TOLERANCE and it < max_iterations:
             it += 1
-            h = 1e-6
-            rt = residual(th + h, be)
-            rb = residual(th, be + h)
-            j11, j21 = (rt[0] - r[0]) / h, (rt[1] - r[1]) / h
-            j12, j22 = (rb[0] - r[0]) / h, (rb[1] - r[1]) / h
+            if jac is None:
+                jac, fresh = jacobian(th, be, r), True
+            j11, j12, j21, j22 = jac
             det = j11 * j22 - j12 * j21
             if abs(det) < 1e-14:
                 dth, dbe = 0.01 * r[0], 0.01 * r[1]
@@ -262,15 +302,22 @@ class Device:
             step = max(abs(dth), abs(dbe))
             if step > 0.05:
                 dth, dbe = dth * 0.05 / step, dbe * 0.05 / step
+            rn = residual(th + dth, be + dbe)
+            if abs(rn[0]) + abs(rn[1]) > 0.5 * (abs(r[0]) + abs(r[1])) and not fresh:
+                jac = None  # the kept Jacobian no longer serves: take a fresh one
+                continue
             # backtrack until the residual does not grow
             for _ in range(8):
-                rn = residual(th + dth, be + dbe)
                 if abs(rn[0]) + abs(rn[1]) <= abs(r[0]) + abs(r[1]) or step < 1e-9:
                     break
                 dth, dbe = 0.5 * dth, 0.5 * dbe
+                rn = residual(th + dth, be + dbe)
             th, be, r = th + dth, be + dbe, rn
+            fresh = False
+        self._jac = jac
         self.pose.theta, self.pose.beta = th, be
         self.pose.tensions = self.tensions_at(th, be)
+        self._shortening = models.tendon_shortening(robot, th, be, FLOAT)
         self.pose.residual = abs(r[0]) + abs(r[1])
         # a load beyond the gearbox's holding limit back-drives the spool: it pays out
         # until the tension is at the limit (next solve)
@@ -280,7 +327,6 @@ class Device:
             if self.pose.tensions[j] > limit_n:
                 m.phi -= (self.pose.tensions[j] - limit_n) / (TENDON_STIFFNESS * rm)
         self.pose.iterations = it
-        d = models.tip_direction(th, be)
-        self.pose.contact = walls.penetration((float(d[0]), float(d[1]), float(d[2]))) > 0
+        self.pose.contact = walls.penetration(models.tip_direction(th, be, FLOAT)) > 0
         return self.pose
 

@@ -21,9 +21,9 @@ from vineplan.robot import Robot
 # ------------------------------------------------------------------ kinematics
 #: tendon shortening s_j (m), (3,): the length wound in to keep tendon j taut at
 #: (theta, beta); r_m phi_j = s_j. (device-ik's ``tendon_lengths``: L_straight - L.)
-def tendon_shortening(robot: Robot, theta: float, beta: float) -> np.ndarray:
+def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     """Length (m) each tendon (right, left, up) is shortened at (theta, beta), (3,)."""
-    return kinematics.tendon_shortening(robot, theta, beta)
+    return kinematics.tendon_shortening(robot, theta, beta, xp)
 
 
 tip_direction = kinematics.tip_direction
@@ -46,6 +46,7 @@ def bend_angle(theta: float, beta: float) -> float:
 
 # ------------------------------------------------------------------ statics
 equilibrium_residual = statics.equilibrium_residual
+gravity_moment = statics.gravity_moment
 STANDARD_GRAVITY = statics.STANDARD_GRAVITY
 
 #: torsional stiffness of the unbraced everted body about its axis (N*m/rad).

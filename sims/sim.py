@@ -50,6 +50,8 @@ HEARTBEAT_MISSES = 3.0
 ROLL_TIME_CONSTANT_S = 0.3
 #: firmware: the IMU is stale after this long without a changing sample (s)
 IMU_STALE_AFTER_S = 0.1
+#: arc resolution (m) of the lumen's chord while the tip section spans a bend
+CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
 #: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
 PRESSURE_FAULT_AFTER_S = 1.0
@@ -88,6 +90,10 @@ class Truth:
                 "spool_angles": self.spool_angles, "released_m": self.released_m,
                 "pressure_pa": self.pressure_pa, "braced": self.braced,
                 "blocked": self.blocked, "route": list(self.route)}
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def default_start(network: PipeNetwork) -> str:
@@ -175,8 +181,8 @@ class VineSim:
         self._hb_armed = False
         self._last_hb = 0.0
         self._closed = False
-        self._frame_key: tuple | None = None
-        self._frame: np.ndarray = np.eye(3)
+        self._frames: dict[tuple, tuple] = {}
+        self._fast_key: tuple | None = None
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
         self._tip_world: tuple[float, float, float] = (1.0, 0.0, 0.0)
@@ -412,13 +418,25 @@ class VineSim:
         self._update_pose(dt)
 
     def _update_pose(self, dt: float) -> None:
-        """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s."""
+        """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
+
+        Skipped when none of their inputs changed (the fast key). While the tip
+        section spans a bend the lumen's chord turns with the arc: it is taken at the
+        arc rounded to :data:`CHORD_QUANTUM_M`.
+        """
         robot, w = self.robot, self.world
+        route = w.route
         s = w.tip_arc
-        heading = w.route.tangent(s - robot.r_eff)
-        g_world = (0.0, 0.0, -models.STANDARD_GRAVITY)
-        pose = self.device.pose
+        seg_t, seg_j = route.segment_index(s), route.segment_index(s - robot.r_eff)
+        s_q = round(s / CHORD_QUANTUM_M) * CHORD_QUANTUM_M if seg_t != seg_j else None
         braced = self.brace.grips(self._device_diameter())
+        dev = self.device
+        fast = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced, self._resting,
+                dev.inputs_key(), dev.pose.theta, dev.pose.beta, self.roll)
+        if fast == self._fast_key:
+            return
+        heading = route.tangent(s - robot.r_eff)
+        pose = dev.pose
         # roll: the brace holds it; a tip resting on the wall below it has its weight
         # carried by the wall (friction holds the roll); otherwise the body rolls
         # towards the roll model's equilibrium
@@ -427,9 +445,10 @@ class VineSim:
             if rkey != self._roll_key:
                 self._roll_key = rkey
                 a0 = self._frame_for(heading, 0.0)
-                g0 = a0.T @ np.asarray(g_world)
+                g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
+                g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
                 self._roll_target = models.roll_equilibrium(
-                    robot, pose.theta, pose.beta, g0, w.route.leg_at(s).diameter, self.roll)
+                    robot, pose.theta, pose.beta, g0, route.leg_at(s).diameter, self.roll)
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -438,36 +457,42 @@ class VineSim:
         else:
             self._roll_target = self.roll
             self._roll_key = ("held", self.roll)
-        a = self._frame_for(heading, self.roll)
-        lumen = w.lumen()
-        at = a.T
-        walls = Walls(tuple(float(v) for v in at @ np.asarray(lumen.axis)), lumen.cone,
-                      (float(at[0, 2]), float(at[1, 2]), float(at[2, 2])), lumen.floor)
-        g2 = at @ np.asarray(g_world)
-        self.device.solve(g2, walls, key=(heading, round(self.roll, 9), lumen.key))
-        pose = self.device.pose
-        qkey = (pose.theta, pose.beta, self._frame_key)
+        a = self._frame_for(heading, self.roll)          # (3, 3) rows: world -> {2}
+        lumen = w.lumen(s if s_q is None else s_q)
+        ax = lumen.axis
+        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone,
+                      (a[0][2], a[1][2], a[2][2]), lumen.floor)
+        g = models.STANDARD_GRAVITY
+        g2 = (-g * a[0][2], -g * a[1][2], -g * a[2][2])
+        dev.solve(g2, walls, key=(heading, self.roll, lumen.key))
+        pose = dev.pose
+        qkey = (pose.theta, pose.beta, heading, self.roll)
         if qkey != self._q_key:
             self._q_key = qkey
-            m = a @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
+            at = np.array(a).T                               # columns: {2} axes in world
+            m = at @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
             self._q_true = quat_from_matrix(m.tolist())
             self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
-        self._resting = pose.contact and (lumen.floor is not None
-                                          or self._tip_world[2] < lumen.axis[2])
+        self._resting = pose.contact and (lumen.floor is not None or self._tip_world[2] < ax[2])
+        self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
+                          self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
 
-    def _frame_for(self, heading: tuple[float, float, float], roll: float) -> np.ndarray:
-        key = (heading, roll)
-        if key == self._frame_key:
-            return self._frame
-        a = models.device_frame(np.asarray(heading))
-        if roll:
-            c, sn = math.cos(roll), math.sin(roll)
-            x, y = a[:, 0].copy(), a[:, 1].copy()
-            # right-handed roll about the heading z; {2} is left-handed: z x x = -y
-            a[:, 0] = x * c - y * sn
-            a[:, 1] = y * c + x * sn
-        self._frame_key, self._frame = key, a
-        return a
+    def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
+        """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
+        as world row vectors (so ``a @ v_world`` gives {2} components)."""
+        base = self._frames.get(heading)
+        if base is None:
+            a = models.device_frame(np.asarray(heading))
+            base = tuple(tuple(float(v) for v in a[:, i]) for i in range(3))
+            if len(self._frames) < 4096:
+                self._frames[heading] = base
+        if not roll:
+            return base
+        x, y, z = base
+        c, sn = math.cos(roll), math.sin(roll)
+        # right-handed roll about the heading z; {2} is left-handed, so z cross x = -y
+        return ((x[0] * c - y[0] * sn, x[1] * c - y[1] * sn, x[2] * c - y[2] * sn),
+                (y[0] * c + x[0] * sn, y[1] * c + x[1] * sn, y[2] * c + x[2] * sn), z)
 
     def _report(self) -> P.Telemetry:
         t = self._t

@@ -30,8 +30,9 @@ from vineplan.network import PipeNetwork
 from vineplan.robot import Robot
 
 #: a junction's openings become reachable once the tip is within this many pipe
-#: diameters of the node (estimate: the branch mouth spans about one diameter)
-OPENING_REACH_DIAMETERS = 1.0
+#: diameters of the node (estimate: a branch mouth opens half a diameter before the
+#: junction centre; the 15 cm maze pipes leave no room for more)
+OPENING_REACH_DIAMETERS = 0.5
 
 
 @dataclass(frozen=True)
@@ -156,10 +157,15 @@ class World:
         return self.tip_arc >= self.route.end_arc - 1e-12
 
     # ------------------------------------------------------------------ walls
-    def lumen(self) -> Lumen:
-        """The walls around the tip section now (see :class:`Lumen`)."""
+    def at_opening(self, s: float) -> bool:
+        """Whether the tip at arc ``s`` is at the junction ahead (its openings in reach)."""
+        last = self.route.legs[-1]
+        return 0.0 <= self.route.end_arc - s <= OPENING_REACH_DIAMETERS * last.diameter
+
+    def lumen(self, s: float | None = None) -> Lumen:
+        """The walls around the tip section with the tip at arc ``s`` (default: now)."""
         r = self.robot
-        s = self.tip_arc
+        s = self.tip_arc if s is None else s
         joint = s - r.r_eff
         route = self.route
         leg = route.leg_at(s)
@@ -169,13 +175,11 @@ class World:
         n = math.sqrt(chord[0] ** 2 + chord[1] ** 2 + chord[2] ** 2)
         axis = route.tangent(joint) if n < 1e-9 else (chord[0] / n, chord[1] / n, chord[2] / n)
         floor = None
-        last = route.legs[-1]
-        to_node = route.end_arc - s
-        if 0.0 <= to_node <= OPENING_REACH_DIAMETERS * last.diameter:
+        if self.at_opening(s):
+            last = route.legs[-1]
             _, heads, _ = self.ways_on(last.exit, last.pipe)
             lowest = min([axis[2], *(float(h[2]) for h in heads)])
             floor = math.sin(max(-math.pi / 2, math.asin(max(-1.0, min(1.0, lowest))) - cone))
         seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
-        key = (seg_j, seg_t, len(route.legs), leg.pipe, floor,
-               round(s, 4) if seg_j != seg_t else None)
+        key = (seg_j, seg_t, len(route.legs), leg.pipe, floor, s if seg_j != seg_t else None)
         return Lumen(axis, cone, floor, key)
