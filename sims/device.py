@@ -45,7 +45,7 @@ BACKDRIVE_FACTOR = 1.5
 #: a tendon slacker than this (m) at the last pose cannot change it (inputs_key)
 SLACK_MARGIN_M = 1e-4
 #: newton iterations stop below this residual (N*m/rad)
-RESIDUAL_TOLERANCE = 1e-8
+RESIDUAL_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -303,7 +303,7 @@ class Device:
             if step > 0.05:
                 dth, dbe = dth * 0.05 / step, dbe * 0.05 / step
             rn = residual(th + dth, be + dbe)
-            if abs(rn[0]) + abs(rn[1]) > 0.5 * (abs(r[0]) + abs(r[1])) and not fresh:
+            if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
                 jac = None  # the kept Jacobian no longer serves: take a fresh one
                 continue
             # backtrack until the residual does not grow

@@ -27,7 +27,9 @@ class Pneumatics:
     def advance(self, dt: float) -> None:
         rate = 1.0 / self.tau_s + self.leak_per_s
         eq = self.equilibrium()
-        self.pressure_pa = eq + (self.pressure_pa - eq) * math.exp(-rate * dt)
+        p = eq + (self.pressure_pa - eq) * math.exp(-rate * dt)
+        # within a micro-pascal it is at its equilibrium (and stays there: settled)
+        self.pressure_pa = eq if abs(p - eq) < 1e-6 else p
 
     @property
     def settled(self) -> bool:

@@ -78,6 +78,27 @@ def parse_script(lines: Iterable[str], source: str | Path | None = None) -> Scri
     return Script(tuple(steps), end_t)
 
 
+#: the bundled scripts (the paper's teleoperation sequences), by name
+SCRIPTS_DIR = Path(__file__).parent / "scripts"
+
+
+def bundled_scripts() -> list[str]:
+    """Names of the bundled scripts."""
+    return sorted(p.stem for p in SCRIPTS_DIR.glob("*.jsonl"))
+
+
+def script_path(name_or_path: str | Path) -> Path:
+    """A script file's path: an existing path as given, else a bundled script by name."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    bundled = SCRIPTS_DIR / f"{name_or_path}.jsonl"
+    if bundled.is_file():
+        return bundled
+    raise ModelFileError(path, None, "no such script file or bundled script; bundled: "
+                         + ", ".join(bundled_scripts()))
+
+
 def load_script(path: str | Path) -> Script:
     """Read a script file (JSON lines)."""
     path = Path(path)
@@ -126,4 +147,4 @@ def run_script(port: P.RobotPort, script: Script, *, poll_period_s: float = 0.02
     return reports
 
 
-__all__ = ["Script", "ScriptStep", "load_script", "parse_script", "run_script"]
+__all__ = ["Script", "ScriptStep", "bundled_scripts", "script_path", "load_script", "parse_script", "run_script"]

@@ -77,13 +77,24 @@ class SensorConfig:
 
 
 class Noise:
-    """Standard normal draws from a seeded generator, in blocks (cheap per draw)."""
+    """Standard normal draws from a seeded generator, in blocks (cheap per draw):
+    ``noise()`` one number, ``noise.row()`` twelve (one IMU frame's)."""
 
     def __init__(self, rng: np.random.Generator, block: int = 4096):
         self._rng = rng
         self._block = block
         self._buf: list[float] = []
         self._i = 0
+        self._rows: list[list[float]] = []
+        self._j = 0
+
+    def row(self) -> list[float]:
+        if self._j >= len(self._rows):
+            self._rows = self._rng.standard_normal((self._block // 4, 12)).tolist()
+            self._j = 0
+        r = self._rows[self._j]
+        self._j += 1
+        return r
 
     def __call__(self) -> float:
         if self._i >= len(self._buf):
@@ -160,10 +171,14 @@ class Imu:
     """BNO055 fusion output (module docstring). ``sample(t, q_true, steel)``."""
 
     def __init__(self, config: SensorConfig, noise: Noise):
-        self.c = config
+        c = self.c = config
         self.n = noise
-        self.heading_error = config.imu_heading_drift_rad * noise()
-        self.bias = tuple(config.gyro_bias_rad_s * noise() for _ in range(3))
+        self.heading_error = c.imu_heading_drift_rad * noise()
+        self.bias = (c.gyro_bias_rad_s * noise(), c.gyro_bias_rad_s * noise(),
+                     c.gyro_bias_rad_s * noise())
+        # white noise per 100 Hz frame: density * sqrt(bandwidth), bandwidth = rate / 2
+        self._gs = c.gyro_noise_density * math.sqrt(0.5 / c.imu_period_s)
+        self._sa = c.accel_noise_density * math.sqrt(0.5 / c.imu_period_s)
         self._t: float | None = None
         self._q_prev: Quat | None = None
         self._last: ImuSample | None = None
@@ -171,16 +186,17 @@ class Imu:
 
     def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
         """The fusion output of the 100 Hz frame at or before ``t``."""
-        c, n = self.c, self.n
+        c = self.c
         tk = math.floor(t / c.imu_period_s + 1e-9) * c.imu_period_s
         key = (tk, q_true, steel)
         if key == self._last_key and self._last is not None:
             return self._last
+        n = self.n.row()   # 12 standard normals for this frame
         dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
         if dt > 0 and c.imu_heading_drift_rad > 0:
             a = math.exp(-dt / c.imu_heading_tau_s)
             self.heading_error = (self.heading_error * a
-                                  + c.imu_heading_drift_rad * math.sqrt(1 - a * a) * n())
+                                  + c.imu_heading_drift_rad * math.sqrt(1 - a * a) * n[0])
         field = c.earth_field_t
         yaw = self.heading_error
         if steel:
@@ -189,27 +205,31 @@ class Imu:
             # the fusion turns the heading to the disturbed field's horizontal direction
             yaw += math.atan2(c.earth_field_t[0], c.earth_field_t[1]) - math.atan2(field[0], field[1])
         tilt = c.imu_tilt_noise_rad
-        err = small_rotation(tilt * n(), tilt * n(), yaw) if tilt > 0 else small_rotation(0, 0, yaw)
-        q = quat_mul(err, q_true)
+        q = quat_mul(small_rotation(tilt * n[1], tilt * n[2], yaw), q_true)
         if q[0] < 0:
             q = (-q[0], -q[1], -q[2], -q[3])
         q = (_q14(q[0]), _q14(q[1]), _q14(q[2]), _q14(q[3]))
         # angular rate in {imu}: from the true orientation change over the frame
-        if self._q_prev is not None and dt > 0:
+        if self._q_prev is not None and dt > 0 and q_true != self._q_prev:
             dq = quat_mul(quat_conj(self._q_prev), q_true)
-            sgn = 2.0 if dq[0] >= 0 else -2.0
-            w = (sgn * dq[1] / dt, sgn * dq[2] / dt, sgn * dq[3] / dt)
+            sgn = 2.0 / dt if dq[0] >= 0 else -2.0 / dt
+            w0, w1, w2 = sgn * dq[1], sgn * dq[2], sgn * dq[3]
         else:
-            w = (0.0, 0.0, 0.0)
-        gs = c.gyro_noise_density * math.sqrt(0.5 / c.imu_period_s)
-        rate = tuple(round((w[i] + self.bias[i] + gs * n()) * 900.0) / 900.0 for i in range(3))
-        sa = c.accel_noise_density * math.sqrt(0.5 / c.imu_period_s)
-        acc = tuple(round(sa * n() * 100.0) / 100.0 for _ in range(3))
-        b = quat_rotate(quat_conj(q_true), field)
-        mag = tuple(round((b[i] + c.mag_noise_t * n()) * 16e6) / 16e6 for i in range(3))
+            w0 = w1 = w2 = 0.0
+        gs, b = self._gs, self.bias
+        rate = (round((w0 + b[0] + gs * n[3]) * 900.0) / 900.0,
+                round((w1 + b[1] + gs * n[4]) * 900.0) / 900.0,
+                round((w2 + b[2] + gs * n[5]) * 900.0) / 900.0)
+        sa = self._sa
+        acc = (round(sa * n[6] * 100.0) / 100.0, round(sa * n[7] * 100.0) / 100.0,
+               round(sa * n[8] * 100.0) / 100.0)
+        bf = quat_rotate(quat_conj(q_true), field)
+        mn = c.mag_noise_t
+        mag = (round((bf[0] + mn * n[9]) * 16e6) / 16e6, round((bf[1] + mn * n[10]) * 16e6) / 16e6,
+               round((bf[2] + mn * n[11]) * 16e6) / 16e6)
         cal = (2, 3, 3, 1) if steel else (3, 3, 3, 3)
         self._t, self._q_prev = tk, q_true
-        self._last = ImuSample(q, rate, acc, mag, cal)  # type: ignore[arg-type]
+        self._last = ImuSample(q, rate, acc, mag, cal)
         self._last_key = key
         return self._last
 

@@ -21,6 +21,7 @@ Ground truth (:meth:`VineSim.truth`) is for tests and logs, never through the po
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -90,6 +91,9 @@ class Truth:
                 "spool_angles": self.spool_angles, "released_m": self.released_m,
                 "pressure_pa": self.pressure_pa, "braced": self.braced,
                 "blocked": self.blocked, "route": list(self.route)}
+
+
+_NO_FAULTS: frozenset[P.Fault] = frozenset()
 
 
 def _dot(a, b) -> float:
@@ -183,6 +187,8 @@ class VineSim:
         self._closed = False
         self._frames: dict[tuple, tuple] = {}
         self._fast_key: tuple | None = None
+        self._brace_moving = False
+        self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
         self._tip_world: tuple[float, float, float] = (1.0, 0.0, 0.0)
@@ -241,6 +247,7 @@ class VineSim:
                 self.feed_rate = command.rate_m_s
         elif isinstance(command, P.Brace):
             self.brace.command(command.extend)
+            self._brace_moving = True
         elif isinstance(command, P.Heartbeat):
             self._hb_armed = True
             self._last_hb = t
@@ -317,7 +324,9 @@ class VineSim:
 
         return {"source": "sims.VineSim", "robot": self.robot.name,
                 "network": self.network.name, "start": list(self.start),
-                "seed": self.seed, "sensors": self.sensors,
+                "seed": self.seed,
+                "sensors": {k: (sorted(v) if isinstance(v, frozenset) else v)
+                            for k, v in dataclasses.asdict(self.sensors).items()},
                 "heartbeat_period_s": self._caps.heartbeat_period_s,
                 "faults": [{"fault": f.name, **f.__dict__} for f in self._pending],
                 "vineplan": getattr(vineplan, "__version__", "unknown")}
@@ -389,6 +398,7 @@ class VineSim:
         for f in self._pending:
             if f.due(self._t, self.world.tip_arc):
                 f.apply(self)
+                self._fast_key = None   # the fault changed an input of the pose
                 self.applied_faults.append((self._t, f))
                 if self._recorder is not None:
                     self._recorder.write("event", self._t, name="fault", fault=f.name,
@@ -400,7 +410,8 @@ class VineSim:
     def _physics(self, t: float, dt: float) -> None:
         self.device.advance_motors(t + dt, dt)
         self.brace.advance(dt)
-        self.pneumatics.advance(dt)
+        if not self.pneumatics.settled:
+            self.pneumatics.advance(dt)
         w = self.world
         rate = self.feed_rate
         moved = 0.0
@@ -415,7 +426,10 @@ class VineSim:
             moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
         if moved:
             self.encoder.update(2.0 * moved)
-        self._update_pose(dt)
+        if moved or self.device.active or self._brace_moving or self.roll != self._roll_target \
+                or self._fast_key is None:
+            self._update_pose(dt)
+        self._brace_moving = self.brace.next_event(t + dt) != math.inf
 
     def _update_pose(self, dt: float) -> None:
         """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
@@ -505,7 +519,9 @@ class VineSim:
             faults.add(P.Fault.ESTOP)
         if self._hb_lost:
             faults.add(P.Fault.HEARTBEAT_LOST)
-        if not imu.is_finite():
+        o, r_, a_, m_ = imu.orientation, imu.angular_rate, imu.linear_acceleration, imu.magnetic_field
+        if not math.isfinite(o[0] + o[1] + o[2] + o[3] + r_[0] + r_[1] + r_[2] + a_[0] + a_[1]
+                             + a_[2] + m_[0] + m_[1] + m_[2]):
             faults.add(P.Fault.IMU_STALE)
             self._imu_same_since = None
         elif imu == self._last_imu:
@@ -529,13 +545,19 @@ class VineSim:
                 faults.add(P.Fault.PRESSURE_LOW if pressure < sp else P.Fault.PRESSURE_HIGH)
         else:
             self._p_bad_since = None
-        self.dht.update(t, self.climate.at(s))
+        env = None
+        if t + 1e-9 >= self.dht.next_t:
+            # the sensing element's lag is integrated at its readings (air taken at the tip now)
+            self.dht.update(t, self.climate.at(s))
+            env = self.dht.reading(t)
+        count = self.encoder.count
         tm = P.Telemetry(
-            t=t, imu=imu, encoder_count=self.encoder.count,
-            released_length_m=self.encoder.length_m, pressure_pa=pressure,
+            t=t, imu=imu, encoder_count=count,
+            released_length_m=count / self.encoder.cpm, pressure_pa=pressure,
             brace=self.brace.state, brace_grip=None, motors=motors,
-            environment=self.dht.reading(t), link_quality=1.0,
-            faults=frozenset(faults))
+            environment=env, link_quality=1.0,
+            faults=self._faultsets.setdefault(frozenset(faults), frozenset(faults)) if faults
+            else _NO_FAULTS)
         if self._recorder is not None:
             self._recorder.telemetry(tm)
         return tm

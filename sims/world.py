@@ -83,6 +83,8 @@ class World:
         self.blocked: str | None = None      # why the tip stopped: "dead_end", "wedged", ...
         self.decide: Callable[[str, Leg, np.ndarray, np.ndarray, np.ndarray], int | None] = \
             self.branch_rule
+        self._need_key: tuple | None = None
+        self._need = 0.0
         self._branch_cache: dict[tuple[str, str], tuple[list[str], np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ junctions
@@ -105,8 +107,11 @@ class World:
     # ------------------------------------------------------------------ growth
     def needed_pressure(self, extra_force: float = 0.0) -> float:
         """Pressure (Pa) growth needs now at the tip (bends behind it, ``extra_force`` N)."""
-        return models.growth_needed_pressure(self.robot, self.route.capstan(self.tip_arc),
-                                             extra_force)
+        key = (self.route.capstan(self.tip_arc), extra_force)
+        if key != self._need_key:
+            self._need_key = key
+            self._need = models.growth_needed_pressure(self.robot, key[0], extra_force)
+        return self._need
 
     def advance(self, ds: float, tip_direction: Callable[[], np.ndarray]) -> float:
         """Move the tip by ``ds`` m of arc (negative: retract); returns the arc moved.
