@@ -44,6 +44,8 @@ CONTACT_STIFFNESS = 5.0
 BACKDRIVE_FACTOR = 1.5
 #: a tendon slacker than this (m) at the last pose cannot change it (inputs_key)
 SLACK_MARGIN_M = 1e-4
+#: largest Newton step (rad of joint angle)
+MAX_NEWTON_STEP = 0.1
 #: newton iterations stop below this residual (N*m/rad)
 RESIDUAL_TOLERANCE = 1e-7
 
@@ -230,7 +232,7 @@ class Device:
             for j, m in enumerate(self.motors))
 
     def solve(self, gravity2: np.ndarray, walls: Walls, key: tuple,
-              max_iterations: int = 30) -> DevicePose:
+              max_iterations: int = 60) -> DevicePose:
         """Equilibrium joint angles for gravity ``gravity2`` (3,) m/s^2 in frame {2} and
         the ``walls``. Skipped when the inputs are those of the last solve (``key``)."""
         full_key = (self.inputs_key(), key)
@@ -300,11 +302,12 @@ class Device:
                 dth = -(j22 * r[0] - j12 * r[1]) / det
                 dbe = -(-j21 * r[0] + j11 * r[1]) / det
             step = max(abs(dth), abs(dbe))
-            if step > 0.05:
-                dth, dbe = dth * 0.05 / step, dbe * 0.05 / step
+            if step > MAX_NEWTON_STEP:
+                dth, dbe = dth * MAX_NEWTON_STEP / step, dbe * MAX_NEWTON_STEP / step
             rn = residual(th + dth, be + dbe)
             if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
                 jac = None  # the kept Jacobian no longer serves: take a fresh one
+                it -= 1
                 continue
             # backtrack until the residual does not grow
             for _ in range(8):
@@ -319,6 +322,8 @@ class Device:
         self.pose.tensions = self.tensions_at(th, be)
         self._shortening = models.tendon_shortening(robot, th, be, FLOAT)
         self.pose.residual = abs(r[0]) + abs(r[1])
+        if self.pose.residual > RESIDUAL_TOLERANCE:
+            self._key = None   # not converged: go on from here at the next step
         # a load beyond the gearbox's holding limit back-drives the spool: it pays out
         # until the tension is at the limit (next solve)
         rm = robot.r_m

@@ -168,7 +168,10 @@ def _q14(v: float) -> float:
 
 # ---------------------------------------------------------------- sensors
 class Imu:
-    """BNO055 fusion output (module docstring). ``sample(t, q_true, steel)``."""
+    """BNO055 fusion output (module docstring). ``sample(t, q_true, steel)``; ``stale``
+    is True when the sensor has stopped producing new frames (a fault)."""
+
+    stale = False
 
     def __init__(self, config: SensorConfig, noise: Noise):
         c = self.c = config
@@ -237,6 +240,8 @@ class Imu:
 class FrozenImu:
     """IMU fault: the fusion output stops changing (the last sample repeats)."""
 
+    stale = True
+
     def __init__(self, inner: Imu):
         self.inner = inner
         self._held: ImuSample | None = None
@@ -249,6 +254,8 @@ class FrozenImu:
 
 class NanImu:
     """IMU fault: the sensor returns non-finite numbers (a failed I2C read decoded)."""
+
+    stale = False
 
     NAN = ImuSample((math.nan,) * 4, (math.nan,) * 3, (math.nan,) * 3, (math.nan,) * 3,
                     (0, 0, 0, 0))

@@ -49,7 +49,7 @@ from vineplan.robot import Robot
 HEARTBEAT_MISSES = 3.0
 #: the body rolls towards its equilibrium with this time constant (s, estimate)
 ROLL_TIME_CONSTANT_S = 0.3
-#: firmware: the IMU is stale after this long without a changing sample (s)
+#: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
 #: arc resolution (m) of the lumen's chord while the tip section spans a bend
 CHORD_QUANTUM_M = 1e-3
@@ -173,7 +173,11 @@ class VineSim:
         self._pipe_obstructions = tuple(obstructions)
         for o in self._pipe_obstructions:
             self.network.pipes[o.pipe]  # unknown pipe: UnknownIdError now, not later
-        self._pending = sorted(faults, key=lambda f: (math.inf if f.at_t is None else f.at_t))
+        self.faults = tuple(faults)
+        for f in self.faults:
+            if not isinstance(f, FaultSpec):
+                raise InvalidInputError("faults", f, "sims.faults.FaultSpec instances")
+        self._pending = sorted(self.faults, key=lambda f: (math.inf if f.at_t is None else f.at_t))
         self.applied_faults: list[tuple[float, FaultSpec]] = []
         # state
         self._t = 0.0
@@ -196,20 +200,20 @@ class VineSim:
         self._roll_target = 0.0
         self._resting = False
         self._imu_same_since: float | None = None
-        self._last_imu: P.ImuSample | None = None
         self._p_bad_since: float | None = None
         self._motor_cache: dict[tuple, tuple[P.MotorState, P.MotorState, P.MotorState]] = {}
         self.growth_blocked_by_pressure = False
-        self._apply_due_faults()
-        self._update_pose(0.0)
-        # recording
         self._recorder: Recorder | None = None
+        self._owns_recorder = False
         self._truth_period = float(truth_period_s)
         self._next_truth = 0.0
         if recorder is not None:
             self._recorder = recorder if isinstance(recorder, Recorder) else Recorder(recorder)
             self._owns_recorder = not isinstance(recorder, Recorder)
             self._recorder.write("meta", 0.0, **self.meta())
+        self._apply_due_faults()
+        self._update_pose(0.0)
+        if self._recorder is not None:
             self._recorder.write("truth", 0.0, **self.truth().to_record())
             self._next_truth = self._truth_period
 
@@ -328,7 +332,7 @@ class VineSim:
                 "sensors": {k: (sorted(v) if isinstance(v, frozenset) else v)
                             for k, v in dataclasses.asdict(self.sensors).items()},
                 "heartbeat_period_s": self._caps.heartbeat_period_s,
-                "faults": [{"fault": f.name, **f.__dict__} for f in self._pending],
+                "faults": [{"fault": f.name, **dataclasses.asdict(f)} for f in self.faults],
                 "vineplan": getattr(vineplan, "__version__", "unknown")}
 
     def add_obstruction(self, from_arc: float, to_arc: float, resistance_n: float) -> None:
@@ -402,7 +406,7 @@ class VineSim:
                 self.applied_faults.append((self._t, f))
                 if self._recorder is not None:
                     self._recorder.write("event", self._t, name="fault", fault=f.name,
-                                         **f.__dict__)
+                                         **dataclasses.asdict(f))
             else:
                 keep.append(f)
         self._pending = keep
@@ -524,14 +528,14 @@ class VineSim:
                              + a_[2] + m_[0] + m_[1] + m_[2]):
             faults.add(P.Fault.IMU_STALE)
             self._imu_same_since = None
-        elif imu == self._last_imu:
+        elif self.imu.stale:
+            # the BNO055 reports no new fusion frame (its data registers stop updating)
             if self._imu_same_since is None:
                 self._imu_same_since = t
             if t - self._imu_same_since >= IMU_STALE_AFTER_S - 1e-9:
                 faults.add(P.Fault.IMU_STALE)
         else:
             self._imu_same_since = None
-        self._last_imu = imu
         motors = self._motor_states()
         if self.sensors.report_stall and any(m.stalled for m in motors):
             faults.add(P.Fault.MOTOR_STALL)
