@@ -4,8 +4,9 @@
   depth (arc length from the entry, m). The burrow (paper Sec. VII-D): about 17.2 C and
   39.4 % RH inside, read by the DHT22 once the tip was in; near the mouth the air mixes
   with the outside, so the entry is "not settled": the values relax from the outside's
-  to the burrow's over ``settle_depth_m`` (estimate 0.2 m; the outside's 21 C and 55 %
-  RH are estimates of a spring day at the habitat, the paper gives none).
+  to the burrow's over ``settle_depth_m`` (estimate 0.1 m, two body diameters; the
+  outside's 21 C and 55 % RH are estimates of a spring day at the habitat, the paper
+  gives none). The DHT22's own lag (sims.sensors) adds to it.
 * :class:`Obstruction`: sand or small rocks (paper Sec. VII-D: "sufficient propulsive
   force to overcome obstructions") over an arc-length interval of a pipe, adding an axial
   resistance (N) the growth pressure must beat while the tip is in it.
@@ -41,7 +42,7 @@ class Climate:
 LAB = Climate()
 #: the tiger salamander burrow (paper Sec. VII-D: 17.2 C, 39.4 % RH inside)
 BURROW = Climate(inside_c=17.2, inside_rh=0.394, outside_c=21.0, outside_rh=0.55,
-                 settle_depth_m=0.2)
+                 settle_depth_m=0.1)
 
 
 def climate_for(network: PipeNetwork) -> Climate:

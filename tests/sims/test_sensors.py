@@ -1,0 +1,99 @@
+"""Sensors: IMU frame and noise, DHT22 rate and resolution, burrow climate, pressure."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sims import SensorConfig
+from sims.sensors import quat_rotate
+from vineplan import port as P
+
+from tests.sims.conftest import grow_to, keep_alive
+
+
+def _heading(tm):
+    """Tip heading in the world from the IMU: R(q) @ (0, 1, 0) (vineplan.port)."""
+    return np.array(quat_rotate(tm.imu.orientation, (0.0, 1.0, 0.0)))
+
+
+def test_imu_frame_y_is_the_tip_heading(make_sim):
+    sim = make_sim("maze2d")
+    sim.send(P.MotorPWM(0, 1.0, 6.0))                       # turn the tip right a little
+    tm = keep_alive(sim, 3.0)
+    truth = np.array(sim.truth().tip_heading)
+    assert np.allclose(_heading(tm), truth, atol=2e-4)      # quaternion LSB 2^-14
+    # and {imu} z is up-ish, x to the right of the heading (right-handed)
+    up = np.array(quat_rotate(tm.imu.orientation, (0.0, 0.0, 1.0)))
+    right = np.array(quat_rotate(tm.imu.orientation, (1.0, 0.0, 0.0)))
+    assert up[2] > 0.9 and np.allclose(np.cross(right, _heading(tm)), up, atol=1e-3)
+
+
+def test_imu_rate_sees_the_tip_turn(make_sim):
+    sim = make_sim("maze2d", start_arc=0.14)                # tip at J1's opening: free to turn
+    sim.send(P.MotorPWM(0, 1.0, 8.0))
+    rates = []
+    for _ in range(300):
+        tm = sim.poll(0.05)
+        if tm is not None:
+            rates.append(tm.imu.angular_rate[2])
+    assert min(rates) < -0.05                                # turning right: about -z in {imu}
+
+
+def test_noisy_imu_heading_error_is_degrees_not_more(make_sim):
+    sim = make_sim("maze2d", sensors=SensorConfig(), seed=11)
+    truth = np.array(sim.truth().tip_heading)
+    errors = []
+    for _ in range(200):
+        tm = sim.step(0.5)
+        errors.append(math.degrees(math.acos(min(1.0, float(_heading(tm) @ truth)))))
+    rms = math.sqrt(sum(e * e for e in errors) / len(errors))
+    assert 0.1 < rms < 6.0
+
+
+def test_steel_pipe_disturbs_the_heading_and_the_mag_calibration(make_sim):
+    clean = make_sim("maze2d").step(0.1)
+    steel = make_sim("maze2d", sensors=SensorConfig.ideal(steel_pipes=frozenset({"M1"})))
+    tm = steel.step(0.1)
+    assert tm.imu.calibration[3] < 3 <= clean.imu.calibration[3]
+    off = math.degrees(math.acos(min(1.0, float(_heading(tm) @ _heading(clean)))))
+    assert off > 5.0
+
+
+def test_dht22_reads_at_most_every_two_seconds_at_its_resolution(make_sim):
+    sim = make_sim("maze2d")
+    readings = []
+    for _ in range(1000):                                     # 20 s of reports
+        tm = sim.poll(1.0)
+        if tm.environment is not None:
+            readings.append((tm.t, tm.environment))
+    times = [t for t, _ in readings]
+    assert len(readings) == 10 and all(b - a >= 2.0 - 1e-9 for a, b in zip(times, times[1:]))
+    for _, env in readings:
+        assert round(env.temperature_c * 10) == pytest.approx(env.temperature_c * 10, abs=1e-9)
+        assert round(env.relative_humidity * 1000) == pytest.approx(env.relative_humidity * 1000,
+                                                                    abs=1e-9)
+
+
+def test_burrow_climate_settles_to_the_papers_values_inside(make_sim):
+    sim = make_sim("burrow")
+    sim.send(P.SetPressure(5500.0))
+    first = next(tm.environment for tm in iter(lambda: sim.poll(1.0), None)
+                 if tm.environment is not None)
+    assert first.temperature_c > 18.0                         # at the mouth: not settled
+    grow_to(sim, 0.8, timeout_s=200.0)
+    keep_alive(sim, 60.0)                                     # let the sensor settle
+    env = None
+    while env is None:
+        env = sim.poll(1.0).environment
+    assert env.temperature_c == pytest.approx(17.2, abs=0.05)
+    assert env.relative_humidity == pytest.approx(0.394, abs=0.0015)
+
+
+def test_pressure_reading_has_the_sensor_resolution(make_sim):
+    sim = make_sim("maze2d", sensors=SensorConfig(), seed=2)
+    sim.send(P.SetPressure(5500.0))
+    tm = keep_alive(sim, 5.0)
+    assert tm.pressure_pa % 25.0 == 0.0 and abs(tm.pressure_pa - 5500.0) < 100.0
