@@ -35,12 +35,12 @@ matches the heading, near the current estimate. See docs/localization.md.
 >>> from vineplan.network import load_network
 >>> from vineplan.synthetic import SensorNoise, synthetic_stream
 >>> net = load_network("lab3d")
->>> s = synthetic_stream(net, noise=SensorNoise.none(), speed_m_s=0.1)
+>>> s = synthetic_stream(net, noise=SensorNoise.none(), speed_m_s=0.1, tip_chord_m=0.0)
 >>> dr = DeadReckoning(frozen_samples=None)
 >>> est = [dr.update(tm) for tm in s.telemetry]
 >>> np.allclose(est[-1].position, s.truth[-1]["tip_position"], atol=1e-6)
 True
->>> mm = MapMatcher(net, seed=1, frozen_samples=None)
+>>> mm = MapMatcher(net, seed=1, frozen_samples=None, tip_chord_m=0.0)
 >>> e = [mm.update(tm) for tm in s.telemetry][-1]
 >>> e.pipe, e.confidence > 0.9
 ('P6', True)
@@ -64,6 +64,10 @@ from vineplan.tolerances import tol
 
 #: the tip advances half the released body length (eversion of a doubled tube; paper Sec. V-B)
 ADVANCE_RATIO = 0.5
+#: length of the rigid tip section carrying the IMU, m: within it after a node the IMU's
+#: heading is the chord across the corner (estimate: the tip mount's two rigid segments
+#: and joint, a few centimetres; the simulator's tip turns over about 6 cm at 45 deg)
+TIP_CHORD_M = 0.06
 METHODS = ("dead-reckoning", "map")
 
 
@@ -387,6 +391,25 @@ def _table(network: PipeNetwork) -> _Table:
                   np.array(soff, dtype=np.intp))
 
 
+def _chord_directions(tb: _Table, chord: float) -> np.ndarray:
+    """(S, 3) the expected IMU heading on each segment: the chord of its state's polyline
+    over ``chord`` m ending at the segment's middle (the segment's own direction where the
+    chord would reach back past the state's start: the corner blend covers that)."""
+    out = tb.seg_dir.copy()
+    for d in range(len(tb.length)):
+        lo, hi = int(tb.first[d]), int(tb.last[d])
+        if lo == hi:
+            continue
+        a, u, ln, s0 = tb.seg_a[lo:hi + 1], tb.seg_dir[lo:hi + 1], tb.seg_len[lo:hi + 1], tb.seg_lo[lo:hi + 1]
+        mid = s0 + ln / 2
+        for k in np.flatnonzero(mid >= chord):
+            back = mid[k] - chord
+            j = max(int(np.searchsorted(s0, back, side="right")) - 1, 0)
+            v = (a[k] + ln[k] / 2 * u[k]) - (a[j] + (back - s0[j]) * u[j])
+            out[lo + k] = v / max(np.linalg.norm(v), 1e-12)
+    return out
+
+
 class MapMatcher:
     """Map-aided tip estimate on a known network (particle filter; module docstring).
 
@@ -404,7 +427,11 @@ class MapMatcher:
     arcs agree within the tolerance, after the first ``slip_window_m`` of travel, where
     the initial belief settles). ``dead_end_sigma_m``: a particle whose odometry pushes
     it this far past a dead end has lost most of its weight (a real tip there stops and
-    the body buckles; the estimate stays at the end). Sensor
+    the body buckles; the estimate stays at the end). ``tip_chord_m``: within this
+    length after a node the expected heading is the chord across the corner (the rigid
+    tip section carrying the IMU spans it; 0: the pipe's direction at once);
+    ``outlier_probability``: the chance a heading sample is unrelated to the pipe
+    (heavier tails for a tip that wobbles or a sensor that glitches). Sensor
     options as :class:`DeadReckoning` (always in the world frame).
     """
 
@@ -420,7 +447,8 @@ class MapMatcher:
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
-                 ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01):
+                 ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01,
+                 tip_chord_m: float = 0.0, outlier_probability: float = 0.0):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
         if not (0 < heading_sigma_deg < 90):
@@ -440,6 +468,13 @@ class MapMatcher:
         self.lost_lik = math.exp(-self.kappa * (1.0 - math.cos(3.0 * sigma)))
         self.scale_sigma, self.walk = float(scale_sigma), float(walk_m_per_sqrt_m)
         self.dead_end_sigma = float(dead_end_sigma_m)
+        if not (0.0 <= tip_chord_m < 1.0):
+            raise InvalidInputError("tip_chord_m", tip_chord_m, "a length in [0, 1) m")
+        if not (0.0 <= outlier_probability < 1.0):
+            raise InvalidInputError("outlier_probability", outlier_probability, "in [0, 1)")
+        self.chord, self.outlier = float(tip_chord_m), float(outlier_probability)
+        self._dir = self.table.seg_dir if self.chord == 0 else _chord_directions(self.table,
+                                                                                self.chord)
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
         self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
         arr = network.arrays
@@ -463,6 +498,7 @@ class MapMatcher:
         i = network.pipe_index(initial_pipe)
         d0 = 2 * i + (0 if arr.start[i] == s_node or arr.end[i] != s_node else 1)
         self.state = np.full(self.n, d0, dtype=np.intp)
+        self.prev = np.full(self.n, -1, dtype=np.intp)   # the state before (-1: none)
         self.s = np.abs(self.rng.normal(0.0, 0.002, self.n))
         self.scale = 1.0 + self.rng.normal(0.0, self.scale_sigma, self.n)
         self.travel = self.s + np.nan_to_num(self.route_base[d0])
@@ -537,17 +573,35 @@ class MapMatcher:
                 nxt, cum = choice
                 pick = np.searchsorted(cum, self.rng.random(len(idx)) * cum[-1], side="right")
                 self.s[idx] -= tb.length[d]
+                self.prev[idx] = d
                 self.state[idx] = nxt[np.minimum(pick, len(nxt) - 1)]
         np.maximum(self.s, 0.0, out=self.s)
 
     def _likelihood(self, seg: np.ndarray, heading: np.ndarray) -> np.ndarray:
-        """(n,) von Mises-Fisher likelihood of ``heading`` for each particle's segment
-        (per segment, then gathered, when the network has fewer segments than 4n)."""
+        """(n,) likelihood of ``heading`` for each particle: von Mises-Fisher about the
+        expected direction, mixed with ``outlier_probability`` of anything.
+
+        The expected direction is the particle's segment's, except within ``tip_chord_m``
+        after a node, where the IMU's rigid tip section still spans the corner: the chord
+        from the point ``tip_chord_m`` back along the particle's path to the tip. Per
+        segment and gathered when the network has fewer segments than 4n.
+        """
         tb = self.table
         if len(tb.seg_len) <= 4 * self.n:
-            per_seg = np.exp(np.maximum(self.kappa * (tb.seg_dir @ heading - 1.0), -50.0))
-            return per_seg[seg]
-        return np.exp(np.maximum(self.kappa * (tb.seg_dir[seg] @ heading - 1.0), -50.0))
+            cos = (self._dir @ heading)[seg]
+        else:
+            cos = self._dir[seg] @ heading
+        chord = self.chord
+        if chord > 0:
+            inside = np.flatnonzero((self.s < chord) & (self.prev >= 0))
+            if len(inside):
+                sc = np.maximum(self.s[inside], 0.0)
+                back = tb.seg_dir[tb.last[self.prev[inside]]]
+                u = tb.seg_dir[seg[inside]] * sc[:, None] + back * (chord - sc)[:, None]
+                u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]
+                cos[inside] = u @ heading
+        vmf = np.exp(np.maximum(self.kappa * (cos - 1.0), -50.0))
+        return vmf if self.outlier == 0 else (1.0 - self.outlier) * vmf + self.outlier
 
     def _normal(self) -> np.ndarray:
         """(n,) standard normal draws, from blocks drawn ahead (one draw per 64 samples)."""
@@ -589,6 +643,7 @@ class MapMatcher:
                      np.abs(self.rng.normal(0.0, radius, m)) / ln[seg])
         u = np.clip(u, 0.0, 1.0)
         self.state[k] = tb.seg_state[seg]
+        self.prev[k] = -1
         self.s[k] = tb.seg_lo[seg] + u * tb.seg_len[seg]
         # arc from the start: along the route where the new place is on it, else the old
         # arc plus the signed distance from the old estimate to the new place
@@ -616,7 +671,8 @@ class MapMatcher:
                 if (push > 0).any():
                     np.maximum(push, 0.0, out=push)
                     lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
-            self.bad = self.bad + 1 if predictive < self.lost_lik else 0
+            explained = (predictive - self.outlier) / (1.0 - self.outlier)  # the vMF part
+            self.bad = self.bad + 1 if explained < self.lost_lik else 0
             if self.bad >= self.lost_samples:
                 flags.add(Flag.LOST)
                 centre = self.estimate.position if self.estimate is not None else tb.seg_a[0]
@@ -642,6 +698,7 @@ class MapMatcher:
         pos = (self.rng.random() + np.arange(self.n)) / self.n
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), self.n - 1)
         self.state, self.s, self.travel = self.state[idx], self.s[idx], self.travel[idx]
+        self.prev = self.prev[idx]
         self.scale = self.scale[idx] + self.rng.normal(0.0, 0.1 * self.scale_sigma, self.n)
         self.w = np.full(self.n, 1.0 / self.n)
 

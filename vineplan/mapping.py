@@ -18,7 +18,8 @@ wall mesh through trimesh (:meth:`ChannelMap.to_mesh`).
 >>> from vineplan.network import load_network
 >>> from vineplan.synthetic import SensorNoise, synthetic_stream
 >>> from vineplan.localization import DeadReckoning, run
->>> s = synthetic_stream(load_network("burrow"), noise=SensorNoise.none(), speed_m_s=0.1)
+>>> s = synthetic_stream(load_network("burrow"), noise=SensorNoise.none(), speed_m_s=0.1,
+...                      tip_chord_m=0.0)
 >>> m = reconstruct_channel(run(DeadReckoning(frozen_samples=None), s.telemetry), s.telemetry)
 >>> e = m.extents()
 >>> [round(v, 3) for v in (e.dx, e.dy, e.dz)], round(e.bend_deg, 1)

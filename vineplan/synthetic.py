@@ -2,8 +2,8 @@
 
 For evaluating the estimators of :mod:`vineplan.localization` without the simulator: the
 tip moves along the route's centreline (:class:`vineplan.route_geometry.RoutePath`) at a
-constant speed, its heading the centreline tangent (turning just after each node), roll
-zero. Each sample is a :class:`vineplan.port.Telemetry` (IMU, base encoder, DHT22 every
+constant speed, roll zero; the IMU's heading is the direction of the chord of the path over the last
+``tip_chord_m`` (the rigid tip section spans corners). Each sample is a :class:`vineplan.port.Telemetry` (IMU, base encoder, DHT22 every
 ``environment_period_s``) with the matching ground truth record of the recording format
 (``tip_position``, ``tip_heading``, ``pipe``, ``arc_m``, ``roll``).
 
@@ -16,7 +16,8 @@ sensor: every number bit-identical); ``encoder_slip=(t0, t1)`` stops the count w
 tip moves on (the counts are lost for good).
 
 >>> from vineplan.network import load_network
->>> s = synthetic_stream(load_network("lab3d"), noise=SensorNoise.none(), speed_m_s=0.1)
+>>> s = synthetic_stream(load_network("lab3d"), noise=SensorNoise.none(), speed_m_s=0.1,
+...                      tip_chord_m=0.0)
 >>> len(s.telemetry), s.truth[-1]["pipe"], round(s.truth[-1]["arc_m"], 6)
 (1201, 'P6', 1.2)
 """
@@ -35,6 +36,7 @@ from scipy.spatial.transform import Rotation
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.network.model import PipeNetwork
+from vineplan.localization import TIP_CHORD_M
 from vineplan.recording import Recorder
 from vineplan.route_geometry import RoutePath, frame_from_heading, route_path
 
@@ -43,6 +45,8 @@ G = 9.80665
 #: Earth's field in the world frame, T: 48 uT at 61 deg inclination, north along +x
 #: (estimate: central California, NOAA WMM 2025 gives about 48 uT and 61 deg)
 EARTH_FIELD_T = (48e-6 * math.cos(math.radians(61.0)), 0.0, -48e-6 * math.sin(math.radians(61.0)))
+
+
 
 
 @dataclass(frozen=True)
@@ -118,12 +122,17 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
                      environment: Callable[[float, float], tuple[float, float]] | None
                      = default_environment, environment_period_s: float = 2.0,
                      imu_freeze: tuple[float, float] | None = None,
-                     encoder_slip: tuple[float, float] | None = None) -> SyntheticStream:
+                     encoder_slip: tuple[float, float] | None = None,
+                     tip_chord_m: float = 0.0) -> SyntheticStream:
     """A tip moving from the route's start to its end at ``speed_m_s`` (m/s of tip),
     sampled at ``rate_hz``; ``noise`` defaults to :class:`SensorNoise` (BNO055-like);
     ``environment(arc_m, t)`` gives the DHT22's (degC, RH 0..1), read every
     ``environment_period_s`` and rounded to its 0.1 degC / 0.1 % resolution (None: no
-    DHT22). Deterministic for a given ``seed``."""
+    DHT22). ``tip_chord_m``: the IMU's heading is the chord of the path over this length
+    behind the tip (its rigid tip section spans a corner; 0: the centreline tangent,
+    turning at the node). Deterministic for a given ``seed``."""
+    if not (0.0 <= tip_chord_m < 1.0):
+        raise InvalidInputError("tip_chord_m", tip_chord_m, "a length in [0, 1) m")
     if not (math.isfinite(speed_m_s) and speed_m_s > 0):
         raise InvalidInputError("speed_m_s", speed_m_s, "a tip speed > 0 m/s")
     if not (math.isfinite(rate_hz) and rate_hz > 0):
@@ -137,7 +146,15 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
     dt = 1.0 / rate_hz
 
     pos = path.position_at(arc)
-    heading = path.heading_at(arc)
+    if tip_chord_m > 0:
+        # the IMU's rigid tip section spans a chord of the path ending at the tip
+        back = arc - tip_chord_m
+        tail = np.where((back >= 0)[:, None], path.position_at(np.maximum(back, 0.0)),
+                        path.points[0] + back[:, None] * path.heading_at(0.0))
+        chord = pos - tail
+        heading = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+    else:
+        heading = path.heading_at(arc)
     pipe = path.pipe_at(arc)
     r_true = Rotation.from_matrix(np.array([frame_from_heading(h) for h in heading]))
 
@@ -202,5 +219,5 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
     return SyntheticStream(telemetry, truth, path, meta)
 
 
-__all__ = ["EARTH_FIELD_T", "G", "SensorNoise", "SyntheticStream", "default_environment",
-           "synthetic_stream"]
+__all__ = ["EARTH_FIELD_T", "G", "TIP_CHORD_M", "SensorNoise", "SyntheticStream",
+           "default_environment", "synthetic_stream"]

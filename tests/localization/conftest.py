@@ -25,8 +25,9 @@ def maze2d() -> PipeNetwork:
 
 @pytest.fixture(scope="session")
 def lab3d_clean(lab3d):
-    """Noise-free stream through the lab system (exact odometry, no bias)."""
-    return synthetic_stream(lab3d, noise=SensorNoise.none(), speed_m_s=0.05)
+    """Noise-free stream through the lab system (exact odometry, no bias, the heading the
+    centreline's tangent)."""
+    return synthetic_stream(lab3d, noise=SensorNoise.none(), speed_m_s=0.05, tip_chord_m=0.0)
 
 
 @pytest.fixture(scope="session")

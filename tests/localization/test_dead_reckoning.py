@@ -69,7 +69,7 @@ def test_first_sample_sets_the_reference_length():
 def test_initial_frame_cancels_a_constant_heading_bias(lab3d):
     """The paper's initial pose frame: the magnetometer's yaw bias drops out."""
     noise = SensorNoise(0.0, (0.0, 0.0, 7.0), 0.0, 0.0, 0.0, 0.0, 1e-9, 0.0)
-    s = synthetic_stream(lab3d, noise=noise, speed_m_s=0.05)
+    s = synthetic_stream(lab3d, noise=noise, speed_m_s=0.05, tip_chord_m=0.0)
     est = run(DeadReckoning(frame="initial", frozen_samples=None), s.telemetry)
     assert est[0].heading == pytest.approx([0.0, 1.0, 0.0], abs=1e-9)   # y: first heading
     # truth in the initial frame: origin at the start, first heading along +y, z up

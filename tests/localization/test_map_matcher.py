@@ -125,3 +125,21 @@ def test_map_needs_a_network():
         make_estimator("map")
     with pytest.raises(InvalidInputError, match="method"):
         make_estimator("kalman")
+
+
+def test_tip_chord_model(lab3d):
+    """A rigid tip section spanning corners: its heading is a chord of the path. The
+    matcher that models it keeps the targets; one that does not loses the arc at corners."""
+    s = synthetic_stream(lab3d, seed=12, tip_chord_m=0.06)
+    modelled = run(make_estimator("map", lab3d, seed=0, tip_chord_m=0.06), s.telemetry)
+    err = np.linalg.norm(positions(modelled) - truth_positions(s), axis=1)
+    assert err.mean() <= 0.010 and right_pipe(modelled, s).mean() >= 0.99
+    naive = run(make_estimator("map", lab3d, seed=0), s.telemetry)
+    assert np.linalg.norm(positions(naive) - truth_positions(s), axis=1).mean() > 3 * err.mean()
+
+
+def test_bad_chord(lab3d):
+    with pytest.raises(InvalidInputError, match="tip_chord_m"):
+        MapMatcher(lab3d, tip_chord_m=-0.1)
+    with pytest.raises(InvalidInputError, match="tip_chord_m"):
+        synthetic_stream(lab3d, tip_chord_m=2.0)
