@@ -278,12 +278,12 @@ def plot_localization(result: LocalizationResult, path: str | Path, *,
         points, off = network.arrays.centrelines()
         for a, b in zip(off[:-1], off[1:]):
             ax.plot(*points[a:b].T, color="0.75", lw=3, alpha=0.6)
-    if result.reference is not None:
-        ax.plot(*result.reference.T, "k--", lw=1.2, label="reference centreline")
+    ax.plot(*est.T, color="tab:blue", lw=1.6, label=f"estimate ({result.method})")
     if result.stream.has_truth:
         tru = np.array([r["tip_position"] for r in result.stream.truth if r is not None])
         ax.plot(*tru.T, color="tab:green", lw=1, alpha=0.8, label="ground truth")
-    ax.plot(*est.T, color="tab:blue", lw=1.6, label=f"estimate ({result.method})")
+    if result.reference is not None:
+        ax.plot(*result.reference.T, "k--", lw=1.2, label="reference centreline")
     ev = result.evaluation
     title = f"{result.method}: tracking error {_mm(ev.mean_tracking_error_m)}"
     if ev.mean_error_m is not None:

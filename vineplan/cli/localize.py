@@ -109,7 +109,7 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
         print("  flags          : " + ", ".join(f"{k} x{v}" for k, v in out["flagged_samples"].items()))
     if channel:
         e = channel["extents"]
-        print(f"  channel        : dx {e['dx_m']:.3f} m, dy {e['dy_m']:.3f} m, dz {e['dz_m']:.3f} m, "
+        print(f"  channel (initial pose frame): dx {e['dx_m']:.3f} m, dy {e['dy_m']:.3f} m, dz {e['dz_m']:.3f} m, "
               f"bend {e['bend_deg']:.1f} deg, length {e['length_m']:.3f} m")
         print("  channel files  : " + ", ".join(channel["files"].values()))
     if picture:
