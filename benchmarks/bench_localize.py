@@ -91,7 +91,8 @@ def main() -> int:
                 s = synthetic_stream(net, seed=seed)
                 r = localize(Stream(s.telemetry, s.truth), method, net, **opts)
                 evs.append(r.evaluation)
-            m = lambda f: statistics.mean(getattr(e, f) for e in evs) * 1e3  # noqa: E731
+            def m(f: str, evs: list = evs) -> float:
+                return statistics.mean(getattr(e, f) for e in evs) * 1e3
             right = (f", right pipe {statistics.mean(e.right_pipe_fraction for e in evs) * 100:.2f} %"
                      if evs[0].right_pipe_fraction is not None else "")
             print(f"  {net_name:7s} {method:15s}: error {m('mean_error_m'):6.2f} mean, "

@@ -49,6 +49,7 @@ True
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -535,7 +536,7 @@ class MapMatcher:
         self.route_base = np.full(len(tb.length), np.nan)
         self.route_base[directed] = np.concatenate(([0.0], np.cumsum(tb.length[directed])[:-1])) \
             if directed else []
-        for a, b in zip(directed, directed[1:]):
+        for a, b in itertools.pairwise(directed):
             route_next[a] = b
         choices = {}
         for d in range(len(tb.length)):

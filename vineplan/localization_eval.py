@@ -22,6 +22,7 @@ docs/localization.md and :data:`CSV_COLUMNS`); :func:`localize` runs an estimato
 from __future__ import annotations
 
 import csv
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -133,7 +134,7 @@ def read_csv_stream(path: str | Path) -> Stream:
                 raise ModelFileError(path, f"line {number}, column {name}",
                                      f"a number ({CSV_COLUMNS.get(name, '')}), got {text!r}") from None
 
-        vec = lambda a, b, c: (num(a), num(b), num(c))  # noqa: E731
+        vec = lambda a, b, c: (num(a), num(b), num(c))
         raw = None if not (row.get("rax") or "").strip() else vec("rax", "ray", "raz")
         imu = P.ImuSample((num("qw"), num("qx"), num("qy"), num("qz")), vec("gx", "gy", "gz"),
                           vec("ax", "ay", "az"), vec("mx", "my", "mz"), acceleration=raw)
@@ -226,7 +227,7 @@ def evaluate(method: str, estimates: Sequence[Estimate], truth: Sequence[dict | 
             if named:
                 right = float(np.mean([a == b for a, b in named]))
     track = closest_distances(pos, reference) if reference is not None and len(pos) else None
-    f = lambda a, op: None if a is None or not len(a) else float(op(a))  # noqa: E731
+    f = lambda a, op: None if a is None or not len(a) else float(op(a))
     return Evaluation(method, len(estimates), f(err, np.mean), f(err, np.std), f(err, np.max),
                       f(track, np.mean), f(track, np.std), right, final)
 
@@ -257,7 +258,7 @@ def localize(stream: Stream, method: str = "map", network: PipeNetwork | None = 
 def _all_segments(points: np.ndarray, off: np.ndarray) -> np.ndarray:
     """Every pipe's centreline as one polyline with NaN-free joins (each pipe drawn out and
     back, so no false segment joins two pipes: the closest point is always on a pipe)."""
-    parts = [np.vstack((points[a:b], points[a:b][::-1][1:])) for a, b in zip(off[:-1], off[1:])]
+    parts = [np.vstack((points[a:b], points[a:b][::-1][1:])) for a, b in itertools.pairwise(off)]
     return np.vstack(parts)
 
 
@@ -276,7 +277,7 @@ def plot_localization(result: LocalizationResult, path: str | Path, *,
     est = result.positions
     if network is not None:
         points, off = network.arrays.centrelines()
-        for a, b in zip(off[:-1], off[1:]):
+        for a, b in itertools.pairwise(off):
             ax.plot(*points[a:b].T, color="0.75", lw=3, alpha=0.6)
     ax.plot(*est.T, color="tab:blue", lw=1.6, label=f"estimate ({result.method})")
     if result.stream.has_truth:

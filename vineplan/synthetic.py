@@ -36,7 +36,6 @@ from scipy.spatial.transform import Rotation
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.network.model import PipeNetwork
-from vineplan.localization import TIP_CHORD_M
 from vineplan.recording import Recorder
 from vineplan.route_geometry import RoutePath, frame_from_heading, route_path
 
@@ -140,7 +139,7 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
     noise = SensorNoise() if noise is None else noise
     rng = np.random.default_rng(seed)
     path = route_path(network, route, start)
-    n = int(math.floor(path.length / speed_m_s * rate_hz + 1e-9)) + 1
+    n = math.floor(path.length / speed_m_s * rate_hz + 1e-9) + 1
     t = np.arange(n) / rate_hz
     arc = np.minimum(t * speed_m_s, path.length)
     dt = 1.0 / rate_hz
@@ -219,5 +218,11 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
     return SyntheticStream(telemetry, truth, path, meta)
 
 
-__all__ = ["EARTH_FIELD_T", "G", "TIP_CHORD_M", "SensorNoise", "SyntheticStream",
-           "default_environment", "synthetic_stream"]
+__all__ = [
+    "EARTH_FIELD_T",
+    "G",
+    "SensorNoise",
+    "SyntheticStream",
+    "default_environment",
+    "synthetic_stream",
+]

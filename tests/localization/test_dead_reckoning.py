@@ -7,11 +7,11 @@ import math
 import numpy as np
 import pytest
 
+from tests.localization.helpers import positions, straight_network, truth_positions
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.localization import ADVANCE_RATIO, DeadReckoning, Flag, make_estimator, run
 from vineplan.synthetic import SensorNoise, synthetic_stream
-from tests.localization.helpers import positions, straight_network, truth_positions
 
 LEVEL_X = (math.cos(-math.pi / 4), 0.0, 0.0, math.sin(-math.pi / 4))  # {imu} y -> world +x
 

@@ -71,7 +71,8 @@ def test_retraction_does_not_redraw_the_path():
 def test_exports(tmp_path, burrow):
     s = synthetic_stream(burrow, seed=3)
     m = reconstruct_channel(run(make_estimator("dead-reckoning", burrow), s.telemetry), s.telemetry)
-    rows = list(csv.DictReader(open(m.to_csv(tmp_path / "c.csv"))))
+    with open(m.to_csv(tmp_path / "c.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
     assert list(rows[0]) == ["arc_m", "x", "y", "z", "temperature_c", "relative_humidity"]
     assert len(rows) == len(m.arc)
     net = m.to_network("burrow_map", diameter_m=0.05)

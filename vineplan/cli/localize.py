@@ -40,7 +40,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _channel(stream: Any, prefix: str) -> dict[str, Any]:
-    from vineplan.localization import make_estimator, run as run_estimator
+    from vineplan.localization import make_estimator
+    from vineplan.localization import run as run_estimator
     from vineplan.mapping import plot_channel, reconstruct_channel
     from vineplan.network.io import save_network
 
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
     if args.json:
         print(json.dumps(out))
         return 0
-    mm = lambda v: "n/a" if v is None else f"{v * 1e3:.2f} mm"  # noqa: E731
+    mm = lambda v: "n/a" if v is None else f"{v * 1e3:.2f} mm"
     print(f"Localization of {args.log} ({method}, {ev.samples} samples):")
     if ev.mean_error_m is not None:
         print(f"  position error : mean {mm(ev.mean_error_m)}, std {mm(ev.std_error_m)}, "
