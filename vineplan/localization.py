@@ -65,10 +65,10 @@ from vineplan.tolerances import tol
 
 #: the tip advances half the released body length (eversion of a doubled tube; paper Sec. V-B)
 ADVANCE_RATIO = 0.5
-#: length of the rigid tip section carrying the IMU, m: within it after a node the IMU's
-#: heading is the chord across the corner (estimate: the tip mount's two rigid segments
-#: and joint, a few centimetres; the simulator's tip turns over about 6 cm at 45 deg)
-TIP_CHORD_M = 0.06
+#: length of the tip section carrying the IMU, m, for ``tip_chord_m``: from the distal
+#: soft joint to the tip, r_eff = h + L2 + r = 88.3 mm (paper Sec. VI-A); the section
+#: spans a corner over that length, so its heading is the chord of the path there
+TIP_CHORD_M = 0.0883
 METHODS = ("dead-reckoning", "map")
 
 
@@ -139,7 +139,8 @@ class _SensorFront:
 
     def __init__(self, *, frame: str, orientation: str, anchor_heading: Any,
                  advance_ratio: float, metres_per_count: float | None,
-                 frozen_samples: int | None, max_step_m: float, ahrs_gain: float):
+                 frozen_samples: int | None, max_step_m: float, ahrs_gain: float,
+                 pitch_offset: float = 0.0):
         if frame not in ("world", "initial"):
             raise InvalidInputError("frame", frame, "'world' or 'initial'")
         if orientation not in ("fused", "ahrs"):
@@ -163,6 +164,9 @@ class _SensorFront:
         self.frozen_samples = frozen_samples
         self.max_step_m = float(max_step_m)
         self.ahrs_gain = float(ahrs_gain)
+        # the body's axis in {imu}: the tip section droops by ``pitch_offset`` below it
+        c, s_ = math.cos(pitch_offset), math.sin(pitch_offset)
+        self.mount = np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
         self.length: float | None = None
         self.rotation: np.ndarray | None = None    # output-frame rotation of the last good sample
         self.correction = np.eye(3)                # output frame <- IMU's world
@@ -243,7 +247,7 @@ class _SensorFront:
                 raw = self._imu_rotation(imu, tm.t)
                 if self.rotation is None:
                     self._set_frame(raw)
-                self.rotation = self.correction @ raw
+                self.rotation = self.correction @ raw @ self.mount
                 fresh = True
         self.t_prev = tm.t
         if self.rotation is None:
@@ -272,6 +276,13 @@ def _finite_imu(imu: P.ImuSample) -> bool:
     return math.isfinite(total)
 
 
+def _angle(name: str, degrees: float) -> float:
+    """Radians of an edge value in degrees, which must be finite and within +-90."""
+    if not (isinstance(degrees, (int, float)) and math.isfinite(degrees) and abs(degrees) < 90):
+        raise InvalidInputError(name, degrees, "degrees in (-90, 90)")
+    return math.radians(degrees)
+
+
 def _q_from_matrix(r: np.ndarray) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
@@ -287,7 +298,9 @@ class DeadReckoning:
     after this many bit-identical IMU samples (a real BNO055 always shows noise in its
     last bits; None for noise-free simulated streams); a frozen or missing IMU holds the
     last heading. ``max_step_m``: a larger tip step in one sample is an encoder fault.
-    Other options: module docstring.
+    ``pitch_offset_deg``: the tip section carrying the IMU droops this far below the
+    body's axis (a rotation about {imu} x; the simulator's passive tip droops about
+    6.6 deg): the heading used is the body's. Other options: module docstring.
     """
 
     method = "dead-reckoning"
@@ -296,14 +309,15 @@ class DeadReckoning:
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
-                 ahrs_gain: float = 0.033):
+                 ahrs_gain: float = 0.033, pitch_offset_deg: float = 0.0):
         o = np.asarray(origin, dtype=float)
         if o.shape != (3,) or not np.isfinite(o).all():
             raise InvalidInputError("origin", origin, "3 finite numbers, m")
         self.front = _SensorFront(frame=frame, orientation=orientation,
                                   anchor_heading=anchor_heading, advance_ratio=advance_ratio,
                                   metres_per_count=metres_per_count, frozen_samples=frozen_samples,
-                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain)
+                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain,
+                                  pitch_offset=_angle("pitch_offset_deg", pitch_offset_deg))
         self.position = np.zeros(3) if frame == "initial" else o.copy()
         self.arc = 0.0
 
@@ -449,7 +463,8 @@ class MapMatcher:
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
                  ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01,
-                 tip_chord_m: float = 0.0, outlier_probability: float = 0.0):
+                 tip_chord_m: float = 0.0, outlier_probability: float = 0.0,
+                 pitch_offset_deg: float = 0.0):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
         if not (0 < heading_sigma_deg < 90):
@@ -460,7 +475,8 @@ class MapMatcher:
         self.front = _SensorFront(frame="world", orientation=orientation,
                                   anchor_heading=anchor_heading, advance_ratio=advance_ratio,
                                   metres_per_count=metres_per_count, frozen_samples=frozen_samples,
-                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain)
+                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain,
+                                  pitch_offset=_angle("pitch_offset_deg", pitch_offset_deg))
         self.rng = np.random.default_rng(seed)
         self.table = _table(network)
         self.n = n_particles
@@ -808,6 +824,7 @@ def run(estimator: DeadReckoning | MapMatcher, telemetry: Iterable[P.Telemetry])
 __all__ = [
     "ADVANCE_RATIO",
     "METHODS",
+    "TIP_CHORD_M",
     "DeadReckoning",
     "Estimate",
     "Flag",

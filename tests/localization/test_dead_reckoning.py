@@ -144,7 +144,8 @@ def test_ahrs_needs_the_raw_accelerometer():
 
 @pytest.mark.parametrize("kwargs", [{"frame": "body"}, {"orientation": "euler"},
                                     {"advance_ratio": 0.0}, {"origin": (0, 0)},
-                                    {"anchor_heading": (0, 0, 1)}, {"frozen_samples": 0}])
+                                    {"anchor_heading": (0, 0, 1)}, {"frozen_samples": 0},
+                                    {"pitch_offset_deg": 95.0}, {"pitch_offset_deg": float("nan")}])
 def test_bad_options(kwargs):
     with pytest.raises(InvalidInputError):
         DeadReckoning(**kwargs)

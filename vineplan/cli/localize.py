@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from vineplan.localization import METHODS, Flag
+from vineplan.localization import METHODS, TIP_CHORD_M, Flag
 from vineplan.localization_eval import localize, plot_localization, read_stream
 from vineplan.network.io import bundled_networks, load_network
 
@@ -31,6 +31,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=METHODS, default=None,
                    help="estimator (default: map with a network, else dead-reckoning)")
     p.add_argument("--seed", type=int, default=0, help="map matcher's random seed (default 0)")
+    p.add_argument("--tip-chord", type=float, default=0.0, metavar="M",
+                   help="map matcher: length of the tip section carrying the IMU, m; its "
+                        "heading is the chord across corners (0: the pipe's direction; "
+                        f"the paper's device: {TIP_CHORD_M})")
+    p.add_argument("--pitch-offset", type=float, default=0.0, metavar="DEG",
+                   help="the tip section droops this far below the body's axis, deg "
+                        "(both methods; default 0)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object (SI)")
     p.add_argument("--plot", metavar="FILE.png", help="draw estimated vs reference path in 3D")
     p.add_argument("--channel", metavar="PREFIX", default=None,
@@ -68,7 +75,9 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
     method = args.method or ("map" if network is not None else "dead-reckoning")
     route = [p.strip() for p in args.route.split(",") if p.strip()] if args.route else None
     stream = read_stream(args.log)
-    options: dict[str, Any] = {"seed": args.seed} if method == "map" else {}
+    options: dict[str, Any] = {"pitch_offset_deg": args.pitch_offset}
+    if method == "map":
+        options.update(seed=args.seed, tip_chord_m=args.tip_chord)
     result = localize(stream, method, network, route, **options)
     ev = result.evaluation
     picture = str(plot_localization(result, args.plot, network=network)) if args.plot else None
