@@ -1,0 +1,493 @@
+"""Map-aided tip estimate on a known network: a particle filter over pipes and arc length.
+
+:class:`MapMatcher` (one :meth:`MapMatcher.update` per telemetry sample, fixed work): each
+particle holds a directed pipe, its arc in it and its own odometry scale; it advances by
+the odometry, picks a pipe at a node (the planned route's next with probability
+``1 - off_route_probability``), and is weighted by how well its pipe's direction
+explains the measured heading. Corners pin the arc; the right branch wins in a few
+samples; a filter that no particle explains re-seeds near the estimate. It says which
+pipe the tip is in, how sure it is, the node ahead and the distance to it, and flags a
+wrong branch or an encoder slip. The method, its options and figures: docs/localization.md.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vineplan import port as P
+from vineplan.errors import InvalidInputError
+from vineplan.network.model import PipeNetwork
+from vineplan.route_geometry import default_route, route_start
+from vineplan.tip_sensors import ADVANCE_RATIO, Estimate, Flag, SensorFront
+from vineplan.tolerances import tol
+
+#: length of the tip section carrying the IMU, m, for ``tip_chord_m``: from the distal
+#: soft joint to the tip, r_eff = h + L2 + r = 88.3 mm (paper Sec. VI-A); the section
+#: spans a corner over that length, so its heading is the chord of the path there
+TIP_CHORD_M = 0.0883
+
+
+@dataclass(frozen=True)
+class _Table:
+    """Directed pipes (state 2i: pipe i start -> end, 2i + 1 reverse) as flat segments.
+
+    Segment j runs from ``seg_a[j]`` along ``seg_dir[j]`` for ``seg_len[j]``; it covers
+    arc ``seg_lo[j] .. seg_lo[j] + seg_len[j]`` of its state, whose segments are
+    ``first[d] .. last[d]``; ``seg_g`` is ``seg_lo`` plus its state's ``base`` (the states
+    laid end to end), nondecreasing, for one vectorised search. ``length[d]`` m; ``node_to[d]`` node index; successors of d
+    are ``succ[soff[d]:soff[d+1]]``.
+    """
+
+    seg_a: np.ndarray
+    seg_dir: np.ndarray
+    seg_lo: np.ndarray
+    seg_len: np.ndarray
+    seg_state: np.ndarray
+    seg_g: np.ndarray
+    base: np.ndarray
+    first: np.ndarray
+    last: np.ndarray
+    length: np.ndarray
+    node_from: np.ndarray
+    node_to: np.ndarray
+    succ: np.ndarray
+    soff: np.ndarray
+
+
+def _table(network: PipeNetwork) -> _Table:
+    arr = network.arrays
+    points, off = arr.centrelines()
+    seg_a, seg_dir, seg_len, seg_lo, seg_state = [], [], [], [], []
+    first, last, length, nfrom, nto = [], [], [], [], []
+    for i in range(len(arr.pipe_ids)):
+        line = points[off[i]:off[i + 1]]
+        for rev in (False, True):
+            pts = line[::-1] if rev else line
+            d = np.diff(pts, axis=0)
+            n = np.linalg.norm(d, axis=1)
+            keep = n > tol.length
+            first.append(len(seg_len))
+            lo = 0.0
+            for a, dv, ln in zip(pts[:-1][keep], d[keep], n[keep]):
+                seg_a.append(a)
+                seg_dir.append(dv / ln)
+                seg_len.append(ln)
+                seg_lo.append(lo)
+                seg_state.append(2 * i + rev)
+                lo += ln
+            if not keep.any():  # a fitting drawn as a point: one zero-length segment
+                seg_a.append(pts[0])
+                seg_dir.append(np.zeros(3))
+                seg_len.append(0.0)
+                seg_lo.append(0.0)
+                seg_state.append(2 * i + rev)
+            last.append(len(seg_len) - 1)
+            length.append(lo)
+            a_node, b_node = (arr.end[i], arr.start[i]) if rev else (arr.start[i], arr.end[i])
+            nfrom.append(a_node)
+            nto.append(b_node)
+    nto_a, nfrom_a = np.array(nto), np.array(nfrom)
+    succ, soff = [], [0]
+    for d in range(len(nto)):
+        node = nto_a[d]
+        pipes = arr.adjacency[arr.adjacency_offsets[node]:arr.adjacency_offsets[node + 1]]
+        nxt = [2 * p + (0 if arr.start[p] == node else 1) for p in pipes if p != d // 2]
+        succ.extend(nxt)
+        soff.append(len(succ))
+    seg_lo_a, state_a, length_a = np.array(seg_lo), np.array(seg_state, dtype=np.intp), np.array(length)
+    base = np.concatenate(([0.0], np.cumsum(length_a)[:-1]))
+    return _Table(np.array(seg_a).reshape(-1, 3), np.array(seg_dir).reshape(-1, 3),
+                  seg_lo_a, np.array(seg_len), state_a, base[state_a] + seg_lo_a, base,
+                  np.array(first, dtype=np.intp), np.array(last, dtype=np.intp),
+                  np.array(length), nfrom_a, nto_a, np.array(succ, dtype=np.intp),
+                  np.array(soff, dtype=np.intp))
+
+
+def _chord_directions(tb: _Table, chord: float) -> np.ndarray:
+    """(S, 3) the expected IMU heading on each segment: the chord of its state's polyline
+    over ``chord`` m ending at the segment's middle (the segment's own direction where the
+    chord would reach back past the state's start: the corner blend covers that)."""
+    out = tb.seg_dir.copy()
+    for d in range(len(tb.length)):
+        lo, hi = int(tb.first[d]), int(tb.last[d])
+        if lo == hi:
+            continue
+        a, u, ln, s0 = tb.seg_a[lo:hi + 1], tb.seg_dir[lo:hi + 1], tb.seg_len[lo:hi + 1], tb.seg_lo[lo:hi + 1]
+        mid = s0 + ln / 2
+        for k in np.flatnonzero(mid >= chord):
+            back = mid[k] - chord
+            j = max(int(np.searchsorted(s0, back, side="right")) - 1, 0)
+            v = (a[k] + ln[k] / 2 * u[k]) - (a[j] + (back - s0[j]) * u[j])
+            out[lo + k] = v / max(np.linalg.norm(v), 1e-12)
+    return out
+
+
+class MapMatcher:
+    """Map-aided tip estimate on a known network (particle filter; module docstring).
+
+    ``route``: the planned pipe ids (None: the network's single chain if it is one,
+    else no preference at junctions); ``start``: the node the tip starts at (default
+    the route's start); ``initial_pipe``: the pipe the tip is believed in at the start
+    (default the route's first pipe; wrong beliefs are recovered from);
+    ``n_particles`` fixed, so each update costs the same; ``seed`` fixes the random
+    stream. ``heading_sigma_deg``: spread of the measured heading about the pipe's
+    direction (IMU error and the tip's play in the pipe); ``scale_sigma``: prior spread
+    of the odometry scale (relative); ``walk_m_per_sqrt_m``: arc random walk per square
+    root of metre travelled; ``slip_tolerance_m``: flag ENCODER_SLIP (for ``slip_hold_m``
+    of travel) when the map's arc moves away from the odometry's by more than this plus
+    3 ``scale_sigma`` of the travel since the last check (checked while the particles'
+    arcs agree within the tolerance, after the first ``slip_window_m`` of travel, where
+    the initial belief settles). ``dead_end_sigma_m``: a particle whose odometry pushes
+    it this far past a dead end has lost most of its weight (a real tip there stops and
+    the body buckles; the estimate stays at the end). ``tip_chord_m``: within this
+    length after a node the expected heading is the chord across the corner (the rigid
+    tip section carrying the IMU spans it; 0: the pipe's direction at once);
+    ``outlier_probability``: the chance a heading sample is unrelated to the pipe
+    (heavier tails for a tip that wobbles or a sensor that glitches). Sensor
+    options as :class:`DeadReckoning` (always in the world frame).
+    """
+
+    method = "map"
+
+    def __init__(self, network: PipeNetwork, route: Sequence[str] | None = None, *,
+                 seed: int = 0, start: str | None = None, initial_pipe: str | None = None,
+                 n_particles: int = 256, heading_sigma_deg: float = 6.0,
+                 scale_sigma: float = 0.03, walk_m_per_sqrt_m: float = 0.005,
+                 off_route_probability: float = 0.05, lost_samples: int = 3,
+                 slip_tolerance_m: float = 0.02, slip_window_m: float = 0.1,
+                 slip_hold_m: float = 0.01,
+                 orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
+                 advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
+                 frozen_samples: int | None = 10, max_step_m: float = 0.05,
+                 ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01,
+                 tip_chord_m: float = 0.0, outlier_probability: float = 0.0,
+                 pitch_offset_deg: float = 0.0):
+        if not (isinstance(n_particles, int) and n_particles >= 8):
+            raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
+        if not (0 < heading_sigma_deg < 90):
+            raise InvalidInputError("heading_sigma_deg", heading_sigma_deg, "degrees in (0, 90)")
+        if not (0 <= off_route_probability < 1):
+            raise InvalidInputError("off_route_probability", off_route_probability, "in [0, 1)")
+        self.network = network
+        self.front = SensorFront(frame="world", orientation=orientation,
+                                  anchor_heading=anchor_heading, advance_ratio=advance_ratio,
+                                  metres_per_count=metres_per_count, frozen_samples=frozen_samples,
+                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain,
+                                  pitch_offset_deg=pitch_offset_deg)
+        self.rng = np.random.default_rng(seed)
+        self.table = _table(network)
+        self.n = n_particles
+        sigma = math.radians(heading_sigma_deg)
+        self.kappa = 1.0 / sigma ** 2
+        self.lost_lik = math.exp(-self.kappa * (1.0 - math.cos(3.0 * sigma)))
+        self.scale_sigma, self.walk = float(scale_sigma), float(walk_m_per_sqrt_m)
+        self.dead_end_sigma = float(dead_end_sigma_m)
+        if not (0.0 <= tip_chord_m < 1.0):
+            raise InvalidInputError("tip_chord_m", tip_chord_m, "a length in [0, 1) m")
+        if not (0.0 <= outlier_probability < 1.0):
+            raise InvalidInputError("outlier_probability", outlier_probability, "in [0, 1)")
+        self.chord, self.outlier = float(tip_chord_m), float(outlier_probability)
+        self._dir = self.table.seg_dir if self.chord == 0 else _chord_directions(self.table,
+                                                                                self.chord)
+        self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
+        self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
+        arr = network.arrays
+        try:
+            route = tuple(route) if route is not None else default_route(network, start)
+        except InvalidInputError:
+            route = ()
+        self.route = route
+        for pid in route:
+            network.pipe_index(pid)
+        self.on_route = np.zeros(len(arr.pipe_ids), dtype=bool)
+        self.on_route[[network.pipe_index(p) for p in route]] = True
+        start = start if start is not None else (route_start(network, route) if route else None)
+        if start is None:
+            raise InvalidInputError("start", None, "a start node (the network has no single route)")
+        s_node = network.node_index(start)
+        # transition probabilities at nodes, route-aware
+        self._choices = self._transition_choices(route, s_node, off_route_probability)
+        if initial_pipe is None:
+            initial_pipe = route[0] if route else network.pipes_at(start)[0]
+        i = network.pipe_index(initial_pipe)
+        d0 = 2 * i + (0 if arr.start[i] == s_node or arr.end[i] != s_node else 1)
+        self.state = np.full(self.n, d0, dtype=np.intp)
+        self.prev = np.full(self.n, -1, dtype=np.intp)   # the state before (-1: none)
+        self.s = np.abs(self.rng.normal(0.0, 0.002, self.n))
+        self.scale = 1.0 + self.rng.normal(0.0, self.scale_sigma, self.n)
+        self.travel = self.s + np.nan_to_num(self.route_base[d0])
+        self.w = np.full(self.n, 1.0 / self.n)
+        self.w = np.full(self.n, 1.0 / self.n)
+        self.odometry_arc = 0.0
+        self.bad = 0
+        self._lost_at = 0.0
+        self._gap_ref: float | None = None
+        self._ref_arc = 0.0
+        self._slip_until = -1.0
+        self.estimate: Estimate | None = None
+        self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
+        self._partner = np.arange(len(self.table.length)) ^ 1
+        self._open = np.diff(self.table.soff) > 0     # states with a way on at their end
+        self._dead_ends = not self._open.all()
+        self._straight = bool(np.array_equal(self.table.first, self.table.last))
+        self._block = np.zeros((0, self.n))
+        self._block_i = 0
+
+    def _transition_choices(self, route: tuple[str, ...], s_node: int,
+                            p_off: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        tb, net = self.table, self.network
+        arr = net.arrays
+        route_next: dict[int, int] = {}
+        node = s_node
+        directed = []
+        for pid in route:
+            i = net.pipe_index(pid)
+            d = 2 * i + (0 if arr.start[i] == node else 1)
+            directed.append(d)
+            node = int(tb.node_to[d])
+        # arc along the route at the start of each of its directed pipes (NaN: off route)
+        self.route_base = np.full(len(tb.length), np.nan)
+        self.route_base[directed] = np.concatenate(([0.0], np.cumsum(tb.length[directed])[:-1])) \
+            if directed else []
+        for a, b in itertools.pairwise(directed):
+            route_next[a] = b
+        choices = {}
+        for d in range(len(tb.length)):
+            nxt = tb.succ[tb.soff[d]:tb.soff[d + 1]]
+            if not len(nxt):
+                continue
+            if d in route_next and route_next[d] in nxt and len(nxt) > 1:
+                p = np.full(len(nxt), p_off / (len(nxt) - 1))
+                p[nxt == route_next[d]] = 1.0 - p_off
+            else:
+                p = np.full(len(nxt), 1.0 / len(nxt))
+            choices[d] = (nxt, np.cumsum(p))
+        return choices
+
+    # --- the filter -----------------------------------------------------------------
+    def _advance(self, dl: float) -> None:
+        if dl == 0.0:
+            return
+        step = self.scale * dl
+        if self.walk > 0:
+            step += (self.walk * math.sqrt(abs(dl))) * self._normal()
+        self.s += step
+        self.travel += step
+        tb = self.table
+        for _ in range(8):  # pipes shorter than one step are crossed in turn
+            over = self.s > tb.length[self.state]
+            if not over.any():
+                break
+            over &= self._open[self.state]
+            if not over.any():
+                break
+            for d in np.unique(self.state[over]):
+                idx = np.flatnonzero(over & (self.state == d))
+                choice = self._choices.get(int(d))
+                nxt, cum = choice
+                pick = np.searchsorted(cum, self.rng.random(len(idx)) * cum[-1], side="right")
+                self.s[idx] -= tb.length[d]
+                self.prev[idx] = d
+                self.state[idx] = nxt[np.minimum(pick, len(nxt) - 1)]
+        np.maximum(self.s, 0.0, out=self.s)
+
+    def _likelihood(self, seg: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """(n,) likelihood of ``heading`` for each particle: von Mises-Fisher about the
+        expected direction, mixed with ``outlier_probability`` of anything.
+
+        The expected direction is the particle's segment's, except within ``tip_chord_m``
+        after a node, where the IMU's rigid tip section still spans the corner: the chord
+        from the point ``tip_chord_m`` back along the particle's path to the tip. Per
+        segment and gathered when the network has fewer segments than 4n.
+        """
+        tb = self.table
+        if len(tb.seg_len) <= 4 * self.n:
+            cos = (self._dir @ heading)[seg]
+        else:
+            cos = self._dir[seg] @ heading
+        chord = self.chord
+        if chord > 0:
+            inside = np.flatnonzero((self.s < chord) & (self.prev >= 0))
+            if len(inside):
+                sc = np.maximum(self.s[inside], 0.0)
+                back = tb.seg_dir[tb.last[self.prev[inside]]]
+                u = tb.seg_dir[seg[inside]] * sc[:, None] + back * (chord - sc)[:, None]
+                u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]
+                cos[inside] = u @ heading
+        vmf = np.exp(np.maximum(self.kappa * (cos - 1.0), -50.0))
+        return vmf if self.outlier == 0 else (1.0 - self.outlier) * vmf + self.outlier
+
+    def _normal(self) -> np.ndarray:
+        """(n,) standard normal draws, from blocks drawn ahead (one draw per 64 samples)."""
+        if self._block_i >= len(self._block):
+            self._block = self.rng.standard_normal((64, self.n))
+            self._block_i = 0
+        self._block_i += 1
+        return self._block[self._block_i - 1]
+
+    def _segments(self) -> np.ndarray:
+        """Segment index of each particle (its state's segment holding its arc)."""
+        tb = self.table
+        if self._straight:
+            return tb.first[self.state]
+        j = np.searchsorted(tb.seg_g, tb.base[self.state] + self.s, side="right") - 1
+        return np.clip(j, tb.first[self.state], tb.last[self.state])
+
+    def _reseed(self, heading: np.ndarray, centre: np.ndarray, radius: float) -> None:
+        """Half the particles onto segments whose direction explains ``heading``."""
+        tb = self.table
+        cosang = tb.seg_dir @ heading
+        like = np.exp(self.kappa * (cosang - 1.0))
+        a, d, ln = tb.seg_a, tb.seg_dir, np.maximum(tb.seg_len, tol.length)
+        f = np.clip(np.einsum("ij,ij->i", centre - a, d) / ln, 0.0, 1.0)
+        near = a + f[:, None] * d * ln[:, None]
+        dist2 = np.einsum("ij,ij->i", near - centre, near - centre)
+        # segments whose direction explains the heading (within about 3 sigma), the near
+        # ones preferred, the far ones kept possible (a wrong belief may be far off)
+        prior = np.where(like >= self.lost_lik, like, 0.0) * (
+            np.exp(-dist2 / (2.0 * radius ** 2)) + 1e-3)
+        if not prior.sum() > 0:
+            return
+        m = self.n // 2
+        k = self.rng.choice(self.n, m, replace=False)
+        seg = self.rng.choice(len(prior), m, p=prior / prior.sum())
+        # half near the closest point to the estimate, half just past the segment's start
+        # (a lost filter has most often missed a corner: the tip has just turned)
+        u = np.where(self.rng.random(m) < 0.5, f[seg] + self.rng.normal(0.0, radius, m) / ln[seg],
+                     np.abs(self.rng.normal(0.0, radius, m)) / ln[seg])
+        u = np.clip(u, 0.0, 1.0)
+        self.state[k] = tb.seg_state[seg]
+        self.prev[k] = -1
+        self.s[k] = tb.seg_lo[seg] + u * tb.seg_len[seg]
+        # arc from the start: along the route where the new place is on it, else the old
+        # arc plus the signed distance from the old estimate to the new place
+        old = self.estimate.arc_m if self.estimate is not None else 0.0
+        gap = tb.seg_a[seg] + (self.s[k] - tb.seg_lo[seg])[:, None] * tb.seg_dir[seg] - centre
+        sign = np.where(gap @ heading < 0.0, -1.0, 1.0)
+        on = self.route_base[self.state[k]]
+        self.travel[k] = np.where(np.isfinite(on), on + self.s[k],
+                                  old + sign * np.linalg.norm(gap, axis=1))
+
+    def update(self, tm: P.Telemetry) -> Estimate:
+        """Advance by one sample and return the estimate (bounded work: n_particles)."""
+        dl, rot, flags, fresh = self.front.step(tm)
+        heading = rot[:, 1].copy()
+        self.odometry_arc += dl
+        self._advance(dl)
+        tb = self.table
+        seg = self._segments()
+        if fresh:
+            lik = self._likelihood(seg, heading)
+            predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
+            # a particle pushed past a dead end claims the tip grows into the wall
+            if self._dead_ends:
+                push = self.s - tb.length[self.state]
+                if (push > 0).any():
+                    np.maximum(push, 0.0, out=push)
+                    lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
+            explained = (predictive - self.outlier) / (1.0 - self.outlier)  # the vMF part
+            self.bad = self.bad + 1 if explained < self.lost_lik else 0
+            if self.bad >= self.lost_samples:
+                flags.add(Flag.LOST)
+                centre = self.estimate.position if self.estimate is not None else tb.seg_a[0]
+                moved = max(self.odometry_arc - self._lost_at, 0.0)
+                self._reseed(heading, centre, 0.02 + moved)
+                seg = self._segments()
+                self.w = self._likelihood(seg, heading)
+                self.bad = 0
+            else:
+                if self.bad == 0:
+                    self._lost_at = self.odometry_arc
+                self.w = self.w * lik
+            self.w /= self.w.sum()
+        w = self.w
+        est = self._estimate(tm.t, w, seg, heading, flags, dl)
+        if 1.0 / (w @ w) < self.n / 2:
+            self._resample(w)
+        self.estimate = est
+        return est
+
+    def _resample(self, w: np.ndarray) -> None:
+        """Systematic resampling, with a little jitter on the odometry scale."""
+        pos = (self.rng.random() + np.arange(self.n)) / self.n
+        idx = np.minimum(np.searchsorted(np.cumsum(w), pos), self.n - 1)
+        self.state, self.s, self.travel = self.state[idx], self.s[idx], self.travel[idx]
+        self.prev = self.prev[idx]
+        self.scale = self.scale[idx] + self.rng.normal(0.0, 0.1 * self.scale_sigma, self.n)
+        self.w = np.full(self.n, 1.0 / self.n)
+
+    def _estimate(self, t: float, w: np.ndarray, seg: np.ndarray, heading: np.ndarray,
+                  flags: set[Flag], dl: float) -> Estimate:
+        tb = self.table
+        n_states = len(tb.length)
+        if n_states <= 8 * self.n:
+            states, inv = None, self.state
+            mass_state = np.bincount(self.state, weights=w, minlength=n_states)
+        else:  # a big network: count only the states particles are in (bounded by n)
+            states, inv = np.unique(self.state, return_inverse=True)
+            mass_state = np.bincount(inv, weights=w)
+        pair = mass_state + mass_state[self._partner] if states is None else None
+        if pair is not None:
+            k = int(np.argmax(pair))              # a state of the most likely pipe
+            k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
+            d, mass = k, float(pair[k])
+            sel = None
+        else:
+            pipe_of = states >> 1
+            pm = np.bincount(np.searchsorted(np.unique(pipe_of), pipe_of), weights=mass_state)
+            best = np.unique(pipe_of)[int(np.argmax(pm))]
+            cand = np.flatnonzero(pipe_of == best)
+            k = int(cand[np.argmax(mass_state[cand])])
+            d, mass = int(states[k]), float(pm.max())
+            sel = (self.state >> 1) == best
+        single = mass_state[d] >= 1.0 - 1e-9 if states is None else False
+        if single:  # (almost) all the weight in one state: no selection needed
+            ws, sg, st, ss, travel = w, seg, self.state, self.s, self.travel
+        else:
+            if sel is None:
+                sel = (self.state >> 1) == (d >> 1)
+            ws = w[sel]
+            ws = ws / ws.sum()
+            sg, st, ss, travel = seg[sel], self.state[sel], self.s[sel], self.travel[sel]
+        if self._dead_ends:
+            ss = np.minimum(ss, tb.length[st])
+        if single:  # one state: the point at the mean arc (the particles' mean point but
+            # for the curvature times the arc variance, micrometres)
+            s_mean = min(float(ws @ ss), float(tb.length[d]))
+            lo, hi = int(tb.first[d]), int(tb.last[d])
+            j = lo if lo == hi else lo + max(
+                int(np.searchsorted(tb.seg_lo[lo:hi + 1], s_mean, side="right")) - 1, 0)
+            position = tb.seg_a[j] + (s_mean - tb.seg_lo[j]) * tb.seg_dir[j]
+        else:
+            position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
+            in_d = st == d
+            s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
+        arc = float(ws @ travel)
+        spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
+        # odometry check: when the cloud is tight, the gap between the map's arc and the
+        # odometry's may drift by the scale error, more is a slip (after the first
+        # slip_window of travel: before, the initial belief settles)
+        gap = arc - self.odometry_arc
+        if spread < self.slip_tol and self.odometry_arc > self.slip_window:
+            if self._gap_ref is not None:
+                allowed = self.slip_tol + 3.0 * self.scale_sigma * (self.odometry_arc - self._ref_arc)
+                if abs(gap - self._gap_ref) > allowed:
+                    self._slip_until = self.odometry_arc + self.slip_hold
+            self._gap_ref, self._ref_arc = gap, self.odometry_arc
+        if self.odometry_arc <= self._slip_until:
+            flags.add(Flag.ENCODER_SLIP)
+        pid = d >> 1
+        if len(self.route) and not self.on_route[pid] and mass > 0.5:
+            flags.add(Flag.OFF_ROUTE)
+        return Estimate(t, position, heading, arc, pipe=self._pipe_ids[pid],
+                        confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],
+                        remaining_m=max(float(tb.length[d]) - s_mean, 0.0), pipe_arc_m=s_mean,
+                        flags=frozenset(flags))
+
+
+__all__ = ["TIP_CHORD_M", "MapMatcher"]
