@@ -264,13 +264,14 @@ def _all_segments(points: np.ndarray, off: np.ndarray) -> np.ndarray:
 
 def plot_localization(result: LocalizationResult, path: str | Path, *,
                       network: PipeNetwork | None = None, dpi: int = 150) -> Path:
-    """PNG: the estimated tip path against the reference centreline (and the truth)."""
+    """Picture (PNG, SVG or PDF, :mod:`vineplan.pictures`): the estimated tip path against
+    the reference centreline (and the truth)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise InvalidInputError("plot", str(path), "a .png file name")
+    from vineplan.pictures import picture_path, save_figure
+
+    path = picture_path(path)   # checked before drawing
     fig = Figure(figsize=(7.0, 6.0))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(projection="3d")
@@ -295,8 +296,7 @@ def plot_localization(result: LocalizationResult, path: str | Path, *,
     ax.set_zlabel("z (m)")
     _equal_axes(ax, np.vstack([est] + ([result.reference] if result.reference is not None else [])))
     ax.legend(fontsize=8, loc="upper left")
-    fig.savefig(path, dpi=dpi)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 def _mm(v: float | None) -> str:

@@ -188,14 +188,14 @@ def reconstruct_channel(estimates: Sequence[Estimate], telemetry: Sequence[P.Tel
 
 def plot_channel(channel: ChannelMap, path: str | Path, *, title: str | None = None,
                  dpi: int = 150) -> Path:
-    """PNG like the paper's Fig. 11 (b, c): the 3D path coloured by temperature (left)
+    """Picture (PNG, SVG or PDF) like the paper's Fig. 11 (b, c): the 3D path coloured by temperature (left)
     and by relative humidity (right), with the readings marked."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise InvalidInputError("plot", str(path), "a .png file name")
+    from vineplan.pictures import picture_path, save_figure
+
+    path = picture_path(path)   # checked before drawing
     fig = Figure(figsize=(11.0, 5.0))
     FigureCanvasAgg(fig)
     pts = channel.points
@@ -224,8 +224,7 @@ def plot_channel(channel: ChannelMap, path: str | Path, *, title: str | None = N
         ax.set_title(label.split(" (")[0], fontsize=9)
     fig.suptitle(title or (f"dx {e.dx:.3f} m, dy {e.dy:.3f} m, dz {e.dz:.3f} m, "
                            f"bend {e.bend_deg:.1f} deg in x-y"), fontsize=10)
-    fig.savefig(path, dpi=dpi)
-    return path
+    return save_figure(fig, path, dpi=dpi)
 
 
 __all__ = ["ChannelMap", "Extents", "channel_extents", "plot_channel", "reconstruct_channel",

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from vineplan.errors import ModelFileError
+from vineplan.errors import ModelFileError, OutputFileError
 from vineplan.localization import make_estimator, run
 from vineplan.localization_eval import (
     Stream,
@@ -107,5 +107,5 @@ def test_plot(tmp_path, lab3d, short):
     r = localize(Stream(short.telemetry, short.truth), "dead-reckoning", lab3d)
     out = plot_localization(r, tmp_path / "p.png", network=lab3d)
     assert out.stat().st_size > 10_000
-    with pytest.raises(Exception, match="png"):
+    with pytest.raises(OutputFileError, match="jpg"):
         plot_localization(r, tmp_path / "p.jpg")

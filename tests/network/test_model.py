@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.conftest import examples
 from vineplan.errors import InvalidInputError, NetworkValidationError, UnknownIdError
 from vineplan.network import Node, Pipe, PipeNetwork, polyline_lengths, polyline_points
 
@@ -173,7 +174,7 @@ def polyline_networks(draw):
     return PipeNetwork("chain", nodes, pipes)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60), deadline=None)
 @given(polyline_networks())
 def test_centreline_geometry_properties(net):
     for pid, pipe in net.pipes.items():
@@ -192,10 +193,11 @@ def test_centreline_geometry_properties(net):
         assert (line >= lo - 1e-12).all() and (line <= hi + 1e-12).all()
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40), deadline=None)
 @given(polyline_networks())
 def test_flattened_polylines_match_per_pipe(net):
-    points, off = polyline_points(net._pos, net._start, net._end, net._voff, net._vert)
+    a = net.arrays
+    points, off = polyline_points(a.positions, a.start, a.end, a.vertex_offsets, a.vertices)
     lengths = polyline_lengths(points, off)
     for i, pid in enumerate(net.pipes):
         np.testing.assert_array_equal(points[off[i]:off[i + 1]], net.centreline(pid))
@@ -217,3 +219,13 @@ def test_arrays_view_matches_the_mappings():
         a.diameter[0] = 1.0  # read-only
     with pytest.raises(UnknownIdError):
         net.pipe_index("z")
+
+
+def test_one_store_of_arrays(bundled):
+    """The network keeps one NetworkArrays and hands out that very object, never a rebuild."""
+    net = bundled["lab3d"]
+    assert net.arrays is net.arrays
+    assert {k for k, v in vars(net).items() if isinstance(v, np.ndarray)} == set()
+    assert [type(v).__name__ for k, v in vars(net).items() if k.startswith("_")] == ["NetworkArrays"]
+    with pytest.raises(ValueError):
+        net.arrays.diameter[0] = 1.0  # read-only: one store nobody can change under the model

@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the tip section droops this far below the body's axis, deg "
                         "(both methods; default 0)")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object (SI)")
-    p.add_argument("--plot", metavar="FILE.png", help="draw estimated vs reference path in 3D")
+    p.add_argument("--plot", metavar="FILE", help="draw estimated vs reference path in 3D "
+                   "(.png, .svg or .pdf)")
     p.add_argument("--channel", metavar="PREFIX", default=None,
                    help="map the channel (dead reckoning in the initial pose frame): write "
                         "PREFIX.csv, PREFIX.yaml, PREFIX.stl and PREFIX.png")

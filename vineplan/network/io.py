@@ -14,6 +14,7 @@ EPANET files are read by wntr (never a hand parser). See docs/networks.md.
 from __future__ import annotations
 
 import json
+import logging
 import math
 import re
 from functools import lru_cache
@@ -24,7 +25,12 @@ from typing import Any
 import numpy as np
 import yaml
 
-from vineplan.errors import InvalidInputError, NetworkFileError, NetworkValidationError
+from vineplan.errors import (  # InvalidNetworkFileError: importable from here too
+    InvalidInputError,
+    InvalidNetworkFileError,
+    NetworkFileError,
+    NetworkValidationError,
+)
 from vineplan.network.model import PipeNetwork, near_ids
 
 #: own-format extensions and EPANET's
@@ -32,23 +38,12 @@ OWN_EXTENSIONS = (".yaml", ".yml", ".json")
 EPANET_EXTENSIONS = (".inp",)
 #: length units of the own format -> metres
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+#: the own format's JSON Schema, inside the installed package ``vineplan``
+SCHEMA_RESOURCE = "schemas/network.schema.json"
 
+_log = logging.getLogger(__name__)
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
-
-
-class InvalidNetworkFileError(NetworkFileError, NetworkValidationError):
-    """A network file parses and fits the schema, but its content is inconsistent.
-
-    Both a :class:`NetworkFileError` (``path``, ``where``, ``expected``) and a
-    :class:`NetworkValidationError` (``element``, ``problem``).
-    """
-
-    def __init__(self, path: str | Path, where: str, element: str, problem: str):
-        # set both parents' context without running their (incompatible) initialisers
-        self.path, self.where, self.expected = Path(path), where, problem
-        self.element, self.problem = element, problem
-        Exception.__init__(self, f"{self.path}: {where}: {problem}")
 
 
 # --- public entry points -----------------------------------------------------------
@@ -97,7 +92,8 @@ def save_network(network: PipeNetwork, path: str | Path) -> Path:
     if suffix == ".json":
         text = json.dumps(data, indent=1, allow_nan=False) + "\n"
     else:
-        text = ("# vineplan pipe network (docs/networks.md): SI units, z up, gravity -z\n"
+        text = ("# vineplan pipe network (schema: vineplan/schemas/network.schema.json): SI units, "
+                "z up, gravity -z\n"
                 + yaml.dump(data, Dumper=_YAML_DUMPER, sort_keys=False, default_flow_style=None,
                             width=100, allow_unicode=True))
     path.write_text(text, encoding="utf-8")
@@ -155,8 +151,8 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
         if line is not None:
             where = f"line {line}, {where}"
         messages = list(dict.fromkeys(_schema_message(e) for e in errors))
-        raise NetworkFileError(shown, where, "; ".join(messages[:3]) + " (layout: docs/networks.md, "
-                               "vineplan/schemas/network.schema.json)")
+        raise NetworkFileError(shown, where, "; ".join(messages[:3])
+                               + f" (the format's JSON Schema: {schema_path()})")
     scale = LENGTH_UNITS[data.get("length_unit", "m")]
     nodes, pipes = data["nodes"], data["pipes"]
 
@@ -187,12 +183,21 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
                                       exc.element, exc.problem) from None
 
 
+def network_schema() -> dict[str, Any]:
+    """The JSON Schema of the own format, as shipped in the package (:func:`schema_path`)."""
+    return json.loads(resources.files("vineplan").joinpath(SCHEMA_RESOURCE).read_text(encoding="utf-8"))
+
+
+def schema_path() -> Path:
+    """Where the installed package keeps the own format's JSON Schema (what errors cite)."""
+    return Path(str(resources.files("vineplan").joinpath(SCHEMA_RESOURCE)))
+
+
 @lru_cache(maxsize=1)
 def _validator() -> Any:
     import jsonschema
 
-    schema = json.loads(resources.files("vineplan").joinpath("schemas/network.schema.json")
-                        .read_text(encoding="utf-8"))
+    schema = network_schema()
     cls = jsonschema.validators.validator_for(schema)
     cls.check_schema(schema)
     return cls(schema)
@@ -356,9 +361,10 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
     EPANET draws them as a point. ``xy_scale="auto"`` scales the drawing so the median
     pipe's drawn plan length equals its real length.
     """
-    import wntr
-
     path = Path(path)
+    _log.info("reading EPANET file %s through wntr", path)
+    import wntr  # only here: it takes ~2 s to import
+
     try:
         wn = wntr.network.WaterNetworkModel(str(path))
     except Exception as exc:  # noqa: BLE001 - wntr raises many types; all mean a bad file
@@ -494,6 +500,7 @@ __all__ = [
     "EPANET_EXTENSIONS",
     "LENGTH_UNITS",
     "OWN_EXTENSIONS",
+    "SCHEMA_RESOURCE",
     "InvalidNetworkFileError",
     "bundled_network_path",
     "bundled_networks",
@@ -502,5 +509,7 @@ __all__ = [
     "load_network",
     "load_own",
     "network_from_dict",
+    "network_schema",
     "save_network",
+    "schema_path",
 ]
