@@ -25,10 +25,28 @@ from typing import Any
 
 from vineplan.errors import VineplanError
 
-COMMANDS = ("demo", "workspace", "ik", "network", "plan", "robots", "ports", "serve-virtual",
-            "teleop")
+#: the sub-commands, each a module of vineplan.cli ("-" in a name is "_" in its module)
+COMMANDS = (
+    "demo",
+    "workspace",
+    "ik",
+    "network",
+    "plan",
+    "robots",
+    "sim",
+    "localize",
+    "ports",
+    "serve-virtual",
+    "teleop",
+)
 #: sub-commands that do not use a robot model (so take no --robot)
-NO_ROBOT = ("network", "robots", "ports", "teleop")
+NO_ROBOT = (
+    "network",
+    "robots",
+    "localize",
+    "ports",
+    "teleop",
+)
 #: environment variable forcing progress messages on (1) or off (0)
 PROGRESS_ENV = "VINEPLAN_PROGRESS"
 

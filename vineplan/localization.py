@@ -1,0 +1,151 @@
+"""Where the tip is: dead reckoning as in the paper, and map matching on a known network.
+
+Both estimators take one :class:`vineplan.port.Telemetry` per :meth:`update` (bounded work
+per sample) and return an :class:`Estimate`; :func:`run` feeds them a recorded stream.
+
+Odometry. The base encoder counts the body material released from the spool; the body
+is a tube everting at its tip, so each metre released lengthens it, and advances the tip,
+by half a metre (``advance_ratio = 0.5``, paper Sec. V-B; :data:`ADVANCE_RATIO`). The
+tip's step is ``dL_k = advance_ratio * (released_k - released_(k-1))`` from
+``Telemetry.released_length_m`` (or ``encoder_count * metres_per_count``).
+
+Orientation. The tip heading is the IMU's forward axis in the world, ``R(q) @ (0, 1, 0)``
+(vineplan.port's frame convention), from the BNO055's fused quaternion, or, with
+``orientation="ahrs"``, from a Madgwick filter (the ``ahrs`` package) fusing the raw
+gyroscope, accelerometer (``ImuSample.acceleration``) and magnetometer, started from the
+first sample's accelerometer and magnetometer and turned about z onto the fused
+quaternion's yaw at that sample. Frames: ``frame="world"`` keeps the world frame
+(``anchor_heading`` optionally turns the yaw so the first heading points along a known
+direction, e.g. the entry pipe, cancelling the magnetometer's constant heading bias);
+``frame="initial"`` is the paper's initial pose frame: origin at the start, z up
+(against gravity), y the horizontal direction of the first heading, x = y cross z.
+
+Dead reckoning (paper Fig. 3d): ``P_k = P_(k-1) + dL_k * heading_k``.
+
+Map matching (:class:`MapMatcher`): a particle filter over (directed pipe, arc in it,
+odometry scale). Each particle advances by its own scale times dL, chooses a pipe at a
+node (the planned route's next pipe with probability ``1 - off_route_probability``), and
+is weighted by how well its pipe's direction explains the measured heading (a von
+Mises-Fisher likelihood of width ``heading_sigma_deg``). Junctions are where headings
+change, so corners pin the arc length and the right branch wins within a few samples.
+When no particle explains the heading for ``lost_samples`` samples (a wrong initial pipe,
+an encoder slip) the filter re-seeds half its particles on segments whose direction
+matches the heading, near the current estimate. The sensor side (odometry, orientation, frames, flags) lives in :mod:`vineplan.tip_sensors`,
+the filter in :mod:`vineplan.map_matching`; this module gathers the estimators' API.
+See docs/localization.md.
+
+>>> from vineplan.network import load_network
+>>> from vineplan.synthetic import SensorNoise, synthetic_stream
+>>> net = load_network("lab3d")
+>>> s = synthetic_stream(net, noise=SensorNoise.none(), speed_m_s=0.1, tip_chord_m=0.0)
+>>> dr = DeadReckoning(frozen_samples=None)
+>>> est = [dr.update(tm) for tm in s.telemetry]
+>>> np.allclose(est[-1].position, s.truth[-1]["tip_position"], atol=1e-6)
+True
+>>> mm = MapMatcher(net, seed=1, frozen_samples=None, tip_chord_m=0.0)
+>>> e = [mm.update(tm) for tm in s.telemetry][-1]
+>>> e.pipe, e.confidence > 0.9
+('P6', True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+from vineplan import port as P
+from vineplan.errors import InvalidInputError
+from vineplan.map_matching import TIP_CHORD_M, MapMatcher
+from vineplan.network.model import PipeNetwork
+from vineplan.tip_sensors import ADVANCE_RATIO, Estimate, Flag, SensorFront, quaternion_matrix
+
+METHODS = ("dead-reckoning", "map")
+
+
+class DeadReckoning:
+    """The paper's dead reckoning: ``P_k = P_(k-1) + dL_k * heading_k``.
+
+    ``origin`` (3,) m: the start position in the output frame (ignored for
+    ``frame="initial"``, whose origin is the start). ``frozen_samples``: flag IMU_FROZEN
+    after this many bit-identical IMU samples (a real BNO055 always shows noise in its
+    last bits; None for noise-free simulated streams); a frozen or missing IMU holds the
+    last heading. ``max_step_m``: a larger tip step in one sample is an encoder fault.
+    ``pitch_offset_deg``: the tip section carrying the IMU droops this far below the
+    body's axis (a rotation about {imu} x; the simulator's passive tip droops about
+    6.6 deg): the heading used is the body's. Other options: module docstring.
+    """
+
+    method = "dead-reckoning"
+
+    def __init__(self, *, origin: Sequence[float] = (0.0, 0.0, 0.0), frame: str = "world",
+                 orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
+                 advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
+                 frozen_samples: int | None = 10, max_step_m: float = 0.05,
+                 ahrs_gain: float = 0.033, pitch_offset_deg: float = 0.0):
+        o = np.asarray(origin, dtype=float)
+        if o.shape != (3,) or not np.isfinite(o).all():
+            raise InvalidInputError("origin", origin, "3 finite numbers, m")
+        self.front = SensorFront(frame=frame, orientation=orientation,
+                                  anchor_heading=anchor_heading, advance_ratio=advance_ratio,
+                                  metres_per_count=metres_per_count, frozen_samples=frozen_samples,
+                                  max_step_m=max_step_m, ahrs_gain=ahrs_gain,
+                                  pitch_offset_deg=pitch_offset_deg)
+        self.position = np.zeros(3) if frame == "initial" else o.copy()
+        self.arc = 0.0
+
+    def update(self, tm: P.Telemetry) -> Estimate:
+        """Advance by one sample and return the estimate."""
+        dl, rot, flags, _ = self.front.step(tm)
+        heading = rot[:, 1].copy()
+        self.position = self.position + dl * heading
+        self.arc += dl
+        return Estimate(tm.t, self.position.copy(), heading, self.arc, flags=frozenset(flags))
+
+
+def make_estimator(method: str, network: PipeNetwork | None = None,
+                   route: Sequence[str] | None = None, **options: Any) -> DeadReckoning | MapMatcher:
+    """``"dead-reckoning"`` or ``"map"`` (which needs ``network``). With a network, the
+    world frame is anchored at the route's start: the dead reckoning's ``origin`` is the
+    start node, and both estimators' ``anchor_heading`` the first pipe's direction
+    (options given explicitly win)."""
+    if method not in METHODS:
+        raise InvalidInputError("method", method, f"one of {', '.join(METHODS)}")
+    if method == "map" and network is None:
+        raise InvalidInputError("network", None, "a pipe network for method 'map'")
+    if network is not None and options.get("frame", "world") == "world":
+        from vineplan.route_geometry import route_path
+
+        try:
+            path = route_path(network, route, options.get("start"))
+        except InvalidInputError:
+            path = None  # no single route: no anchor
+        if path is not None:
+            if method == "dead-reckoning":
+                options.setdefault("origin", path.points[0])
+            options.setdefault("anchor_heading", path.heading_at(0.0))
+    if method == "map":
+        return MapMatcher(network, route, **options)
+    options.pop("seed", None)
+    options.pop("start", None)
+    return DeadReckoning(**options)
+
+
+def run(estimator: DeadReckoning | MapMatcher, telemetry: Iterable[P.Telemetry]) -> list[Estimate]:
+    """Offline: one update per sample of a recorded stream, in order."""
+    return [estimator.update(tm) for tm in telemetry]
+
+
+__all__ = [
+    "ADVANCE_RATIO",
+    "METHODS",
+    "TIP_CHORD_M",
+    "DeadReckoning",
+    "Estimate",
+    "Flag",
+    "MapMatcher",
+    "make_estimator",
+    "quaternion_matrix",
+    "run",
+]
