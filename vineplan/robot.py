@@ -26,6 +26,7 @@ from typing import Any
 import yaml
 
 from vineplan.errors import ModelFileError
+from vineplan.tolerances import tol
 
 # unit kind -> {unit spelling: factor to SI}
 _UNITS: dict[str, dict[str, float]] = {
@@ -63,6 +64,7 @@ _SCHEMA: tuple[tuple[str, str, str, tuple[str, Any]], ...] = (
     ("tip", "com_distance", "length", _NONNEG),
     ("tip", "joint_stiffness", "stiffness", _NONNEG),
     ("brace", "extended_diameter", "length", _POSITIVE),
+    ("brace", "roll_stiffness", "stiffness", _NONNEG),
     ("growth", "body_diameter", "length", _POSITIVE),
     ("growth", "operating_pressure", "pressure", _POSITIVE),
     ("growth", "max_pressure", "pressure", _POSITIVE),
@@ -85,7 +87,9 @@ class Robot:
     ``blocked_force`` (N), ``gear_ratio``, ``torque_derating`` (fraction of stall torque
     usable for holding), ``antagonist_pretension`` (N).
     Tip section: ``tip_mass`` (kg), ``com_distance`` (m from the distal joint centre),
-    ``joint_stiffness`` (N*m/rad). Brace: ``brace_diameter`` (m, extended).
+    ``joint_stiffness`` (N*m/rad). Brace: ``brace_diameter`` (m, extended),
+    ``roll_stiffness`` (N*m/rad, torsional stiffness about the body axis while the brace
+    is retracted; the brace locks roll).
     Growth: ``body_diameter`` (m), ``operating_pressure``, ``max_pressure``,
     ``yield_pressure`` (Pa), ``tail_base_tension`` (N), ``tail_length`` (m),
     ``wall_friction`` (capstan coefficient where a pipe has none).
@@ -109,6 +113,7 @@ class Robot:
     com_distance: float
     joint_stiffness: float
     brace_diameter: float
+    roll_stiffness: float
     body_diameter: float
     operating_pressure: float
     max_pressure: float
@@ -119,6 +124,8 @@ class Robot:
     description: str = ""
     provenance: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
     source_path: Path | None = field(default=None, compare=False, repr=False)
+    #: derived parameters the file marks ``overridden: true`` (exempt from the derivation check)
+    overridden: frozenset[str] = field(default=frozenset(), compare=False, repr=False)
 
     # --- derived quantities (paper symbols) --------------------------------------
     @property
@@ -200,6 +207,7 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> Robot:
         raise ModelFileError(path, None, "expected a mapping with sections geometry, actuation, tip, brace, growth")
     values: dict[str, Any] = {}
     provenance: dict[str, str] = {}
+    overridden: set[str] = set()
     for section, key, kind, (check_text, check) in _SCHEMA:
         where = f"{section}.{key}"
         block = data.get(section)
@@ -224,15 +232,79 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> Robot:
         name = _FIELD_OF.get((section, key), key)
         values[name] = si
         provenance[name] = str(entry["source"])
+        flag = entry.get("overridden", False)
+        if not isinstance(flag, bool):
+            raise ModelFileError(path, where, f"overridden: {flag!r} is not true or false")
+        if flag:
+            overridden.add(name)
     robot = Robot(
         name=str(data.get("name", Path(path).stem if path else "robot")),
         description=str(data.get("description", "")),
         provenance=MappingProxyType(provenance),
         source_path=None if path is None else Path(path),
+        overridden=frozenset(overridden),
         **values,
     )
     _check_consistency(robot, path)
+    _check_derivations(robot, path)
     return robot
+
+
+#: relative disagreement above which a derived parameter contradicts its inputs: model
+#: files print derived values to 4-6 significant figures, so 0.1 % (tol.relative) passes
+#: any honest rounding and catches an input changed without its derived value
+DERIVATION_TOLERANCE = tol.relative
+
+
+def derived_values(robot: Robot) -> dict[str, float]:
+    """What each derived parameter should be from its inputs (SI), by dataclass field.
+
+    ``spool_radius`` r_m = stall_torque / blocked_force (Eq. blockedforce, tau_m = r_m F_t);
+    ``joint_half_height`` h = r tan(q_max / 2) (the containers touch at q_max = 2 atan(h/r),
+    Sec. IV-A).
+    """
+    return {
+        "spool_radius": robot.stall_torque / robot.blocked_force,
+        "joint_half_height": robot.joint_radius * math.tan(robot.joint_limit / 2.0),
+    }
+
+
+_DERIVATION_TEXT = {
+    "spool_radius": ("actuation.spool_radius", "stall_torque / blocked_force",
+                     lambda r: f"{r.stall_torque * 1e3:g} N*mm / {r.blocked_force:g} N"),
+    "joint_half_height": ("geometry.joint_half_height", "joint_radius tan(joint_limit / 2)",
+                          lambda r: f"{r.joint_radius * 1e3:g} mm * tan({math.degrees(r.joint_limit):g} deg / 2)"),
+}
+
+
+def _check_derivations(robot: Robot, path: str | Path | None) -> None:
+    """A derived parameter that disagrees with its inputs is an error, unless overridden."""
+    for name, expected in derived_values(robot).items():
+        if name in robot.overridden:
+            continue
+        given = getattr(robot, name)
+        if abs(given - expected) > DERIVATION_TOLERANCE * abs(expected):
+            where, formula, inputs = _DERIVATION_TEXT[name]
+            raise ModelFileError(
+                path, where,
+                f"{given * 1e3:.6g} mm disagrees with {formula} = {inputs(robot)} = "
+                f"{expected * 1e3:.6g} mm (derived; fix one of them, or mark the value "
+                f"'overridden: true' with a source saying why)")
+
+
+def rederive(robot: Robot, **changes: Any) -> Robot:
+    """A copy with ``changes`` (SI) applied and the derived parameters recomputed from them.
+
+    Derived parameters the file marks overridden keep their value; so do any named in
+    ``changes``. ``tip_length`` L2 follows h so that r_eff = h + L2 + r keeps the paper's
+    measured radius (it is derived from r_eff, Sec. VI-A).
+    """
+    new = replace(robot, **changes)
+    derived = derived_values(new)
+    update = {k: v for k, v in derived.items() if k not in robot.overridden and k not in changes}
+    if "tip_length" not in changes and "tip_length" not in robot.overridden:
+        update["tip_length"] = robot.r_eff - new.joint_radius - update.get("joint_half_height", new.h)
+    return replace(new, **update)
 
 
 def _check_consistency(robot: Robot, path: str | Path | None) -> None:
@@ -270,9 +342,12 @@ def robot_summary(robot: Robot) -> list[tuple[str, str, str]]:
 
 __all__ = [
     "Robot",
+    "DERIVATION_TOLERANCE",
     "bundled_robot_path",
     "default_robot_path",
+    "derived_values",
     "load_robot",
+    "rederive",
     "robot_from_dict",
     "robot_summary",
 ]

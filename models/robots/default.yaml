@@ -74,15 +74,19 @@ tip:
     unit: mm
     source: "estimate: mid-length of the tip container, h + L2/2"
   joint_stiffness:       # rotational stiffness k_theta = k_beta of the silicone joint
-    value: 0.012
+    value: 0.05
     unit: N*m/rad
-    source: "estimate: Ecoflex 00-50 joint, 'low bending stiffness' (Sec. III); chosen so the horizontal tip droops ~41 deg under its own weight; the paper neglects it for force limits (Sec. IV-B)"
+    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~12 mm and bore ~9 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (12^4 - 9^4) / 4 mm^4 = 1.11e-8 m^4 -> 0.051 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.17 N*m/rad, else the stall tension could not reach the 52.5 deg limit. 0.05 sits at the geometric mean of the bounds (0.044)"
 
 brace:
   extended_diameter:
     value: 61.0
     unit: mm
     source: "paper Sec. V-A: extended state outside diameter 61 mm"
+  roll_stiffness:        # torsional stiffness about the body axis while the brace is retracted (locked when braced)
+    value: 0.2
+    unit: N*m/rad
+    source: "estimate: the mount twists the inflated LDPE body behind it; a 50 mm body of ~50 um LDPE (G ~ 90 MPa) has GJ = 2 pi R^3 t G ~ 0.44 N*m^2/rad, over the ~2 m of body behind the tip that is not held by wall contact that is 0.22 N*m/rad; consistent with the paper steering its 45 deg maze turns unbraced (Sec. VI-C), which the roll tolerance of docs/robot_model.md allows above 0.11 N*m/rad; 0.2 taken"
 
 growth:
   body_diameter:

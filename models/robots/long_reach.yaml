@@ -76,15 +76,19 @@ tip:
     unit: mm
     source: "estimate: mid-length of the tip container, h + L2/2"
   joint_stiffness:       # rotational stiffness k_theta = k_beta of the silicone joint
-    value: 0.012
+    value: 0.05
     unit: N*m/rad
-    source: "estimate: Ecoflex 00-50 joint, 'low bending stiffness' (Sec. III); chosen so the horizontal tip droops ~41 deg under its own weight; the paper neglects it for force limits (Sec. IV-B)"
+    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~12 mm and bore ~9 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (12^4 - 9^4) / 4 mm^4 = 1.11e-8 m^4 -> 0.051 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.17 N*m/rad, else the stall tension could not reach the 52.5 deg limit. 0.05 sits at the geometric mean of the bounds (0.044)"
 
 brace:
   extended_diameter:
     value: 1.2
     unit: m
     source: "estimate (long-reach variant): telescopic bracing legs reaching the wall of mains up to 1.2 m; the paper's brace reaches 61 mm (Sec. V-A)"
+  roll_stiffness:        # torsional stiffness about the body axis while the brace is retracted (locked when braced)
+    value: 0.2
+    unit: N*m/rad
+    source: "estimate: as default.yaml (same tip device and 50 mm LDPE body; the mount twists the ~2 m of body behind it, GJ ~ 0.44 N*m^2/rad -> 0.22 N*m/rad)"
 
 growth:
   body_diameter:

@@ -52,11 +52,12 @@ def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
 
 
 def test_down_is_passive_up_to_the_droop(robot):
-    net = star({"S": (turn_direction(0), 0.053), "D": (turn_direction(30, "down"), 0.053),
+    # the horizontal tip droops 12.8 deg (k theta = m c g cos theta, k = 0.05 N*m/rad)
+    net = star({"S": (turn_direction(0), 0.053), "D": (turn_direction(10, "down"), 0.053),
                 "E": (turn_direction(60, "down"), 0.053)})
     table, _, rows = from_feed(net, robot)
-    assert table.kind[rows["PD"]] == fz.ACTIVE            # 30 deg down: within the droop
-    assert math.degrees(table.theta[rows["PD"]]) == pytest.approx(30.0)
+    assert table.kind[rows["PD"]] == fz.ACTIVE            # 10 deg down: within the droop
+    assert math.degrees(table.theta[rows["PD"]]) == pytest.approx(10.0)
     e = rows["PE"]                                          # 60 deg: beyond the droop
     assert table.kind[e] == fz.COMPLIANT
     droop = table.theta[e]

@@ -10,7 +10,7 @@ import yaml
 
 import vineplan
 from vineplan.errors import ModelFileError
-from vineplan.robot import default_robot_path, load_robot, robot_summary
+from vineplan.robot import default_robot_path, derived_values, load_robot, rederive, robot_summary
 
 
 def test_effective_radius_is_the_papers(robot):
@@ -40,9 +40,9 @@ def test_paper_constants(robot):
 
 def test_every_parameter_has_provenance(robot):
     rows = robot_summary(robot)
-    assert len(rows) == 24
+    assert len(rows) == 25
     for name, _value, source in rows:
-        assert source.split(":")[0].split()[0] in {"paper", "derived", "estimate"}, name
+        assert source.split(":")[0].split()[0] in {"paper", "derived", "estimate", "calibrated"}, name
 
 
 def test_load_robot_default_equals_explicit_path(robot):
@@ -120,3 +120,81 @@ def test_units_are_converted_to_si(tmp_path):
     robot = load_robot(_write(tmp_path, data))
     assert robot.r_eff == pytest.approx(0.0883, abs=1e-7)
     assert robot.joint_limit == pytest.approx(math.radians(52.5))
+
+
+# ---------------------------------------------------------------- derived parameters
+@pytest.mark.parametrize(
+    ("section", "key", "value", "where", "names"),
+    [
+        # the r_m = 13.0 / 7.40 = 1.757 mm: a file that says 1.9 mm contradicts it
+        ("actuation", "spool_radius", 1.9, "actuation.spool_radius", ["1.9 mm", "1.75676 mm", "13 N*mm / 7.4 N"]),
+        # h = r tan(q_max / 2) = 20 tan(26.25 deg) = 9.863 mm
+        ("geometry", "joint_half_height", 12.0, "geometry.joint_half_height", ["12 mm", "9.86291 mm", "20 mm * tan(52.5 deg / 2)"]),
+    ],
+)
+def test_derived_value_that_disagrees_names_both(tmp_path, section, key, value, where, names):
+    data = _default_data()
+    data[section][key]["value"] = value
+    path = _write(tmp_path, data)
+    with pytest.raises(ModelFileError) as err:
+        load_robot(path)
+    assert err.value.where == where
+    for text in names:
+        assert text in str(err.value)
+    assert "overridden: true" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "input_section", "input_key", "input_value", "where"),
+    [
+        # a stall torque changed without its spool radius
+        ("actuation", "spool_radius", "actuation", "stall_torque", 15.0, "actuation.spool_radius"),
+        # a container radius changed without h
+        ("geometry", "joint_half_height", "geometry", "joint_radius", 18.0, "geometry.joint_half_height"),
+    ],
+)
+def test_changed_input_without_its_derived_value_is_an_error(tmp_path, section, key, input_section,
+                                                            input_key, input_value, where):
+    data = _default_data()
+    data[input_section][input_key]["value"] = input_value
+    with pytest.raises(ModelFileError) as err:
+        load_robot(_write(tmp_path, data))
+    assert err.value.where == where
+
+
+def test_overridden_derived_value_loads_and_is_recorded(tmp_path):
+    data = _default_data()
+    data["actuation"]["spool_radius"].update(value=1.9, overridden=True,
+                                             source="estimate: spool re-measured with calipers")
+    robot = load_robot(_write(tmp_path, data))
+    assert robot.spool_radius == pytest.approx(1.9e-3)
+    assert robot.overridden == frozenset({"spool_radius"})
+
+
+def test_overridden_must_be_a_boolean(tmp_path):
+    data = _default_data()
+    data["actuation"]["spool_radius"]["overridden"] = "yes"
+    with pytest.raises(ModelFileError, match="overridden") as err:
+        load_robot(_write(tmp_path, data))
+    assert err.value.where == "actuation.spool_radius"
+
+
+def test_rounding_within_the_tolerance_passes(tmp_path):
+    data = _default_data()
+    data["actuation"]["spool_radius"]["value"] = 1.757  # 13.0 / 7.40 = 1.75676, 0.014 % off
+    assert load_robot(_write(tmp_path, data)).spool_radius == pytest.approx(1.757e-3)
+
+
+@pytest.mark.parametrize("name", ["default", "long_reach"])
+def test_bundled_files_satisfy_their_derivations(name):
+    robot = load_robot(vineplan.robot.bundled_robot_path(name))
+    for field_name, expected in derived_values(robot).items():
+        assert getattr(robot, field_name) == pytest.approx(expected, rel=1e-4)
+
+
+def test_rederive_follows_the_inputs_and_keeps_r_eff(robot):
+    wide = rederive(robot, joint_radius=0.030)
+    assert wide.h == pytest.approx(0.030 * math.tan(robot.joint_limit / 2))
+    assert wide.r_eff == pytest.approx(robot.r_eff)
+    stronger = rederive(robot, stall_torque=0.026)
+    assert stronger.spool_radius == pytest.approx(0.026 / robot.blocked_force)

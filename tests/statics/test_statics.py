@@ -97,7 +97,10 @@ def test_passive_droop_equilibrium_without_tendons():
 
     theta = brentq(lambda t: statics.equilibrium_residual(ROBOT, t, 0.0, np.zeros(3))[0], 0.0, math.pi / 2)
     assert 0 < theta < Q  # the default robot droops, but not to the joint limit
-    assert math.degrees(theta) == pytest.approx(41.0, abs=1.5)
+    # k theta = m c g cos(theta): 0.05 theta = 0.0115 cos(theta) -> 12.8 deg
+    m_g = ROBOT.tip_mass * ROBOT.com_distance * statics.STANDARD_GRAVITY
+    assert ROBOT.joint_stiffness * theta == pytest.approx(m_g * math.cos(theta), rel=1e-9)
+    assert math.degrees(theta) == pytest.approx(12.8, abs=0.1)
 
 
 def test_lifting_needs_the_up_tendon():
@@ -108,7 +111,7 @@ def test_lifting_needs_the_up_tendon():
 
 
 def test_stiffness_torque_restores():
-    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.012 * 0.2, 0.012 * 0.1])
+    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.05 * 0.2, 0.05 * 0.1])
 
 
 @pytest.mark.parametrize("bad", [[0, 0], [np.nan, 0, 0], "down"])
