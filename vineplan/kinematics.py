@@ -224,41 +224,131 @@ def spool_domain(robot: Robot) -> tuple[float, float]:
     return (robot.h - rho) / robot.r_m, (robot.h + rho) / robot.r_m
 
 
-def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
-    """Length (m) each tendon has been wound in, (3,), for joint angles (theta, beta). Symbolic-safe.
+# ----------------------------------------------------------------------------- joint cone
+def tilt_angle(theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Tilt (rad) of the tip axis from the device axis, ``acos(cos theta cos beta)``. Symbolic-safe.
 
-    Generalises the paper's planar map to both angles: tendon j is anchored on the tip
-    container at ``p_j = (r u_j, h)`` (``u_j`` from :data:`TENDON_DIRECTIONS`) and runs
-    parallel to the axis through the proximal container, so its shortening is the axial
-    drop of its anchor, ``s_j = h - e_z . R_y(beta) R_x(theta) p_j``. On each axis this
-    is exactly the paper's ``r_m phi = h (1 - cos q) + r sin q`` (see tests).
+    ``theta``, ``beta`` : float or array (rad); returns the same shape, in [0, pi].
+    Computed as ``atan2(sqrt(d_x^2 + d_y^2), d_z)`` of the tip direction ``d``, which
+    is well conditioned next to 0 and pi where ``acos`` is not. Not differentiable at
+    zero tilt (the sqrt): a solver uses :func:`joint_cone_margin` instead.
     """
+    ct = xp.cos(theta)
+    dx, dy = xp.sin(beta) * ct, xp.sin(theta)
+    return xp.arctan2(xp.sqrt(dx * dx + dy * dy), xp.cos(beta) * ct)
+
+
+def joint_cone_margin(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Smooth form of the joint cone for solvers: ``cos theta cos beta - cos q_max``. Symbolic-safe.
+
+    ``>= 0`` exactly where :func:`tilt_angle` ``<= robot.joint_limit`` (cos is monotonic
+    on [0, pi]); unlike the tilt it is smooth everywhere, which IPOPT and the SQP need.
+    Float or array in, same shape out (dimensionless).
+    """
+    return xp.cos(theta) * xp.cos(beta) - math.cos(robot.joint_limit)
+
+
+def in_joint_cone(robot: Robot, theta: Any, beta: Any, atol: float = tol.angle, *,
+                  passive: bool = False) -> bool | np.ndarray:
+    """The one test of the joint's workspace: is the pose inside the cone (and active)?
+
+    The two rigid sections are round, so they touch when the *tilt* of the tip axis,
+    ``acos(cos theta cos beta)``, reaches ``robot.joint_limit`` (q_max = 2 atan(h/r)),
+    whatever its direction; the joint limit is a cone, not a box in (theta, beta).
+
+    ``theta``, ``beta`` : float or array of the same shape (rad). Returns a bool for
+    floats, a bool array otherwise. With ``passive=False`` (the active workspace:
+    right, left, up, reached by the tendons alone) it is True where
+    ``tilt <= joint_limit + atol`` **and** ``theta <= atol`` (up or level); for
+    ``theta > atol`` (drooping down: no tendon pulls there) it returns **False**,
+    whatever the tilt. With ``passive=True`` it answers only whether the geometry
+    allows the pose (``tilt <= joint_limit + atol``, any side), which is what bounds a
+    tip that gravity pulls down.
+    """
+    inside = tilt_angle(theta, beta) <= robot.joint_limit + atol
+    if not passive:
+        inside = inside & (np.asarray(theta) <= atol)
+    return bool(inside) if np.ndim(inside) == 0 else np.asarray(inside)
+
+
+# ----------------------------------------------------------------------------- tendon paths
+#: a length (m) added in quadrature to each tendon's free length, so that its
+#: derivatives stay finite where a tendon's guide hole meets its anchor (the three
+#: contact points on the cone's edge); it moves a length by at most this much
+_LENGTH_FLOOR = 1e-12
+
+
+def _tendon_offsets(robot: Robot, theta: Any, beta: Any, xp: Any) -> list[tuple[Any, Any]]:
+    """For each tendon: the vector (3 components) from its guide hole to its anchor, and
+    the two vectors of its derivative with respect to theta and beta, all in frame {2}."""
     h, r = robot.h, robot.r
     ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
-    s0 = h - h * ct * cb + r * sb           # right tendon, anchor (+r, 0, h)
-    s1 = h - h * ct * cb - r * sb           # left tendon, anchor (-r, 0, h)
-    s2 = h - (r * st + h * ct) * cb         # up tendon, anchor (0, +r, h)
-    return _stack(xp, s0, s1, s2)
+    out = []
+    for ux, uy in TENDON_DIRECTIONS:
+        px, py = r * ux, r * uy
+        # anchor p = (px, py, h) on the tip container, rotated: R_y(beta) R_x(theta) p
+        ax, ay, az = px, ct * py - st * h, st * py + ct * h
+        # guide hole g = (px, py, -h) on segment 2's face, which frame {2} carries
+        d = (cb * ax + sb * az - px, ay - py, -sb * ax + cb * az + h)
+        d_theta = (sb * ay, -az, cb * ay)
+        d_beta = (-sb * ax + cb * az, 0.0 * ax, -cb * ax - sb * az)
+        out.append((d, (d_theta, d_beta)))
+    return out
+
+
+def tendon_lengths(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Free path length (m) of each tendon through the bent soft joint, (3,): right, left, up.
+
+    Symbolic-safe. Tendon j leaves segment 2 through its guide hole
+    ``g_j = (r u_j, -h)`` (frame {2}, on the proximal container's face) and is anchored
+    on the tip container at ``p_j = (r u_j, h)`` before the bend, ``R_y(beta) R_x(theta)
+    p_j`` after it (``u_j`` from :data:`TENDON_DIRECTIONS`); between them it runs
+    straight, so ``L_j = |R p_j - g_j|``, ``2 h`` when straight.
+
+    In a single-axis bend by q the pulling tendon has ``L = 2 (h cos(q/2) - r sin(q/2))``,
+    which is 0 at ``q_max = 2 atan(h/r)`` (the rims touch at its hole), and the opposing
+    one ``2 (h cos(q/2) + r sin(q/2))``. Inside the joint cone every length is positive;
+    on its edge a length is zero only at the tendon's own contact point. The paper's
+    map measures the axial projection of the pulling tendon, ``L cos(q/2)`` (see
+    docs/robot_model.md). ``theta``, ``beta`` : float or array (rad); returns (3,) or
+    (3, ...) (numpy) or a 3x1 expression (CasADi).
+    """
+    lengths = [xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + _LENGTH_FLOOR**2)
+               for d, _ in _tendon_offsets(robot, theta, beta, xp)]
+    return _stack(xp, *lengths)
+
+
+def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
+    """Length (m) each tendon has been wound in since the straight pose, (3,). Symbolic-safe.
+
+    ``2 h - L_j`` with ``L_j`` from :func:`tendon_lengths`; negative means paid out
+    (the opposing tendon of a turn, or the up tendon while the tip droops).
+    """
+    return 2.0 * robot.h - tendon_lengths(robot, theta, beta, xp)
 
 
 def tendon_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
-    """d s_j / d(theta, beta), (3, 2) m/rad: the tendons' moment arms (virtual work). Symbolic-safe."""
-    h, r = robot.h, robot.r
-    ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
-    rows = (
-        (h * st * cb, h * ct * sb + r * cb),
-        (h * st * cb, h * ct * sb - r * cb),
-        ((-r * ct + h * st) * cb, (r * st + h * ct) * sb),
-    )
+    """d s_j / d(theta, beta), (3, 2) m/rad, of the shortening s = 2h - L. Symbolic-safe.
+
+    These are the tendons' moment arms by virtual work (tension F_j >= 0 gives the
+    generalised torque ``J^T F``); at the straight pose ``[[0, r], [0, -r], [-r, 0]]``.
+    Computed analytically, ``-(D . dD/dq) / L`` with D the hole-to-anchor vector.
+    """
+    rows = []
+    for d, derivs in _tendon_offsets(robot, theta, beta, xp):
+        length = xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + _LENGTH_FLOOR**2)
+        rows.append(tuple(-(d[0] * dd[0] + d[1] * dd[1] + d[2] * dd[2]) / length for dd in derivs))
     if xp is np:
-        return np.array(rows, dtype=float)
+        flat = np.broadcast_arrays(*[np.asarray(e, dtype=float) for row in rows for e in row])
+        return np.array(flat).reshape((3, 2) + flat[0].shape)
     return xp.vertcat(*[xp.horzcat(*row) for row in rows])
 
 
 def spool_angles(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     """Spool angles (rad), (3,), that keep every tendon exactly taut at (theta, beta).
 
-    Measured from the straight calibrated pose; negative means paid out. Symbolic-safe.
+    ``(L_straight - L_j) / r_m`` with :func:`tendon_lengths`, measured from the
+    straight calibrated pose, winding positive; negative means paid out. Symbolic-safe.
     """
     return tendon_shortening(robot, theta, beta, xp) / robot.r_m
 

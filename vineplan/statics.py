@@ -34,12 +34,18 @@ HORIZONTAL_GRAVITY = np.array([0.0, -STANDARD_GRAVITY, 0.0])
 
 
 def tendon_moment_arm(robot: Robot, q: Any) -> Any:
-    """Moment arm (m) of a tendon about its own joint axis, by virtual work: ``dl/dq``.
+    """Moment arm (m) of the pulling tendon in a single-axis bend by ``q`` (rad), ``dl/dq``.
 
-    From the soft-joint map ``l(q) = r_m phi = h (1 - cos q) + r sin q``:
-    ``dl/dq = h sin q + r cos q``, so the joint torque is ``tau = F dl/dq``.
+    From the tendon's geometric path (:func:`~vineplan.kinematics.tendon_lengths`):
+    the wound-in length is ``s(q) = 2h - 2 (h cos(q/2) - r sin(q/2))``, so
+    ``ds/dq = h sin(q/2) + r cos(q/2)`` (``r`` when straight, ``sqrt(h^2 + r^2)`` at the
+    joint limit) and the joint torque is ``tau = F ds/dq``. Float or array in, same out.
+    It is the right tendon's entry of :func:`~vineplan.kinematics.tendon_jacobian`
+    at ``(0, q)``. (The paper's map ``h (1 - cos q) + r sin q`` would give
+    ``h sin q + r cos q``: it takes the tendon's axial projection, docs/robot_model.md.)
     """
-    return robot.h * np.sin(q) + robot.r * np.cos(q)
+    arm = tendon_jacobian(robot, 0.0, np.asarray(q, dtype=float))[0, 1]
+    return float(arm) if np.ndim(arm) == 0 else arm
 
 
 def tension_limit(robot: Robot, derating: float | None = None) -> float:

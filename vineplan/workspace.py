@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.kinematics import joint_angles_from_direction, tip_direction
+from vineplan.kinematics import in_joint_cone, joint_angles_from_direction, tip_direction
 from vineplan.robot import Robot
 from vineplan.tolerances import tol
 
@@ -33,10 +33,12 @@ def active_joint_bounds(robot: Robot) -> tuple[tuple[float, float], tuple[float,
 
 
 def in_active_workspace(robot: Robot, direction: np.ndarray, atol: float = tol.angle) -> bool:
-    """Whether a direction (3,) in frame {2} is reached actively (no gravity needed)."""
+    """Whether a direction (3,) in frame {2} is reached actively (no gravity needed).
+
+    The joint cone of :func:`vineplan.kinematics.in_joint_cone` on its active side.
+    """
     theta, beta = joint_angles_from_direction(direction)
-    (t_lo, t_hi), (b_lo, b_hi) = active_joint_bounds(robot)
-    return (t_lo - atol <= theta <= t_hi + atol) and (b_lo - atol <= beta <= b_hi + atol)
+    return bool(in_joint_cone(robot, theta, beta, atol))
 
 
 def sample_workspace(robot: Robot, n: int = 41) -> np.ndarray:

@@ -127,24 +127,132 @@ def test_joint_angle_outside_domain_is_a_clear_error(bad):
         k.spool_from_joint_angle(ROBOT, bad)
 
 
-@given(st.floats(0.0, Q))
-def test_3d_tendon_map_reduces_to_the_papers_map_on_each_axis(q):
-    phi = k.spool_from_joint_angle(ROBOT, q)
-    right = k.spool_angles(ROBOT, 0.0, q)       # beta > 0: motor 0
-    left = k.spool_angles(ROBOT, 0.0, -q)       # beta < 0: motor 1
-    up = k.spool_angles(ROBOT, -q, 0.0)         # theta < 0: motor 2
-    assert right[0] == pytest.approx(phi, abs=1e-12)
-    assert left[1] == pytest.approx(phi, abs=1e-12)
-    assert up[2] == pytest.approx(phi, abs=1e-12)
+# ---------------------------------------------------------------- the joint cone
+def test_tilt_is_the_angle_off_the_device_axis():
+    theta, beta = np.meshgrid(np.linspace(-1.5, 1.5, 31), np.linspace(-3, 3, 31))
+    d = k.tip_direction(theta, beta)
+    np.testing.assert_allclose(k.tilt_angle(theta, beta), np.arccos(np.clip(d[2], -1, 1)), atol=1e-7)
+    # well conditioned where acos is not: acos(cos(1e-9)) is 0 in double precision
+    assert k.tilt_angle(1e-9, 0.0) == pytest.approx(1e-9, rel=1e-12)
+    assert k.tilt_angle(0.0, -1e-9) == pytest.approx(1e-9, rel=1e-12)
+    assert k.tilt_angle(-math.pi / 2, 0.3) == pytest.approx(math.pi / 2, abs=1e-15)
 
 
-@given(angles, angles)
-def test_tendon_jacobian_matches_finite_differences(theta, beta):
-    eps = 1e-6
+def test_issue_corner_is_outside_the_cone():
+    # issue 9: (theta, beta) = (-52.5, 52.5) deg has a 68.2 deg tilt, beyond the limit
+    assert math.degrees(k.tilt_angle(-Q, Q)) == pytest.approx(68.25, abs=0.01)
+    assert not k.in_joint_cone(ROBOT, -Q, Q)
+    assert not k.in_joint_cone(ROBOT, -Q, Q, passive=True)
+
+
+@pytest.mark.parametrize(("theta", "beta"), [(0.0, Q), (0.0, -Q), (-Q, 0.0), (0.0, 0.0),
+                                              (-Q / math.sqrt(2) * 0.99, Q / math.sqrt(2) * 0.99)])
+def test_cone_admits_the_active_side_up_to_the_limit(theta, beta):
+    assert k.in_joint_cone(ROBOT, theta, beta)
+    assert k.joint_cone_margin(ROBOT, theta, beta) >= -1e-15
+
+
+def test_cone_is_false_for_down_unless_passive():
+    assert not k.in_joint_cone(ROBOT, 0.1, 0.0)
+    assert k.in_joint_cone(ROBOT, 0.1, 0.0, passive=True)
+    assert not k.in_joint_cone(ROBOT, Q + 0.01, 0.0, passive=True)
+    got = k.in_joint_cone(ROBOT, np.array([0.0, 0.1, -Q - 0.01]), np.array([0.2, 0.0, 0.0]))
+    assert got.dtype == bool and got.tolist() == [True, False, False]
+
+
+@given(st.floats(-1.5, 1.5), st.floats(-3.0, 3.0))
+def test_cone_margin_sign_agrees_with_the_cone(theta, beta):
+    margin = k.joint_cone_margin(ROBOT, theta, beta)
+    if abs(margin) > 1e-9:
+        assert (margin > 0) == k.in_joint_cone(ROBOT, theta, beta, atol=0.0, passive=True)
+
+
+# ---------------------------------------------------------------- tendon paths
+def cone_pose(tilt: float, azimuth: float) -> tuple[float, float]:
+    """(theta, beta) of the tip direction ``tilt`` off the axis toward ``azimuth`` (rad from +x)."""
+    d = [math.sin(tilt) * math.cos(azimuth), math.sin(tilt) * math.sin(azimuth), math.cos(tilt)]
+    return k.joint_angles_from_direction(np.array(d))
+
+
+# (tendon index, theta sign, beta sign) of each tendon's own single-axis bend
+OWN_BEND = [(0, 0.0, 1.0), (1, 0.0, -1.0), (2, -1.0, 0.0)]
+
+
+@pytest.mark.parametrize(("j", "ts", "bs"), OWN_BEND)
+@given(q=st.floats(0.0, Q))
+def test_pulling_tendon_reduces_to_the_papers_map(j, ts, bs, q):
+    """The paper's r_m phi = h (1 - cos q) + r sin q is the pulling tendon's axial projection.
+
+    The tendon runs straight from its guide hole to its anchor, inclined by q/2 to the
+    axis, so its length is L = 2 (h cos(q/2) - r sin(q/2)) and the paper's map is exactly
+    2h - L cos(q/2) (to rounding, 1e-15 m). The two shortenings therefore differ by
+    (1 - cos(q/2)) L: zero when straight and at the joint limit (L = 0), equal in slope
+    (r) at q = 0, and at most 0.314 mm (at q = 35 deg: 0.18 rad of spool, 1.6 % of the
+    2h travel) in between; 0.32 mm is the tolerance against the paper's map.
+    """
+    h, r = ROBOT.h, ROBOT.r
+    length = k.tendon_lengths(ROBOT, ts * q, bs * q)[j]
+    assert length == pytest.approx(2 * (h * math.cos(q / 2) - r * math.sin(q / 2)), abs=1e-11)
+    paper = k.spool_from_joint_angle(ROBOT, q) * ROBOT.r_m
+    assert paper == pytest.approx(2 * h - length * math.cos(q / 2), abs=1e-11)
+    assert abs(k.tendon_shortening(ROBOT, ts * q, bs * q)[j] - paper) <= 0.32e-3
+
+
+def test_issue_numbers_for_the_opposing_and_the_up_tendon():
+    h, r, rm = ROBOT.h, ROBOT.r, ROBOT.r_m
+    # the paper's map applied to every tendon (the old model): anchor's axial drop
+    def axial_drop(t, b):
+        return np.array([h - h * math.cos(t) * math.cos(b) + r * math.sin(b),
+                         h - h * math.cos(t) * math.cos(b) - r * math.sin(b),
+                         h - (r * math.sin(t) + h * math.cos(t)) * math.cos(b)])
+
+    # right turn at 52.5 deg: the left (opposing) tendon pays out 3.65 mm (2.08 rad) more
+    paid_out = axial_drop(0.0, Q)[1] - k.tendon_shortening(ROBOT, 0.0, Q)[1]
+    assert paid_out == pytest.approx(3.65e-3, abs=0.005e-3)
+    assert paid_out / rm == pytest.approx(2.08, abs=0.005)
+    # at 34 deg: 0.76 rad (the issue's 0.78 was measured at an IK pose near 34 deg)
+    q34 = math.radians(34)
+    assert (axial_drop(0.0, q34)[1] - k.tendon_shortening(ROBOT, 0.0, q34)[1]) / rm == pytest.approx(0.76, abs=0.01)
+    # sideways bend at 52.5 deg: the up tendon winds 1.16 rad, not 2.20
+    assert k.spool_angles(ROBOT, 0.0, Q)[2] == pytest.approx(1.16, abs=0.005)
+    assert axial_drop(0.0, Q)[2] / rm == pytest.approx(2.20, abs=0.005)
+    # the issue's corner: the old model's right tendon had a negative length there
+    assert 2 * h - axial_drop(-Q, Q)[0] == pytest.approx(-2.35e-3, abs=0.005e-3)
+
+
+@settings(max_examples=300)
+@given(st.floats(0.0, 1.0), st.floats(-math.pi, math.pi))
+def test_tendon_lengths_are_positive_over_the_cone(fraction, azimuth):
+    theta, beta = cone_pose(fraction * Q * (1 - 1e-6), azimuth)
+    lengths = k.tendon_lengths(ROBOT, theta, beta)
+    assert np.all(lengths > 0)
+    assert np.all(lengths <= 2 * math.hypot(ROBOT.h, ROBOT.r))  # hole to anchor across the joint
+
+
+def test_on_the_cone_edge_a_tendon_vanishes_only_at_its_own_contact_point():
+    azimuth = np.linspace(-math.pi, math.pi, 721)
+    poses = np.array([cone_pose(Q, a) for a in azimuth])
+    lengths = k.tendon_lengths(ROBOT, poses[:, 0], poses[:, 1])
+    # own contact points: right at azimuth 0, left at pi, up at pi/2
+    for j, a0 in enumerate((0.0, math.pi, math.pi / 2)):
+        near = np.abs(np.angle(np.exp(1j * (azimuth - a0)))) < math.radians(2)
+        assert lengths[j].min() < 1e-6 and np.all(lengths[j][~near] > 0.2e-3)
+
+
+@given(st.floats(0.0, 1.0), st.floats(-math.pi, math.pi))
+def test_tendon_jacobian_matches_finite_differences(fraction, azimuth):
+    theta, beta = cone_pose(fraction * Q * 0.999, azimuth)
+    eps = 1e-7
     jac = k.tendon_jacobian(ROBOT, theta, beta)
     fd_t = (k.tendon_shortening(ROBOT, theta + eps, beta) - k.tendon_shortening(ROBOT, theta - eps, beta)) / (2 * eps)
     fd_b = (k.tendon_shortening(ROBOT, theta, beta + eps) - k.tendon_shortening(ROBOT, theta, beta - eps)) / (2 * eps)
-    np.testing.assert_allclose(jac, np.column_stack([fd_t, fd_b]), atol=1e-9)
+    np.testing.assert_allclose(jac, np.column_stack([fd_t, fd_b]), atol=1e-8)
+
+
+def test_spool_angles_are_shortening_over_spool_radius():
+    np.testing.assert_allclose(k.spool_angles(ROBOT, -0.2, 0.3),
+                               (2 * ROBOT.h - k.tendon_lengths(ROBOT, -0.2, 0.3)) / ROBOT.r_m)
+    np.testing.assert_allclose(k.tendon_lengths(ROBOT, 0.0, 0.0), 2 * ROBOT.h, atol=1e-15)
 
 
 def test_moment_arm_at_straight_pose_is_the_tendon_radius():
@@ -156,10 +264,17 @@ def test_symbolic_and_numeric_paths_agree():
     import casadi as ca
 
     t, b = ca.SX.sym("t"), ca.SX.sym("b")
-    f = ca.Function("f", [t, b], [k.tendon_shortening(ROBOT, t, b, xp=ca), k.tip_direction(t, b, xp=ca)])
-    s, d = f(-0.4, 0.3)
-    np.testing.assert_allclose(np.array(s).ravel(), k.tendon_shortening(ROBOT, -0.4, 0.3), atol=1e-15)
+    f = ca.Function("f", [t, b], [k.tendon_lengths(ROBOT, t, b, xp=ca), k.tip_direction(t, b, xp=ca),
+                                  k.tendon_jacobian(ROBOT, t, b, xp=ca),
+                                  ca.jacobian(k.tendon_shortening(ROBOT, t, b, xp=ca), ca.vertcat(t, b)),
+                                  k.tilt_angle(t, b, xp=ca), k.joint_cone_margin(ROBOT, t, b, xp=ca)])
+    length, d, jac, ad_jac, tilt, margin = f(-0.4, 0.3)
+    np.testing.assert_allclose(np.array(length).ravel(), k.tendon_lengths(ROBOT, -0.4, 0.3), atol=1e-15)
     np.testing.assert_allclose(np.array(d).ravel(), k.tip_direction(-0.4, 0.3), atol=1e-15)
+    np.testing.assert_allclose(np.array(jac), k.tendon_jacobian(ROBOT, -0.4, 0.3), atol=1e-15)
+    np.testing.assert_allclose(np.array(ad_jac), np.array(jac), atol=1e-15)  # analytic = AD
+    assert float(tilt) == pytest.approx(k.tilt_angle(-0.4, 0.3), abs=1e-15)
+    assert float(margin) == pytest.approx(k.joint_cone_margin(ROBOT, -0.4, 0.3), abs=1e-15)
 
 
 # ---------------------------------------------------------------- inputs and frames

@@ -25,13 +25,16 @@ def test_blocked_force_from_stall_torque_is_the_papers():
 
 @given(st.floats(0.0, Q))
 def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
-    eps = 1e-6
-    fd = (kinematics.spool_from_joint_angle(ROBOT, q + eps)
-          - kinematics.spool_from_joint_angle(ROBOT, q - eps)) * ROBOT.r_m / (2 * eps)
+    eps = 1e-7
+    fd = (kinematics.tendon_shortening(ROBOT, 0.0, q + eps)[0]
+          - kinematics.tendon_shortening(ROBOT, 0.0, q - eps)[0]) / (2 * eps)
     arm = statics.tendon_moment_arm(ROBOT, q)
-    assert arm == pytest.approx(fd, abs=1e-9)
-    assert kinematics.tendon_jacobian(ROBOT, 0.0, q)[0, 1] == pytest.approx(arm, abs=1e-15)
+    assert arm == pytest.approx(fd, abs=1e-8)
+    # 1e-11: at the joint limit the pulling tendon is 0.16 um long and its direction
+    # carries the rounding of the hole-to-anchor vector (about 1e-17 m)
+    assert arm == pytest.approx(ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2), abs=1e-11)
     assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
+    assert -kinematics.tendon_jacobian(ROBOT, 0.0, -q)[1, 1] == pytest.approx(arm, abs=1e-15)
 
 
 def test_tension_limit_applies_the_derating():

@@ -47,7 +47,9 @@ def test_workspace_is_symmetric_left_right():
 
 def test_membership_at_the_edges():
     q = ROBOT.joint_limit
-    assert workspace.in_active_workspace(ROBOT, kinematics.tip_direction(-q, q))
+    assert not workspace.in_active_workspace(ROBOT, kinematics.tip_direction(-q, q))  # box corner: 68 deg tilt
+    assert workspace.in_active_workspace(ROBOT, kinematics.tip_direction(0.0, q))
+    assert workspace.in_active_workspace(ROBOT, kinematics.tip_direction(-q, 0.0))
     assert workspace.in_active_workspace(ROBOT, [0, 0, 1])
     assert not workspace.in_active_workspace(ROBOT, kinematics.tip_direction(-q - 0.01, 0))
     assert not workspace.in_active_workspace(ROBOT, kinematics.tip_direction(0.1, 0))  # down is passive
