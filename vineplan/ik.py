@@ -32,7 +32,7 @@ import subprocess
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -60,6 +60,8 @@ from vineplan.statics import (
     equilibrium_residual,
     gravity_moment,
     motor_torques,
+    roll_equilibrium,
+    roll_rotate,
     tension_limit,
     validate_gravity,
 )
@@ -126,6 +128,9 @@ class IKSolution:
     #: solver state (x, lam_x, lam_g) for warm starts; not part of the public result
     solver_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(
         default=None, repr=False)
+    #: roll (rad) of the unbraced body at this command (``braced=False``; 0 when braced);
+    #: then ``direction``, ``target`` and ``error`` are in the pipe's frame
+    roll: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """The fields as plain JSON types (floats, lists, strings), SI units and radians."""
@@ -153,6 +158,7 @@ def solve_ik(
     payload: float = 0.0,
     backend: str = "ipopt",
     warm_start: IKSolution | None = None,
+    braced: bool = True,
 ) -> IKSolution:
     """Joint angles, spool angles and least-effort tendon tensions for a tip direction.
 
@@ -160,6 +166,11 @@ def solve_ik(
     ``gravity`` : (3,) m/s^2 in frame {2}, default device horizontal (along -y).
     ``payload`` : extra mass (kg) at the tip, >= 0. ``backend`` : one of
     :data:`BACKENDS`. ``warm_start`` : a previous :class:`IKSolution` to start from.
+    ``braced`` : False when the brace is retracted: the body then rolls under the steer
+    (:func:`vineplan.statics.roll_equilibrium`), ``direction`` and ``gravity`` are in the
+    pipe's frame, and the answer is the command that, after the roll it causes, points
+    the tip at the target (``roll`` says how far the body rolled); ``"roll"`` in
+    ``limiting`` when the roll prevents it.
 
     Never raises for an unreachable target (see ``reachable`` and ``limiting``); raises
     :class:`~vineplan.errors.InvalidInputError` for malformed input.
@@ -176,8 +187,40 @@ def solve_ik(
         raise InvalidInputError("warm_start", type(warm_start).__name__,
                                 "None or an IKSolution from an earlier solve_ik call")
     engine = _engine(robot, backend)
+    if not braced:
+        return _solve_unbraced(engine, robot, target, g, float(payload), warm_start, start)
     p = np.concatenate([target, gravity_moment(robot, float(payload)) * g])
     return engine.solve(target, p, warm_start, start)
+
+
+#: fixed-point steps of the unbraced solve (command -> roll -> command in the rolled frame)
+ROLL_ITERATIONS = 30
+
+
+def _solve_unbraced(engine: _Engine, robot: Robot, target: np.ndarray, g: np.ndarray,
+                    payload: float, warm: IKSolution | None, start: float) -> IKSolution:
+    """Braced solves in the rolled device frame until the roll they cause stops changing."""
+    phi, sol, moved = 0.0, warm, math.inf
+    for _ in range(ROLL_ITERATIONS):
+        # pipe-frame vectors seen from the device rolled by phi: rotate by -phi
+        t_dev, g_dev = roll_rotate(-phi, target), roll_rotate(-phi, g)
+        p = np.concatenate([t_dev, gravity_moment(robot, payload) * g_dev])
+        sol = engine.solve(t_dev, p, sol, start)
+        new = roll_equilibrium(robot, sol.theta, sol.beta, g, payload=payload)
+        moved, phi = abs(new.roll - phi), new.roll
+        if moved <= tol.angle or new.rolled_over:
+            break
+    direction = roll_rotate(phi, sol.direction)
+    error = angle_between(direction, target)
+    settled = moved <= tol.angle and not new.rolled_over
+    reachable = sol.reachable and settled and error <= tol.angle
+    limiting = sol.limiting
+    if not reachable:  # is it the roll? the braced device would reach the target
+        p0 = np.concatenate([target, gravity_moment(robot, payload) * g])
+        if engine.solve(target, p0, None, start).reachable:
+            limiting = limiting + ("roll",)
+    return replace(sol, direction=direction, target=target, error=error, reachable=reachable,
+                   limiting=limiting, roll=phi, solve_time=time.perf_counter() - start)
 
 
 # ----------------------------------------------------------------------------- problem

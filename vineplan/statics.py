@@ -18,12 +18,14 @@ tendon). Symbolic-safe functions accept ``xp=casadi`` and are used by the IK sol
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.kinematics import _stack, tendon_jacobian
+from vineplan.kinematics import TENDON_DIRECTIONS, _stack, tendon_jacobian, tendon_lengths, tip_direction
 from vineplan.robot import Robot
 
 #: standard gravity (m/s^2), ISO 80000-3
@@ -138,3 +140,338 @@ def validate_gravity(gravity: Any) -> np.ndarray:
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise InvalidInputError("gravity", gravity, "a finite 3-vector in m/s^2, frame {2}")
     return g
+
+
+# ============================================================================= predictions
+# What the model predicts for the paper's experiments (Sec. VI-A, VI-B), computed from the
+# robot model, not copied from the paper. docs/robot_model.md lists them with the errors.
+
+#: gravity in frame {2} for the paper's workspace and blocked-force tests: the device
+#: stands vertically, "along the negative direction of gravity" (Sec. VI-A, VI-B)
+VERTICAL_GRAVITY = np.array([0.0, 0.0, -STANDARD_GRAVITY])
+
+#: the single-axis steers of the workspace test: name -> (tendon index, unit step in
+#: (theta, beta)); right is beta > 0 (motor 0), left beta < 0 (motor 1), up theta < 0 (motor 2)
+STEER_AXES: dict[str, tuple[int, tuple[float, float]]] = {
+    "right": (0, (0.0, 1.0)),
+    "left": (1, (0.0, -1.0)),
+    "up": (2, (-1.0, 0.0)),
+}
+
+#: the paper's measured maximum steerable angles (Sec. VI-A), by our axis names. The paper
+#: names them alpha_max = 51.7 deg and theta_max = 56.0 deg; its motor map (Sec. IV-A:
+#: q_0 = theta < 0, q_1 = theta > 0 for right/left, q_2 = beta for up) and its
+#: "truncated quarter sphere" swept along theta = +-alpha put theta on the two-sided
+#: right/left axis and alpha (= beta) on the one-sided up axis (docs/robot_model.md).
+MEASURED_MAX_STEER_DEG = {"right": 56.0, "left": 56.0, "up": 51.7}
+
+#: the paper's blocked-force peaks after gravity compensation (Sec. VI-B, Fig. 7), N
+MEASURED_BLOCKED_FORCE = {"x": 0.650, "y": 0.640, "z": 7.40}
+
+
+def holding_tensions(robot: Robot, motor: int, tension: float) -> np.ndarray:
+    """Tendon tensions (3,) N with ``motor`` at ``tension`` and the others at ``min_tension``."""
+    f = np.full(3, float(getattr(robot, "min_tension", 0.0)))
+    f[motor] = tension
+    return f
+
+
+def _axis_torque(robot: Robot, axis: str, q: float, gravity: np.ndarray, tension: float) -> float:
+    """Net generalised torque (N*m/rad) along a steer axis at angle q (rad) from straight."""
+    motor, (ut, ub) = STEER_AXES[axis]
+    res = equilibrium_residual(robot, ut * q, ub * q, holding_tensions(robot, motor, tension), gravity)
+    return float(ut * res[0] + ub * res[1])
+
+
+@dataclass(frozen=True)
+class SteerLimit:
+    """Largest steer along one axis. ``angle`` (rad) from the device axis; ``limiting``:
+    ``"joint"`` (the rigid sections touch) or ``"torque"`` (the tendon at its tension limit
+    balances stiffness and gravity first); ``measured`` (rad) the paper's value or None;
+    ``error_percent``: (model - measured) / measured * 100."""
+
+    axis: str
+    angle: float
+    limiting: str
+    measured: float | None
+    error_percent: float | None
+
+
+def max_steerable_angle(robot: Robot, axis: str, gravity: Any = None, derating: float = 1.0,
+                        samples: int = 200) -> SteerLimit:
+    """The largest angle the tendon of ``axis`` ("right", "left", "up") holds the tip at.
+
+    Statics along the axis: the pulling tendon at ``tension_limit(robot, derating)`` (1.0:
+    the stall torque, as the paper's boundary sweep drove the motors), the others at
+    ``min_tension``, gravity (default :data:`VERTICAL_GRAVITY`, the paper's set-up),
+    joint stiffness. The tip goes out until the net torque changes sign (a ``samples``
+    grid, then brentq) or the joint limit. ``gravity`` : (3,) m/s^2 in frame {2}.
+    """
+    from scipy.optimize import brentq
+
+    if axis not in STEER_AXES:
+        raise InvalidInputError("axis", axis, f"one of: {', '.join(STEER_AXES)}")
+    g = VERTICAL_GRAVITY if gravity is None else validate_gravity(gravity)
+    f = tension_limit(robot, derating)
+    qs = np.linspace(0.0, robot.joint_limit, samples + 1)
+    torque = np.array([_axis_torque(robot, axis, q, g, f) for q in qs])
+    weak = np.flatnonzero(torque[1:] <= 0.0)
+    if len(weak):
+        i = int(weak[0]) + 1
+        angle = brentq(lambda q: _axis_torque(robot, axis, q, g, f), qs[i - 1], qs[i], xtol=1e-12) \
+            if torque[i - 1] > 0 else float(qs[i - 1])
+        limiting = "torque"
+    else:
+        angle, limiting = robot.joint_limit, "joint"
+    measured = math.radians(MEASURED_MAX_STEER_DEG[axis])
+    return SteerLimit(axis, float(angle), limiting, measured, 100.0 * (angle - measured) / measured)
+
+
+def max_steerable_angles(robot: Robot, gravity: Any = None, derating: float = 1.0) -> dict[str, SteerLimit]:
+    """:func:`max_steerable_angle` for right, left and up."""
+    return {axis: max_steerable_angle(robot, axis, gravity, derating) for axis in STEER_AXES}
+
+
+@dataclass(frozen=True)
+class BlockedForce:
+    """Prediction of the paper's blocked-force test (Sec. VI-B) for one motor at stall.
+
+    ``force`` : (3,) N, the gravity-compensated sensor reading in the tip frame (= frame
+    {2} at the clamped straight pose): x, y lateral, z axial, magnitudes as the paper
+    reports them. ``raw_force`` : (3,) N before compensation (F_e = G + F_t).
+    ``reaction_moment`` : (2,) N*m the clamp holds on (theta, beta), tau_e = -J^T F.
+    ``inclination`` : rad, the tendon force's angle from the device axis.
+    ``measured`` : the paper's compensated peaks (x, y, z), N.
+    """
+
+    motor: int
+    force: np.ndarray
+    raw_force: np.ndarray
+    reaction_moment: np.ndarray
+    inclination: float
+    measured: np.ndarray
+
+
+def blocked_force_experiment(robot: Robot, motor: int = 0, derating: float = 1.0) -> BlockedForce:
+    """The blocked-force test as the paper ran it: device vertical, tip clamped straight.
+
+    The clamp holds the tip in all directions, so the joint does not move and the
+    balance is F_e = G + F_t with the clamp's reaction moment tau_e (Sec. IV-B). After
+    the paper's gravity compensation the sensor reads the tendon force F_t itself.
+    F_t = stall torque / r_m along the tendon's free path
+    (:func:`~vineplan.kinematics.tendon_lengths`): at the clamped straight pose each
+    tendon's path is ``2 h`` long between faces ``2 h`` apart, so its axial cosine is
+    ``2h / L`` and it pulls along the axis (no lateral component). ``motor`` : 0, 1, 2.
+    """
+    if motor not in (0, 1, 2):
+        raise InvalidInputError("motor", motor, "0 (right), 1 (left) or 2 (up)")
+    f_t = tension_limit(robot, derating)
+    length = float(tendon_lengths(robot, 0.0, 0.0)[motor])
+    axial = min(1.0, 2.0 * robot.h / length)
+    inclination = math.acos(axial)
+    lateral = f_t * math.sin(inclination) * TENDON_DIRECTIONS[motor]
+    force = np.array([abs(lateral[0]), abs(lateral[1]), f_t * axial])
+    weight = robot.tip_mass * STANDARD_GRAVITY
+    raw = force + np.array([0.0, 0.0, weight])  # the tip hangs on the sensor, along the axis
+    tensions = np.zeros(3)
+    tensions[motor] = f_t
+    moment = -np.asarray(tendon_torque(robot, 0.0, 0.0, tensions), dtype=float)
+    measured = np.array([MEASURED_BLOCKED_FORCE[k] for k in ("x", "y", "z")])
+    return BlockedForce(motor, force, raw, moment, inclination, measured)
+
+
+def free_tip_wall_force(robot: Robot, motor: int = 0, derating: float = 1.0) -> float:
+    """Lateral force (N) a free straight tip presses on a wall at r_eff with one motor at stall.
+
+    A prediction the paper did not measure (its blocked-force test clamps the tip): the
+    tendon's generalised torque at the straight pose, J^T F (``F r`` when only this
+    tendon pulls; the others at ``min_tension`` subtract their share), over the lever
+    arm r_eff. Device vertical, so gravity adds nothing at the straight pose.
+    """
+    if motor not in (0, 1, 2):
+        raise InvalidInputError("motor", motor, "0 (right), 1 (left) or 2 (up)")
+    _, (ut, ub) = STEER_AXES[("right", "left", "up")[motor]]
+    q = tendon_torque(robot, 0.0, 0.0, holding_tensions(robot, motor, tension_limit(robot, derating)))
+    return float(ut * q[0] + ub * q[1]) / robot.r_eff
+
+
+def payload_limit(robot: Robot, derating: float | None = None, samples: int = 200) -> float:
+    """Largest extra tip mass (kg) the up tendon holds anywhere on its axis, device horizontal.
+
+    The paper's force-analysis question (Sec. IV-B: "the maximum load the tip can
+    support"): the up tendon at ``tension_limit(robot, derating)`` (default the robot's
+    derating), the others at ``min_tension``, over theta from 0 (level, the largest
+    gravity moment) to the joint limit upward; the payload sits at r_eff. The minimum
+    over the ``samples`` grid, so every pose on the up axis can be held.
+    """
+    f = tension_limit(robot, derating)
+    tensions = holding_tensions(robot, 2, f)
+    best = math.inf
+    for theta in np.linspace(-robot.joint_limit, 0.0, samples + 1):
+        base = equilibrium_residual(robot, theta, 0.0, tensions)[0]
+        per_kg = gravity_torque(robot, theta, 0.0, None, 1.0)[0] - gravity_torque(robot, theta, 0.0)[0]
+        if per_kg > 0:  # the payload pulls down (theta > 0), the tendon up (negative torque)
+            best = min(best, -base / per_kg)
+    return max(0.0, best)
+
+
+def passive_droop(robot: Robot, gravity: Any = None) -> float:
+    """Angle (rad, theta > 0) the tip droops to with no tendon pulling, device horizontal.
+
+    Gravity against the joint stiffness with every tendon at ``min_tension``; the joint
+    limit when gravity wins all the way. ``gravity`` : (3,) m/s^2 in frame {2}.
+    """
+    from scipy.optimize import brentq
+
+    g = HORIZONTAL_GRAVITY if gravity is None else validate_gravity(gravity)
+    f = np.full(3, float(getattr(robot, "min_tension", 0.0)))
+
+    def net(t: float) -> float:
+        return float(equilibrium_residual(robot, t, 0.0, f, g)[0])
+
+    if net(0.0) <= 0.0:
+        return 0.0
+    if net(robot.joint_limit) > 0.0:
+        return robot.joint_limit
+    return float(brentq(net, 0.0, robot.joint_limit, xtol=1e-12))
+
+
+# ============================================================================= roll
+# While the brace is retracted the device can roll about its axis (frame {2}'s z): a
+# passive degree of freedom held by the body's torsional stiffness ``roll_stiffness``
+# k_r. A steer that puts the tip's centre of mass off the axis makes gravity twist it.
+# Roll phi turns frame {2} about z by phi in the pipe's frame (x right, y up of the
+# unrolled, upright device): a device vector (v_x, v_y, v_z) is, in the pipe's frame,
+# (v_x cos phi - v_y sin phi, v_x sin phi + v_y cos phi, v_z); phi > 0 lifts the right
+# side. Its potential is U = k_r phi^2 / 2 - M g . R(phi) d (M = m c + m_p r_eff, d the
+# tip direction), so the roll torque is
+#     tau(phi) = -k_r phi + M (A cos phi + B sin phi),  A = g_y d_x - g_x d_y,
+#                                                       B = -(g_x d_x + g_y d_y).
+# The brace locks it (phi = 0).
+
+#: grid points per half turn when looking for the first equilibrium from phi = 0
+ROLL_SCAN = 256
+#: bisection steps after the grid (the bracket shrinks 2^-50 times)
+ROLL_BISECTIONS = 50
+
+
+def roll_rotate(phi: Any, v: Any) -> np.ndarray:
+    """Device-frame vectors (..., 3) expressed in the pipe's frame after a roll ``phi`` (rad, (...,))."""
+    v = np.asarray(v, dtype=float)
+    c, s = np.cos(phi), np.sin(phi)
+    return np.stack([v[..., 0] * c - v[..., 1] * s, v[..., 0] * s + v[..., 1] * c, v[..., 2]], axis=-1)
+
+
+@dataclass(frozen=True)
+class RollResult:
+    """Roll equilibrium of the unbraced body, :func:`roll_equilibrium`. Floats or (T,) arrays.
+
+    ``roll`` : rad, the stable equilibrium reached from phi = 0 (positive lifts the right
+    side). ``torque`` : N*m, the roll torque of the steer before the body rolls (phi = 0).
+    ``tolerance`` : rad, the largest roll that keeps the tip inside the pipe's clearance
+    (:func:`roll_tolerance`). ``within_tolerance`` : ``|roll| <= tolerance`` and the body
+    did not turn over. ``rolled_over`` : no equilibrium within half a turn.
+    """
+
+    roll: Any
+    torque: Any
+    tolerance: Any
+    within_tolerance: Any
+    rolled_over: Any
+
+
+def roll_tolerance(robot: Robot, theta: Any, beta: Any, pipe_diameter: Any = None) -> Any:
+    """Largest roll (rad) that keeps the steered tip where the steer put it, within the pipe.
+
+    The roll carries the tip point (r_eff d) round the axis on a circle of radius
+    rho = r_eff |(d_x, d_y)|; it moves by the chord 2 rho sin(|phi| / 2). That may not exceed
+    the radial clearance between the device and the pipe wall, (D - outer_diameter) / 2,
+    or the tip meets the wall instead of the way the steer chose. pi when the tip is
+    straight (roll moves nothing). ``pipe_diameter`` : m, float or (T,), default
+    ``body_diameter`` (a pipe the body fills). ``theta``, ``beta`` : rad, float or (T,).
+    """
+    d = np.asarray(tip_direction(theta, beta), dtype=float)
+    rho = robot.r_eff * np.hypot(d[0], d[1])
+    dia = robot.body_diameter if pipe_diameter is None else np.asarray(pipe_diameter, dtype=float)
+    clearance = np.maximum(0.5 * (dia - robot.outer_diameter), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(rho > 0, clearance / (2.0 * np.where(rho > 0, rho, 1.0)), np.inf)
+    tol_ = np.where(ratio >= 1.0, math.pi, 2.0 * np.arcsin(np.minimum(ratio, 1.0)))
+    return float(tol_) if np.ndim(tol_) == 0 else tol_
+
+
+def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
+                     pipe_diameter: Any = None, payload: float = 0.0) -> RollResult:
+    """Roll of the unbraced body for a steer command; pure, vectorised over poses.
+
+    ``theta``, ``beta`` : rad, floats or (T,) arrays, the steer command in frame {2} of
+    the unrolled device. ``gravity`` : (3,) or (T, 3) m/s^2 in the pipe's frame (the
+    unrolled frame {2}), default :data:`HORIZONTAL_GRAVITY`. ``pipe_diameter`` : m, float
+    or (T,), for :func:`roll_tolerance` (default ``body_diameter``). ``payload`` : kg at
+    the tip. Returns a :class:`RollResult` of floats (scalar input) or (T,) arrays.
+
+    The equilibrium is the one the body settles in when the steer is applied from
+    straight: from phi = 0, downhill in roll torque, the first sign change of tau (a
+    grid of :data:`ROLL_SCAN` points over |phi| <= min(pi, M |g| / k_r), then
+    :data:`ROLL_BISECTIONS` bisections); it is stable (tau falls through zero). An
+    unstable balance at phi = 0 (tip straight up, k_r < M g) tips towards phi > 0.
+    Deterministic: a fixed count of steps, no tolerance loop.
+    """
+    scalar = np.ndim(theta) == 0 and np.ndim(beta) == 0 and np.ndim(pipe_diameter) == 0 \
+        and (gravity is None or np.ndim(gravity) == 1)
+    t = np.atleast_1d(np.asarray(theta, dtype=float))
+    b = np.atleast_1d(np.asarray(beta, dtype=float))
+    t, b = np.broadcast_arrays(t, b)
+    g = HORIZONTAL_GRAVITY if gravity is None else np.asarray(gravity, dtype=float)
+    if g.shape[-1:] != (3,) or not np.all(np.isfinite(g)) or g.ndim > 2:
+        raise InvalidInputError("gravity", gravity, "a finite (3,) or (T, 3) vector in m/s^2, pipe frame")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(b))):
+        raise InvalidInputError("theta/beta", (theta, beta), "finite joint angles in rad")
+    g = np.broadcast_to(g, t.shape + (3,))
+    d = np.asarray(tip_direction(t, b), dtype=float)  # (3, T)
+    m = gravity_moment(robot, payload)
+    a_ = g[:, 1] * d[0] - g[:, 0] * d[1]
+    b_ = -(g[:, 0] * d[0] + g[:, 1] * d[1])
+    k = robot.roll_stiffness
+
+    def torque(phi: np.ndarray) -> np.ndarray:
+        return -k * phi + m * (a_ * np.cos(phi) + b_ * np.sin(phi))
+
+    tau0 = m * a_
+    slope0 = -k + m * b_  # d tau / d phi at 0
+    tiny = 1e-12 * (1.0 + m * np.hypot(a_, b_))
+    direction = np.where(tau0 > tiny, 1.0, np.where(tau0 < -tiny, -1.0, np.where(slope0 > 0, 1.0, 0.0)))
+    reach = m * np.hypot(a_, b_) / k if k > 0 else np.full(t.shape, math.pi)
+    reach = np.minimum(np.where(np.isfinite(reach), reach * (1 + 1e-9) + 1e-15, math.pi), math.pi)
+    steps = np.linspace(0.0, 1.0, ROLL_SCAN + 1)[1:, None]  # (S, 1)
+    grid = direction * reach * steps  # (S, T)
+    pushing = torque(grid) * direction > 0.0
+    stop = np.argmin(pushing, axis=0)  # first grid point where tau no longer pushes on
+    found = ~pushing[stop, np.arange(t.size)]
+    hi = grid[stop, np.arange(t.size)]
+    lo = np.where(stop > 0, grid[np.maximum(stop - 1, 0), np.arange(t.size)], 0.0)
+    for _ in range(ROLL_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        push = torque(mid) * direction > 0.0
+        lo = np.where(push, mid, lo)
+        hi = np.where(push, hi, mid)
+    roll = np.where(direction == 0.0, 0.0, 0.5 * (lo + hi))
+    rolled_over = (direction != 0.0) & ~found
+    roll = np.where(rolled_over, direction * math.pi, roll)
+    tolerance = np.asarray(roll_tolerance(robot, t, b, pipe_diameter), dtype=float)
+    tolerance = np.broadcast_to(tolerance, t.shape)
+    within = (np.abs(roll) <= tolerance) & ~rolled_over
+    if scalar:
+        return RollResult(float(roll[0]), float(tau0[0]), float(tolerance[0]), bool(within[0]),
+                          bool(rolled_over[0]))
+    return RollResult(roll, tau0, tolerance, within, rolled_over)
+
+
+def unbraced_steer_ok(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
+                      pipe_diameter: Any = None) -> Any:
+    """Can the steer (theta, beta) be held with the brace retracted? bool or (T,) bool.
+
+    True where the roll it causes (:func:`roll_equilibrium`) stays within
+    :func:`roll_tolerance`. Same arguments and shapes as :func:`roll_equilibrium`.
+    """
+    return roll_equilibrium(robot, theta, beta, gravity, pipe_diameter).within_tolerance

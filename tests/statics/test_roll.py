@@ -1,0 +1,119 @@
+"""Roll of the unbraced body (issue 9, "Roll of the unbraced body")."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vineplan import kinematics, statics
+from vineplan.errors import InvalidInputError
+from vineplan.robot import load_robot
+
+ROBOT = load_robot()
+DEG = math.radians
+Q = ROBOT.joint_limit
+
+
+def test_45_deg_sideways_steer_numbers_of_the_issue():
+    # the tip's centre of mass c sin 45 = 28 mm off the axis: m g * 28 mm = 8 N*mm of roll torque
+    assert ROBOT.com_distance * math.sin(DEG(45)) * 1e3 == pytest.approx(27.6, abs=0.1)
+    res = statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pipe_diameter=0.053)
+    assert res.torque == pytest.approx(-8.13e-3, abs=0.01e-3)  # right steer: right side goes down
+    assert res.roll < 0
+    # equilibrium: k_r phi = M g d_x cos phi
+    m_g = statics.gravity_moment(ROBOT) * statics.STANDARD_GRAVITY
+    assert -ROBOT.roll_stiffness * res.roll == pytest.approx(m_g * math.sin(DEG(45)) * math.cos(res.roll), rel=1e-9)
+    assert math.degrees(res.roll) == pytest.approx(-2.33, abs=0.01)
+    assert res.within_tolerance and not res.rolled_over
+
+
+def test_mirror_steer_mirrors_the_roll():
+    right = statics.roll_equilibrium(ROBOT, DEG(-10), DEG(30))
+    left = statics.roll_equilibrium(ROBOT, DEG(-10), DEG(-30))
+    assert left.roll == pytest.approx(-right.roll, abs=1e-12)
+
+
+def test_straight_tip_and_vertical_device_do_not_roll():
+    assert statics.roll_equilibrium(ROBOT, 0.0, 0.0).roll == 0.0
+    assert statics.roll_equilibrium(ROBOT, DEG(-20), DEG(30), statics.VERTICAL_GRAVITY).roll == pytest.approx(0.0)
+
+
+def test_straight_up_steer_is_balanced_until_the_body_is_too_soft():
+    # an inverted pendulum about the axis: stable while k_r > M g sin(q)
+    up = statics.roll_equilibrium(ROBOT, DEG(-45), 0.0)
+    assert up.roll == 0.0 and up.within_tolerance
+    soft = ROBOT.with_(roll_stiffness=0.5 * statics.gravity_moment(ROBOT) * statics.STANDARD_GRAVITY)
+    fallen = statics.roll_equilibrium(soft, DEG(-45), 0.0)
+    assert abs(fallen.roll) > DEG(45) and not fallen.within_tolerance
+    assert not statics.unbraced_steer_ok(soft, DEG(-45), 0.0)
+
+
+def test_no_stiffness_hangs_the_tip_straight_down():
+    free = statics.roll_equilibrium(ROBOT.with_(roll_stiffness=0.0), 0.0, DEG(45))
+    assert free.roll == pytest.approx(-math.pi / 2, abs=1e-9)
+
+
+@pytest.mark.parametrize(("diameter", "ok"), [(0.050, False), (0.053, True), (0.045, False)])
+def test_tolerance_is_the_pipes_clearance(diameter, ok):
+    # 52.5 deg right: tip point 70 mm off the axis, rolled 2.6 deg: it moves 3.2 mm, more
+    # than the 3 mm clearance of a 50 mm pipe, less than the 4.5 mm of the 53 mm maze
+    res = statics.roll_equilibrium(ROBOT, 0.0, Q, pipe_diameter=diameter)
+    rho = ROBOT.r_eff * math.sin(Q)
+    chord = 2 * rho * math.sin(abs(res.roll) / 2)
+    assert (chord <= (diameter - ROBOT.outer_diameter) / 2) == ok == res.within_tolerance
+    assert statics.roll_tolerance(ROBOT, 0.0, 0.0, 0.05) == pytest.approx(math.pi)
+
+
+def test_softer_body_needs_the_brace_for_the_45_deg_maze_turn():
+    soft = ROBOT.with_(roll_stiffness=0.05)
+    assert statics.unbraced_steer_ok(ROBOT, 0.0, DEG(45), pipe_diameter=0.053)
+    assert not statics.unbraced_steer_ok(soft, 0.0, DEG(45), pipe_diameter=0.053)
+
+
+def test_vectorised_equals_scalar():
+    theta = np.array([0.0, DEG(-30), DEG(-45), DEG(10), 0.0])
+    beta = np.array([DEG(45), DEG(-20), 0.0, DEG(5), 0.0])
+    dia = np.array([0.05, 0.053, 0.06, 0.1, 0.05])
+    g = np.array([[0, -9.8, 0], [0, -9.8, 0], [3, -9, 1], [0, -5, -5], [0, -9.8, 0]])
+    many = statics.roll_equilibrium(ROBOT, theta, beta, g, dia)
+    assert many.roll.shape == (5,) and many.within_tolerance.dtype == bool
+    for i in range(5):
+        one = statics.roll_equilibrium(ROBOT, theta[i], beta[i], g[i], dia[i])
+        assert one.roll == pytest.approx(many.roll[i], abs=1e-12)
+        assert one.within_tolerance == many.within_tolerance[i]
+    np.testing.assert_array_equal(statics.unbraced_steer_ok(ROBOT, theta, beta, g, dia), many.within_tolerance)
+
+
+@given(st.floats(-Q, 0.0), st.floats(-Q, Q), st.floats(0.0, 1.0), st.floats(-1, 1), st.floats(-1, 1))
+def test_equilibrium_is_balanced_and_stable(theta, beta, k, gx, gy):
+    robot = ROBOT.with_(roll_stiffness=k)
+    g = np.array([gx, gy, -0.5]) * 9.8
+    res = statics.roll_equilibrium(robot, theta, beta, g)
+    d = kinematics.tip_direction(theta, beta)
+    m = statics.gravity_moment(robot)
+    a, b = g[1] * d[0] - g[0] * d[1], -(g[0] * d[0] + g[1] * d[1])
+
+    def tau(p):
+        return -k * p + m * (a * math.cos(p) + b * math.sin(p))
+
+    if not res.rolled_over:
+        assert tau(res.roll) == pytest.approx(0.0, abs=1e-12)
+        assert -k + m * (-a * math.sin(res.roll) + b * math.cos(res.roll)) <= 1e-12  # stable
+    # the potential fell from phi = 0 to the equilibrium (the body rolled downhill)
+    def u(p):
+        return 0.5 * k * p * p - m * g @ statics.roll_rotate(p, d)
+    assert u(res.roll) <= u(0.0) + 1e-15
+
+
+def test_roll_rotate_lifts_the_right_side():
+    np.testing.assert_allclose(statics.roll_rotate(DEG(90), [1.0, 0.0, 0.0]), [0.0, 1.0, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("bad", [[0, 0], [np.nan, 0, 0]])
+def test_bad_gravity(bad):
+    with pytest.raises(InvalidInputError, match="gravity"):
+        statics.roll_equilibrium(ROBOT, 0.0, 0.1, bad)
