@@ -307,6 +307,23 @@ def rederive(robot: Robot, **changes: Any) -> Robot:
     return replace(new, **update)
 
 
+def check_robot(robot: Robot, path: str | Path | None = None) -> Robot:
+    """Run the loader's cross-parameter checks on a robot built in code; returns it.
+
+    Raises :class:`~vineplan.errors.ModelFileError` (``path`` names the origin, e.g. the
+    file a variant came from) for the first problem: a value out of its range, a
+    derived parameter that disagrees with its inputs and is not overridden, or
+    parameters that contradict.
+    """
+    for section, key, _kind, (check_text, check) in _SCHEMA:
+        value = getattr(robot, _FIELD_OF.get((section, key), key))
+        if not (math.isfinite(value) and check(value)):
+            raise ModelFileError(path, f"{section}.{key}", f"{value:g} (SI) out of range (expected {check_text})")
+    _check_consistency(robot, path)
+    _check_derivations(robot, path)
+    return robot
+
+
 def _check_consistency(robot: Robot, path: str | Path | None) -> None:
     """Cross-parameter checks that a single range check cannot see."""
     if robot.max_pressure < robot.operating_pressure:
@@ -341,9 +358,10 @@ def robot_summary(robot: Robot) -> list[tuple[str, str, str]]:
 
 
 __all__ = [
-    "Robot",
     "DERIVATION_TOLERANCE",
+    "Robot",
     "bundled_robot_path",
+    "check_robot",
     "default_robot_path",
     "derived_values",
     "load_robot",

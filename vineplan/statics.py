@@ -25,8 +25,15 @@ from typing import Any
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.kinematics import TENDON_DIRECTIONS, _stack, tendon_jacobian, tendon_lengths, tip_direction
+from vineplan.kinematics import (
+    TENDON_DIRECTIONS,
+    _stack,
+    tendon_jacobian,
+    tendon_lengths,
+    tip_direction,
+)
 from vineplan.robot import Robot
+from vineplan.tolerances import tol
 
 #: standard gravity (m/s^2), ISO 80000-3
 STANDARD_GRAVITY = 9.80665
@@ -176,6 +183,13 @@ def holding_tensions(robot: Robot, motor: int, tension: float) -> np.ndarray:
     return f
 
 
+def _scan_end(robot: Robot) -> float:
+    """Largest joint angle (rad) the statics scans evaluate: just inside the joint limit and
+    the rims' contact 2 atan(h/r), where the pulling tendon's free length reaches zero and
+    its direction (so its moment arm) is not defined."""
+    return min(robot.joint_limit, 2.0 * math.atan2(robot.h, robot.r)) - tol.angle
+
+
 def _axis_torque(robot: Robot, axis: str, q: float, gravity: np.ndarray, tension: float) -> float:
     """Net generalised torque (N*m/rad) along a steer axis at angle q (rad) from straight."""
     motor, (ut, ub) = STEER_AXES[axis]
@@ -213,7 +227,7 @@ def max_steerable_angle(robot: Robot, axis: str, gravity: Any = None, derating: 
         raise InvalidInputError("axis", axis, f"one of: {', '.join(STEER_AXES)}")
     g = VERTICAL_GRAVITY if gravity is None else validate_gravity(gravity)
     f = tension_limit(robot, derating)
-    qs = np.linspace(0.0, robot.joint_limit, samples + 1)
+    qs = np.linspace(0.0, _scan_end(robot), samples + 1)
     torque = np.array([_axis_torque(robot, axis, q, g, f) for q in qs])
     weak = np.flatnonzero(torque[1:] <= 0.0)
     if len(weak):
@@ -307,12 +321,12 @@ def payload_limit(robot: Robot, derating: float | None = None, samples: int = 20
     f = tension_limit(robot, derating)
     tensions = holding_tensions(robot, 2, f)
     best = math.inf
-    for theta in np.linspace(-robot.joint_limit, 0.0, samples + 1):
+    for theta in np.linspace(-_scan_end(robot), 0.0, samples + 1):
         base = equilibrium_residual(robot, theta, 0.0, tensions)[0]
         per_kg = gravity_torque(robot, theta, 0.0, None, 1.0)[0] - gravity_torque(robot, theta, 0.0)[0]
         if per_kg > 0:  # the payload pulls down (theta > 0), the tendon up (negative torque)
             best = min(best, -base / per_kg)
-    return max(0.0, best)
+    return max(0.0, float(best))
 
 
 def passive_droop(robot: Robot, gravity: Any = None) -> float:

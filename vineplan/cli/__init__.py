@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from vineplan.errors import VineplanError
 
-COMMANDS = ("demo", "workspace", "ik", "network", "plan")
+COMMANDS = ("demo", "workspace", "ik", "network", "plan", "sensitivity")
 
 
 def build_parser() -> argparse.ArgumentParser:
