@@ -433,15 +433,23 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     """
     scalar = np.ndim(theta) == 0 and np.ndim(beta) == 0 and np.ndim(pipe_diameter) == 0 \
         and (gravity is None or np.ndim(gravity) == 1)
-    t = np.atleast_1d(np.asarray(theta, dtype=float))
-    b = np.atleast_1d(np.asarray(beta, dtype=float))
-    t, b = np.broadcast_arrays(t, b)
     g = HORIZONTAL_GRAVITY if gravity is None else np.asarray(gravity, dtype=float)
     if g.shape[-1:] != (3,) or not np.all(np.isfinite(g)) or g.ndim > 2:
         raise InvalidInputError("gravity", gravity, "a finite (3,) or (T, 3) vector in m/s^2, pipe frame")
+    dia = np.atleast_1d(np.asarray(robot.body_diameter if pipe_diameter is None else pipe_diameter, dtype=float))
+    t = np.atleast_1d(np.asarray(theta, dtype=float))
+    b = np.atleast_1d(np.asarray(beta, dtype=float))
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(b))):
         raise InvalidInputError("theta/beta", (theta, beta), "finite joint angles in rad")
-    g = np.broadcast_to(g, t.shape + (3,))
+    if not np.all(np.isfinite(dia)) or np.any(dia <= 0):
+        raise InvalidInputError("pipe_diameter", pipe_diameter, "a positive diameter in m")
+    try:
+        shape = np.broadcast_shapes(t.shape, b.shape, dia.shape, np.atleast_2d(g).shape[:-1])
+    except ValueError:
+        raise InvalidInputError("theta/beta/gravity/pipe_diameter", (np.shape(theta), np.shape(beta)),
+                                "shapes that broadcast to one (T,)") from None
+    t, b, dia = (np.broadcast_to(x, shape) for x in (t, b, dia))
+    g = np.broadcast_to(g, shape + (3,))
     d = np.asarray(tip_direction(t, b), dtype=float)  # (3, T)
     m = gravity_moment(robot, payload)
     a_ = g[:, 1] * d[0] - g[:, 0] * d[1]
@@ -472,8 +480,7 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     roll = np.where(direction == 0.0, 0.0, 0.5 * (lo + hi))
     rolled_over = (direction != 0.0) & ~found
     roll = np.where(rolled_over, direction * math.pi, roll)
-    tolerance = np.asarray(roll_tolerance(robot, t, b, pipe_diameter), dtype=float)
-    tolerance = np.broadcast_to(tolerance, t.shape)
+    tolerance = np.broadcast_to(np.asarray(roll_tolerance(robot, t, b, dia), dtype=float), t.shape)
     within = (np.abs(roll) <= tolerance) & ~rolled_over
     if scalar:
         return RollResult(float(roll[0]), float(tau0[0]), float(tolerance[0]), bool(within[0]),

@@ -117,3 +117,15 @@ def test_roll_rotate_lifts_the_right_side():
 def test_bad_gravity(bad):
     with pytest.raises(InvalidInputError, match="gravity"):
         statics.roll_equilibrium(ROBOT, 0.0, 0.1, bad)
+
+
+def test_one_steer_in_many_pipes_broadcasts():
+    res = statics.roll_equilibrium(ROBOT, 0.0, Q, pipe_diameter=np.array([0.045, 0.050, 0.053, 0.1]))
+    np.testing.assert_array_equal(res.within_tolerance, [False, False, True, True])
+    assert np.ptp(res.roll) == 0.0  # the roll itself does not depend on the pipe
+
+
+@pytest.mark.parametrize("bad", [0.0, -0.05, np.nan])
+def test_bad_pipe_diameter(bad):
+    with pytest.raises(InvalidInputError, match="pipe_diameter"):
+        statics.roll_equilibrium(ROBOT, 0.0, 0.3, pipe_diameter=bad)
