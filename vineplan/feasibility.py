@@ -6,9 +6,11 @@ and along a route, from the robot model's limits alone (docs/planner.md):
 * **Entry.** A pipe narrower than the device's ``outer_diameter`` cannot be entered;
   pumps and valves cannot be grown through; a bend inside a pipe sharper than the
   tip's passive conformance (``joint_limit + proximal_joint_limit``) blocks it.
-* **Passive or active.** At an elbow (one way on) and on the straightest way on at a
-  junction the tip follows the wall passively if the turn is within the passive
-  conformance. Every other way on at a junction needs an *active steer*: the target tip
+* **Passive or active.** The way on an unsteered tip takes, drooped by gravity
+  (:func:`vineplan.transitions.branches_taken`, the simulator's rule too: the way on
+  clearly nearest the drooped tip direction, within the passive conformance), is a
+  passive pass. Every other way on needs a *steer*, whose commanded tip direction must
+  clearly select that way by the same rule: the target tip
   direction ``d`` in frame {2} of the incoming heading must lie in the steerable
   workspace (left/right and up within ``joint_limit``; down only passively, as far as
   gravity against the joint stiffness lets the tip droop). A sharper turn (T-branch)
@@ -42,13 +44,17 @@ from vineplan.kinematics import device_frames, joint_angles_from_directions, tip
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
 from vineplan.tolerances import tol
+from vineplan.transitions import (
+    AMBIGUITY_TOLERANCE,
+    branches_taken,
+    passive_limit,
+    passive_tip_directions,
+    tip_tilt,
+)
 
 #: a steering plane tilted more than this from the horizontal needs the brace
 #: (convention, docs/planner.md: the paper braces "in a non-horizontal plane")
 HORIZONTAL_TOLERANCE = math.radians(5.0)
-#: two ways on whose turns differ by less than this are equally straight: neither is
-#: taken passively (the unsteered tip could go either way)
-AMBIGUITY_TOLERANCE = math.radians(1.0)
 #: an up component of the steer (|theta|) below this is "level", not against gravity
 LEVEL_TOLERANCE = math.radians(1.0)
 
@@ -62,6 +68,7 @@ R_TURN = 1          # turn beyond passive conformance (passive move)
 R_WORKSPACE = 2     # active steer beyond workspace + compliance
 R_BRACE = 3         # brace needed but the pipe is wider than the brace reach
 R_GEOMETRY = 4      # rigid sections do not fit through the junction
+R_SELECT = 5        # the steered tip would not clearly enter the branch
 P_NARROW = 1        # pipe narrower than the device
 P_FITTING = 2       # pump or valve
 P_BEND = 3          # internal bend beyond passive conformance
@@ -188,11 +195,6 @@ def _internal_bends(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np
     return total, peak
 
 
-def passive_limit(robot: Robot) -> float:
-    """Largest turn (rad) the compliant tip conforms to passively: both soft joints bent."""
-    return robot.joint_limit + robot.proximal_joint_limit
-
-
 def pipe_table(network: Any, robot: Robot) -> PipeTable:
     """Per-pipe feasibility and route data (see :class:`PipeTable`)."""
     a = network_arrays(network)
@@ -298,19 +300,15 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     cosang = np.clip(np.einsum("ij,ij->i", h_in, h_out), -1.0, 1.0)
     turn = np.arctan2(np.linalg.norm(np.cross(h_in, h_out), axis=1), cosang)
     t = len(src)
-    # straightest way on per incoming end: passive there, active elsewhere (at junctions)
+    # the way on an unsteered tip takes (vineplan.transitions, the simulator's rule too):
+    # passive there, a steer elsewhere. With one way on (an elbow) the wall still guides
+    # the tip and bounds its droop; at a junction it droops freely.
     kind = np.full(t, ACTIVE, dtype=np.int8)
-    if t:
-        o = np.lexsort((turn, ia))
-        grp_first = np.r_[True, ia[o][1:] != ia[o][:-1]]
-        best = np.flatnonzero(grp_first)
-        nxt = best + 1
-        has_next = (nxt < t) & ~np.r_[grp_first, True][np.minimum(nxt, t)]
-        second = np.full(len(best), np.inf)
-        second[has_next] = turn[o][nxt[has_next]]
-        unique_best = second - turn[o][best] >= AMBIGUITY_TOLERANCE
-        kind[o[best[unique_best]]] = PASSIVE
-    kind[degree[node] == 2] = PASSIVE  # elbow or connector: one way on
+    d_in_end = pipes.diameter[e_pipe]
+    guided = np.where(counts[e_node] == 2, tip_tilt(robot, d_in_end), np.inf)
+    passive_tip = passive_tip_directions(robot, -e_head, None, guided)
+    taken = branches_taken(robot, passive_tip, ia, h_out, pipes.diameter[p_out])
+    kind[taken[taken >= 0]] = PASSIVE
     # steering, for active transitions: target direction in frame {2} of the incoming heading
     act = np.flatnonzero(kind == ACTIVE)
     direction = np.tile([0.0, 0.0, 1.0], (t, 1))
@@ -322,8 +320,6 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     beta = np.zeros(t)
     blocked = np.zeros(t, dtype=np.int8)
     brace = np.zeros(t, dtype=bool)
-    plim = passive_limit(robot)
-    blocked[(kind == PASSIVE) & (turn > plim + tol.angle)] = R_TURN
     if len(act):
         tc, bc, reached, residual = steer_command(robot, direction[act], gravity2[act])
         theta[act], beta[act] = tc, bc
@@ -332,12 +328,29 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
         blocked[act[~reached & ~compliant]] = R_WORKSPACE
         cmd = tip_direction(tc, bc).T
         direction[act] = np.where(reached[:, None], direction[act], cmd)
-        # brace: steering up (against gravity) or in a plane tilted from the horizontal
+        # the steered tip must clearly enter the branch it is steered to (the same rule
+        # as a passive pass, with the commanded direction): else nothing selects it
+        live = np.flatnonzero(blocked[act] == OK)
+        if len(live):
+            rows = act[live]
+            world = np.einsum("tij,tj->ti", frames[live], cmd[live])
+            g_start = np.searchsorted(ia, ia[rows], side="left")
+            g_count = np.searchsorted(ia, ia[rows], side="right") - g_start
+            grp = np.repeat(np.arange(len(rows)), g_count)
+            cand = np.repeat(g_start, g_count) + (np.arange(g_count.sum())
+                                                  - np.repeat(np.cumsum(g_count) - g_count, g_count))
+            got = branches_taken(robot, world, grp, h_out[cand], pipes.diameter[p_out][cand],
+                                 steered=True)
+            hit = np.where(got >= 0, cand[np.maximum(got, 0)], -1)
+            blocked[rows[hit != rows]] = R_SELECT
+        # brace: steering up (against gravity) or in a plane tilted from the horizontal;
+        # a level down steer within the droop is done by gravity and needs none
         normal = np.cross(h_in[act], h_out[act])
         nn = np.linalg.norm(normal, axis=1)
         tilted = (nn > 1e-9) & (np.abs(normal[:, 2]) < np.cos(HORIZONTAL_TOLERANCE) * nn)
         up = tc < -LEVEL_TOLERANCE
-        brace[act] = up | tilted
+        by_gravity = (tc > LEVEL_TOLERANCE) & (np.abs(bc) <= LEVEL_TOLERANCE)
+        brace[act] = up | (tilted & ~by_gravity)
     brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
     blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
     no_heading = flat[ia] | flat[ib]
@@ -418,6 +431,9 @@ def transition_reason(robot: Robot, table: TransitionTable, pipes: PipeTable, t:
         return f"{turn:.3g} deg turn {p_in}->{p_out} exceeds passive conformance {q + qp:.3g} deg"
     if code == R_WORKSPACE:
         return f"{turn:.3g} deg turn {p_in}->{p_out} exceeds {q:.3g} deg + compliance {qp:.3g} deg"
+    if code == R_SELECT:
+        return (f"the tip steered toward {p_out} ({turn:.3g} deg turn from {p_in}) would not "
+                f"clearly enter it (another way on is as close, or nothing steers that way)")
     if code == R_BRACE:
         d = pipes.diameter[table.src[t] // 2] * 1e3
         return (f"brace needed to steer {p_in}->{p_out} but {p_in} is {d:.3g} mm > brace reach "
@@ -434,6 +450,7 @@ __all__ = [
     "KIND_NAMES",
     "LEVEL_TOLERANCE",
     "PASSIVE",
+    "R_SELECT",
     "PipeTable",
     "TransitionTable",
     "droop_ok",

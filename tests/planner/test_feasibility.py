@@ -88,14 +88,16 @@ def test_wide_pipes_skip_the_geometry_search(robot):
     assert table.geometry_key[rows["PT"]] == -1 and table.blocked[rows["PT"]] == fz.OK
 
 
-def test_elbow_is_passive_within_conformance_and_blocked_beyond(robot):
-    for deg, code in ((90, fz.OK), (120, fz.R_TURN)):
+def test_elbow_is_passive_within_conformance_and_a_steer_beyond(robot):
+    # beyond the passive conformance the wall no longer bends the tip: it must be steered,
+    # and 120 deg is beyond the workspace plus the proximal joint's compliance too
+    for deg, kind, code in ((90, fz.PASSIVE, fz.OK), (120, fz.ACTIVE, fz.R_WORKSPACE)):
         net = star({"B": (turn_direction(deg), 0.053)})
         table, pipes, rows = from_feed(net, robot)
         b = rows["PB"]
-        assert table.kind[b] == fz.PASSIVE and table.blocked[b] == code
+        assert table.kind[b] == kind and table.blocked[b] == code
     assert fz.transition_reason(robot, table, pipes, b) == \
-        "120 deg turn F->PB exceeds passive conformance 105 deg"
+        "120 deg turn F->PB exceeds 52.5 deg + compliance 52.5 deg"
 
 
 def test_narrow_pipe_cannot_be_entered(robot):
@@ -141,3 +143,41 @@ def test_heading_skips_a_zero_length_first_segment(robot):
     table = fz.transition_table(net, robot)
     turns = {(int(s), int(d)): math.degrees(a) for s, d, a in zip(table.src, table.dst, table.turn)}
     assert turns[(0, 2)] == pytest.approx(90.0)   # p a->b, then q b->c: a 90 deg elbow
+
+
+def test_an_89_91_deg_tee_is_steered_both_ways(robot):
+    net = star({"A": (turn_direction(89), 0.053), "B": (turn_direction(91, "right"), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    assert {int(table.kind[rows[p]]) for p in ("PA", "PB")} == {fz.COMPLIANT}
+    assert all(table.blocked[rows[p]] == fz.OK for p in ("PA", "PB"))
+
+
+def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(robot):
+    # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead
+    net = star({"U": (turn_direction(30, "up"), 0.053), "L": (turn_direction(45), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    assert table.kind[rows["PL"]] == fz.PASSIVE
+    assert table.kind[rows["PU"]] == fz.ACTIVE and table.brace[rows["PU"]]
+
+
+def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(robot):
+    # 100 mm > 61 mm brace reach: gravity does the steer, the tendons only hold it back
+    net = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1)},
+               feed_diameter=0.1)
+    table, _, rows = from_feed(net, robot)
+    d = rows["PD"]
+    assert table.blocked[d] == fz.OK and not table.brace[d]
+    assert math.degrees(table.theta[d]) == pytest.approx(30.0)
+
+
+def test_in_a_vertical_riser_nothing_steers_toward_world_minus_y(robot):
+    # roll reference of a vertical heading: {2}'s y is world +y; no tendon pulls to -y and
+    # gravity is along the axis, so that branch cannot be selected; +y is a braced steer up
+    s2 = math.sqrt(0.5)
+    net = star({"S": ((0.0, 0.0, 1.0), 0.053), "M": ((0.0, -s2, s2), 0.053),
+                "P": ((0.0, s2, s2), 0.053)}, feed=(0.0, 0.0, -1.0))
+    table, pipes, rows = from_feed(net, robot)
+    assert table.kind[rows["PS"]] == fz.PASSIVE
+    assert table.blocked[rows["PM"]] == fz.R_SELECT
+    assert "toward PM (45 deg turn from F) would not clearly enter it" in fz.transition_reason(robot, table, pipes, rows["PM"])
+    assert table.blocked[rows["PP"]] == fz.OK and table.brace[rows["PP"]]
