@@ -106,3 +106,12 @@ class ProtocolError(VineplanError):
     def __init__(self, message: str, data: bytes = b""):
         self.data = data
         super().__init__(f"{message} (data={data!r})" if data else message)
+
+
+class PlanFileError(VineplanError):
+    """A plan file (vineplan/schemas/plan.schema.json) is missing, malformed or unwritable."""
+
+    def __init__(self, path: str | Path | None, problem: str):
+        self.path = None if path is None else Path(path)
+        self.problem = problem
+        super().__init__(f"{self.path if self.path is not None else '<plan>'}: {problem}")

@@ -17,27 +17,54 @@ of the junction. The wall mesh is the mitred elbow of the two pipes
 (:meth:`PipeNetwork.to_mesh` of a two-pipe network): other branches at a real junction
 only open the wall, so this is conservative. OMPL's RRTConnect searches from the
 straight device wholly in the incoming pipe to the straight device past the node in the
-outgoing pipe. Results are cached by ``(turn deg, incoming mm, outgoing mm)`` and the
-robot's geometry, so a network pays once per distinct junction shape; pipes at least
-:func:`trivial_fit_diameter` wide on both sides fit without a search.
+outgoing pipe.
 
-A sampling planner is probabilistically complete, not complete: a junction reported as
-not fitting was not solved within the time budget (``detail`` says so).
+**Deterministic and monotone by construction** (docs/planner.md, "Junction fit"):
+
+* Geometry settles most shapes without sampling: a pipe narrower than the device cannot
+  hold it (reject); pipes at least :func:`trivial_fit_diameter` wide on both sides let
+  every turn pass (accept).
+* Otherwise the answer is read from the robot's *fit threshold*: for the narrower pipe
+  ``m`` (mm, the conservative stand-in for both; rounded down to :data:`DIAMETER_STEP_MM`)
+  the sharpest turn ``T(m)`` (deg, on a :data:`TURN_STEP_DEG` grid) through which the
+  search succeeded, found by bisection over the turn grid with RRTConnect, a fixed seed
+  and a budget of :data:`STATE_BUDGET` validity checks (a count: never a time budget),
+  then made non-decreasing in ``m`` (``T(m) = max(T(m), T(m - step))``). A turn fits iff
+  it is at most ``T(m)``: so if a turn fits, every gentler turn in the same or wider
+  pipes fits too.
+* Thresholds are cached on disk per robot geometry (``junction_fits.json`` in
+  :func:`fit_cache_dir`: ``$VINEPLAN_CACHE_DIR`` or next to the IK's compiled cache),
+  across plans and processes; a replan never repeats a search.
+
+OMPL seeds every random generator from one seed generator that ``RNG.setSeed`` restarts;
+a search is reproducible when that generator's first seed is the project's
+(:data:`FIT_SEED`). Where the process had drawn random numbers before (the first seed
+is then OMPL's own), the search runs in a fresh interpreter, so the answer never depends
+on what ran before, on the machine or on its load.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+import threading
 from dataclasses import dataclass
-from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from vineplan.robot import Robot
 
-#: planning time budget per junction shape (s), and collision-checking resolution
-#: (fraction of the space's extent)
-TIME_BUDGET = 0.5
+#: validity checks one RRTConnect search may make (a count, never a time), the seed of
+#: OMPL's generators, the grids of the fit threshold, and the collision-checking
+#: resolution (fraction of the space's extent)
+STATE_BUDGET = 40000
+FIT_SEED = 1
+TURN_STEP_DEG = 5
+DIAMETER_STEP_MM = 2
 RESOLUTION = 0.01
 
 
@@ -72,18 +99,183 @@ def _rot_to(u: np.ndarray) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
+def robot_geometry(robot: Robot) -> tuple[float, ...]:
+    """The robot's parameters the fit depends on: (h, tip_length, proximal_length,
+    outer_diameter, joint_limit, proximal_joint_limit), SI."""
+    return (robot.joint_half_height, robot.tip_length, robot.proximal_length,
+            robot.outer_diameter, robot.joint_limit, robot.proximal_joint_limit)
+
+
 def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int, *,
-                  time_budget: float = TIME_BUDGET, seed: int = 1) -> FitResult:
+                  budget: int = STATE_BUDGET) -> FitResult:
     """Whether the rigid sections fit through a ``turn_deg`` junction of the given pipes.
 
     ``d_in_mm`` / ``d_out_mm``: inner diameters (mm, integers: the cache key);
-    ``time_budget``: RRTConnect's time (s). ``seed``: OMPL honours it only before the
-    process's first random draw, so results are reproducible only in a fresh process.
+    ``budget``: validity checks per search (see the module docstring for the rule).
+    Deterministic: the same robot and shape give the same answer on any machine.
     """
-    geometry = (robot.joint_half_height, robot.tip_length, robot.proximal_length,
-                robot.outer_diameter, robot.joint_limit, robot.proximal_joint_limit)
-    return _fits_cached(geometry, int(turn_deg), int(d_in_mm), int(d_out_mm), float(time_budget),
-                        int(seed))
+    from vineplan.errors import InvalidInputError
+
+    for name, v in (("turn_deg", turn_deg), ("d_in_mm", d_in_mm), ("d_out_mm", d_out_mm),
+                    ("budget", budget)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer):
+            raise InvalidInputError(name, v, "a whole number")
+    if not 0 <= turn_deg <= 180:
+        raise InvalidInputError("turn_deg", turn_deg, "a turn in [0, 180] deg")
+    if budget <= 0:
+        raise InvalidInputError("budget", budget, "a positive number of validity checks")
+    geometry = robot_geometry(robot)
+    common = {"turn_deg": int(turn_deg), "d_in_mm": int(d_in_mm), "d_out_mm": int(d_out_mm)}
+    d_dev = geometry[3]
+    narrow = min(d_in_mm, d_out_mm)
+    if narrow * 1e-3 < d_dev - 1e-9:
+        return FitResult(False, planner="geometry", detail=f"the device ({d_dev * 1e3:.3g} mm) "
+                         f"does not fit the {narrow} mm pipe", **common)
+    if narrow * 1e-3 >= trivial_fit_diameter(robot):
+        return FitResult(True, planner="geometry", detail="pipes wider than the rigid sections' "
+                         "diagonal: every turn passes", **common)
+    m = _grid_diameter(geometry, narrow)
+    limit = fit_threshold(geometry, m, int(budget))
+    fits = int(turn_deg) <= limit
+    detail = (f"sharpest turn through {m} mm pipes: {limit} deg (RRTConnect, seed {FIT_SEED}, "
+              f"{int(budget)} validity checks per search, docs/planner.md)")
+    return FitResult(fits, planner="RRTConnect", detail=detail, **common)
+
+
+def _grid_diameter(geometry: tuple, narrow_mm: int) -> int:
+    """The narrower pipe rounded down to the threshold's grid (mm): conservative."""
+    base = math.ceil(geometry[3] * 1e3 - 1e-6)
+    return base + DIAMETER_STEP_MM * ((int(narrow_mm) - base) // DIAMETER_STEP_MM)
+
+
+def fit_cache_dir() -> Path:
+    """Where the fit thresholds live: ``$VINEPLAN_CACHE_DIR``, else next to the IK's
+    compiled cache (the parent of :func:`vineplan.ik.cache_dir`)."""
+    env = os.environ.get("VINEPLAN_CACHE_DIR")
+    if env:
+        return Path(env)
+    from vineplan.ik import cache_dir
+
+    return cache_dir().parent
+
+
+_LOCK = threading.Lock()
+_MEMORY: dict[str, dict[str, int]] = {}
+
+
+def _geometry_key(geometry: tuple, budget: int) -> str:
+    return json.dumps([round(float(v), 9) for v in geometry] + [budget, FIT_SEED, TURN_STEP_DEG,
+                                                                 DIAMETER_STEP_MM])
+
+
+def _cache_file() -> Path:
+    return fit_cache_dir() / "junction_fits.json"
+
+
+def _read_json(path: Path) -> dict[str, dict[str, int]]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _read_cache() -> dict[str, dict[str, int]]:
+    return _read_json(_cache_file())
+
+
+def _shipped() -> dict[str, dict[str, int]]:
+    """Thresholds shipped with the package for the bundled robots' tip device
+    (``vineplan/fit_thresholds.json``, computed by this very module: the same answers a
+    cold computation gives, without its minutes)."""
+    from importlib import resources
+
+    return _read_json(Path(str(resources.files("vineplan") / "fit_thresholds.json")))
+
+
+def _write_cache(key: str, table: dict[str, int]) -> None:
+    """Merge ``table`` into the on-disk cache (atomic replace; a failure only costs time)."""
+    path = _cache_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        data = _read_cache()
+        data.setdefault(key, {}).update(table)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(data, sort_keys=True), encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def fit_threshold(geometry: tuple, m: int, budget: int = STATE_BUDGET) -> int:
+    """Sharpest turn (deg, grid) that fits pipes of ``m`` mm, non-decreasing in ``m``.
+
+    ``T(m) = max(raw(m), T(m - step))`` from the device's own diameter up; ``raw(m)``
+    bisects the turn grid above the joint limit (turns within it are the paper's
+    demonstrated cases and taken as fitting) with one deterministic search per probe.
+    """
+    key = _geometry_key(geometry, budget)
+    with _LOCK:
+        table = _MEMORY.setdefault(key, {})
+        if str(m) not in table:
+            table.update(_shipped().get(key, {}))
+            table.update(_read_cache().get(key, {}))
+        if str(m) in table:
+            return int(table[str(m)])
+        base = math.ceil(geometry[3] * 1e3 - 1e-6)
+        floor = int(math.floor(math.degrees(geometry[4]) + 1e-9))
+        best = floor
+        new: dict[str, int] = {}
+        for mm in range(base, m + 1, DIAMETER_STEP_MM):
+            if str(mm) in table:
+                best = max(best, int(table[str(mm)]))
+                continue
+            best = max(best, _raw_threshold(geometry, mm, budget, floor, best))
+            table[str(mm)] = new[str(mm)] = best
+        if new:
+            _write_cache(key, new)
+        return int(table[str(m)])
+
+
+def _raw_threshold(geometry: tuple, m: int, budget: int, floor: int, known: int) -> int:
+    """Bisection over the turn grid (deg) in ``(known, 180]``: the sharpest grid turn whose
+    search succeeds, assuming success is monotone there (the caller makes it so)."""
+    grid = list(range(TURN_STEP_DEG * (known // TURN_STEP_DEG + 1), 181, TURN_STEP_DEG))
+    lo, hi = -1, len(grid)          # grid[lo] fits (or none), grid[hi] does not (or none)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if _search(geometry, grid[mid], m, m, budget)[0]:
+            lo = mid
+        else:
+            hi = mid
+    return grid[lo] if lo >= 0 else max(floor, known)
+
+
+def _search(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int, budget: int
+            ) -> tuple[bool, tuple]:
+    """One deterministic RRTConnect search; in this process when OMPL's seed generator is
+    ours, else in a fresh interpreter (see the module docstring)."""
+    import ompl.util as ou
+
+    from vineplan.ompl_log import ompl_log_level
+
+    with ompl_log_level("none"):
+        ou.RNG.setSeed(FIT_SEED)
+        ours = ou.RNG.getSeed() == FIT_SEED
+    if ours:
+        return _rrt_connect(geometry, turn_deg, d_in_mm, d_out_mm, budget)
+    code = ("import json,sys; from vineplan.manoeuvre import _rrt_connect; "
+            "a=json.loads(sys.argv[1]); ok,p=_rrt_connect(tuple(a[0]),*a[1:]); "
+            "print(json.dumps([ok,p]))")
+    arg = json.dumps([list(geometry), turn_deg, d_in_mm, d_out_mm, budget])
+    done = subprocess.run([sys.executable, "-c", code, arg], capture_output=True, text=True,
+                          check=False)
+    if done.returncode != 0:
+        from vineplan.errors import SolverError
+
+        raise SolverError(f"junction-fit search failed in a subprocess: {done.stderr.strip()[-300:]}")
+    ok, path = json.loads(done.stdout.strip().splitlines()[-1])
+    return bool(ok), tuple(tuple(p) for p in path)
 
 
 def junction_checker(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int):
@@ -167,58 +359,57 @@ def junction_checker(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int
     return valid_q, s0, s1, max(d_in_mm, d_out_mm) * 1e-3 / 2.0
 
 
-@lru_cache(maxsize=4096)
-def _fits_cached(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
-                 time_budget: float, seed: int) -> FitResult:
+def _rrt_connect(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
+                 budget: int) -> tuple[bool, tuple]:
+    """RRTConnect from the straight device in the incoming pipe to the straight device
+    past the node, ending after ``budget`` validity checks; (solved, path)."""
     import ompl.base as ob
     import ompl.geometric as og
     import ompl.util as ou
 
-    d_dev = geometry[3]
+    from vineplan.ompl_log import ompl_log_level
+
     q_dist, q_prox = geometry[4], geometry[5]
     valid_q, s0, s1, e_max = junction_checker(geometry, turn_deg, d_in_mm, d_out_mm)
-    common = {"turn_deg": turn_deg, "d_in_mm": d_in_mm, "d_out_mm": d_out_mm, "planner": "RRTConnect"}
-    if not valid_q(s0, 0.0, 0.0, 0.0):
-        return FitResult(False, detail=f"the straight device ({d_dev * 1e3:.3g} mm) does not fit "
-                         f"the {d_in_mm} mm incoming pipe", **common)
-    if not valid_q(s1, 0.0, 0.0, 0.0):
-        return FitResult(False, detail=f"the straight device ({d_dev * 1e3:.3g} mm) does not fit "
-                         f"the {d_out_mm} mm outgoing pipe", **common)
-    space = ob.RealVectorStateSpace(4)
-    bounds = ob.RealVectorBounds(4)
-    for i, (lo, hi) in enumerate(((s0, s1), (-e_max, e_max), (-q_prox, q_prox), (-q_dist, q_dist))):
-        bounds.setLow(i, lo)
-        bounds.setHigh(i, hi)
-    space.setBounds(bounds)
-    setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda st: valid_q(st[0], st[1], st[2], st[3]))
-    start, goal = space.allocState(), space.allocState()
-    for i, v in enumerate((s0, 0.0, 0.0, 0.0)):
-        start[i] = v
-    for i, v in enumerate((s1, 0.0, 0.0, 0.0)):
-        goal[i] = v
-    setup.setStartAndGoalStates(start, goal)
-    si = setup.getSpaceInformation()
-    si.setStateValidityCheckingResolution(RESOLUTION)
-    setup.setPlanner(og.RRTConnect(si))
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    ou.RNG.setSeed(seed)
-    try:
-        setup.solve(time_budget)
+    if not (valid_q(s0, 0.0, 0.0, 0.0) and valid_q(s1, 0.0, 0.0, 0.0)):
+        return False, ()
+    checks = [0]
+
+    def valid(st) -> bool:
+        checks[0] += 1
+        return valid_q(st[0], st[1], st[2], st[3])
+
+    with ompl_log_level("none"):
+        ou.RNG.setSeed(FIT_SEED)           # restart OMPL's seed sequence for this search
+        space = ob.RealVectorStateSpace(4)
+        bounds = ob.RealVectorBounds(4)
+        for i, (lo, hi) in enumerate(((s0, s1), (-e_max, e_max), (-q_prox, q_prox),
+                                      (-q_dist, q_dist))):
+            bounds.setLow(i, lo)
+            bounds.setHigh(i, hi)
+        space.setBounds(bounds)
+        setup = og.SimpleSetup(space)
+        setup.setStateValidityChecker(valid)
+        start, goal = space.allocState(), space.allocState()
+        for i, v in enumerate((s0, 0.0, 0.0, 0.0)):
+            start[i] = v
+        for i, v in enumerate((s1, 0.0, 0.0, 0.0)):
+            goal[i] = v
+        setup.setStartAndGoalStates(start, goal)
+        si = setup.getSpaceInformation()
+        si.setStateValidityCheckingResolution(RESOLUTION)
+        setup.setPlanner(og.RRTConnect(si))
+        setup.setup()
+        setup.solve(ob.PlannerTerminationCondition(lambda: checks[0] >= budget))
         solved = setup.haveExactSolutionPath()
-        path = ()
+        path: tuple = ()
         if solved:
             sol = setup.getSolutionPath()
             path = tuple(tuple(sol.getState(i)[j] for j in range(4))
                          for i in range(sol.getStateCount()))
-    finally:
-        ou.setLogLevel(level)
-    if solved:
-        return FitResult(True, detail="RRTConnect found a collision-free manoeuvre", path=path,
-                         **common)
-    return FitResult(False, detail=f"no collision-free manoeuvre found by RRTConnect in "
-                     f"{time_budget:g} s", **common)
+    return bool(solved), path
 
 
-__all__ = ["TIME_BUDGET", "FitResult", "junction_fits", "trivial_fit_diameter"]
+__all__ = ["DIAMETER_STEP_MM", "FIT_SEED", "STATE_BUDGET", "TURN_STEP_DEG", "FitResult",
+           "fit_cache_dir", "fit_threshold", "junction_fits", "robot_geometry",
+           "trivial_fit_diameter"]

@@ -29,9 +29,9 @@ import numpy as np
 
 from vineplan.errors import InfeasibleRouteError, InvalidInputError, SolverError
 from vineplan.feasibility import (
-    ACTIVE,
-    COMPLIANT,
     KIND_NAMES,
+    LEVEL_TOLERANCE,
+    PASSIVE,
     R_GEOMETRY,
     network_ends,
     pipe_reason,
@@ -40,6 +40,7 @@ from vineplan.feasibility import (
     route_tension,
     transition_reason,
 )
+from vineplan.ompl_log import ompl_log_level
 from vineplan.plan import BranchPlan, Decision
 from vineplan.robot import Robot
 from vineplan.route_search import (
@@ -150,16 +151,10 @@ class OmplRouteProblem:
     def solve(self, planner, time_limit: float):
         """Run ``planner`` on this problem through ``SimpleSetup.solve`` (a fresh start:
         earlier solutions are cleared); returns OMPL's PlannerStatus."""
-        import ompl.util as ou
-
         self.setup.clear()
         self.setup.setPlanner(planner)
-        level = ou.getLogLevel()
-        ou.setLogLevel(ou.LOG_WARN)  # no "Info: Solution found" lines on the console
-        try:
+        with ompl_log_level("warn"):  # no "Info: Solution found" lines on the console
             return self.setup.solve(float(time_limit))
-        finally:
-            ou.setLogLevel(level)
 
     def state(self, k: int):
         """A new OMPL state at the site of graph state ``k``."""
@@ -276,28 +271,59 @@ def planner_class():
 
 
 # ----------------------------------------------------------------------------- public API
-def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str = "default",
-               fit_time: float | None = None, check_ik: bool = True) -> BranchPlan:
-    """The exact cheapest feasible route from node ``start`` to node ``goal``.
-
-    ``cost``: ``"default"`` (length plus penalties per active steer, per brace and for
-    the tail-tension growth, :data:`COSTS`) or ``"length"``. ``fit_time``: time budget
-    (s) per junction-fit search (default :data:`vineplan.manoeuvre.TIME_BUDGET`).
-    ``check_ik``: confirm each decision's target with :func:`vineplan.ik.solve_ik` when
-    that module is available. Raises :class:`~vineplan.errors.UnknownIdError` (with
-    near matches) for an unknown start or goal, :class:`InvalidInputError` for an
-    unknown cost, :class:`InfeasibleRouteError` listing what blocked when no route exists.
-    """
-    if cost not in COSTS:
+def check_options(*, cost: Any = "default", fit_budget: Any = None, fit_time: Any = None,
+                  check_ik: Any = True) -> None:
+    """Validate the planner's options; raise a :class:`~vineplan.errors.VineplanError`
+    naming the option and what is allowed (never a silent default)."""
+    if not isinstance(cost, str) or cost not in COSTS:
         raise UnknownCostError(cost)
+    if fit_time is not None:
+        raise InvalidInputError("fit_time", fit_time, "nothing: the junction fit is deterministic "
+                                "and has no time budget (use fit_budget, a number of states)")
+    if fit_budget is not None and (isinstance(fit_budget, bool) or not isinstance(fit_budget, int)
+                                   or fit_budget <= 0):
+        raise InvalidInputError("fit_budget", fit_budget, "a positive whole number of states")
+    if not isinstance(check_ik, bool):
+        raise InvalidInputError("check_ik", check_ik, "True or False")
+
+
+def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str = "default",
+                  fit_budget: int | None = None) -> tuple[RouteGraph, RouteSearch, OmplRouteProblem]:
+    """The one construction of the route problem (graph, search, OMPL problem) that
+    :func:`plan_route`, :func:`compare_with_ompl` and :func:`benchmark_with_ompl` share.
+
+    Raises :class:`~vineplan.errors.UnknownIdError` (with near matches) for an unknown
+    start or goal, :class:`UnknownCostError` for an unknown cost and
+    :class:`InvalidInputError` when the goal is the start.
+    """
+    check_options(cost=cost, fit_budget=fit_budget)
     s_idx = network.nodes.index(start)
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
         raise InvalidInputError("goal", goal, "a node other than the start")
-    t0 = time.perf_counter()
     graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
-    search = RouteSearch(graph, robot, fit_time)
-    problem = OmplRouteProblem(graph, search, network)
+    search = RouteSearch(graph, robot, fit_budget)
+    return graph, search, OmplRouteProblem(graph, search, network)
+
+
+def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str = "default",
+               fit_budget: int | None = None, check_ik: bool = True,
+               fit_time: Any = None) -> BranchPlan:
+    """The exact cheapest feasible route from node ``start`` to node ``goal``.
+
+    ``cost``: ``"default"`` (length plus penalties per active steer, per brace and for
+    the tail-tension growth, :data:`COSTS`) or ``"length"``. ``fit_budget``: states the
+    junction-fit sampling search may add (default
+    :data:`vineplan.manoeuvre.STATE_BUDGET`; a count, never a time, so the answer does
+    not depend on the machine). ``fit_time`` is no longer accepted (a clear error).
+    ``check_ik``: confirm each steer's target with :func:`vineplan.ik.solve_ik` when that
+    module is available. Raises :class:`~vineplan.errors.UnknownIdError` (with near
+    matches) for an unknown start or goal, :class:`InvalidInputError` for an unknown cost
+    or a bad option, :class:`InfeasibleRouteError` listing what blocked when no route exists.
+    """
+    check_options(cost=cost, fit_budget=fit_budget, fit_time=fit_time, check_ik=check_ik)
+    t0 = time.perf_counter()
+    graph, search, problem = route_problem(network, robot, start, goal, cost, fit_budget)
     planner = planner_class()(problem.si, problem, route_limits(robot))
     t1 = time.perf_counter()
     status = problem.solve(planner, SOLVE_TIME_LIMIT)
@@ -309,8 +335,7 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     if planner.edges is None or status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
         raise InfeasibleRouteError(start, goal, blocked_reasons(network, robot, graph, search,
                                                                 planner.constrained))
-    states = problem.path_states()
-    plan = _branch_plan(network, robot, graph, search, planner.edges, states, start, goal, cost,
+    plan = _branch_plan(network, robot, graph, search, planner.edges, start, goal, cost,
                         t2 - t1, check_ik)
     plan.stats.update({"setup_s": t1 - t0, "junction_fit_checks": search.fit_checks,
                        "constrained_search": planner.constrained,
@@ -350,7 +375,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
             why = pipe_reason(robot, pipes, int(i))
             if why and pipes.ids[i] not in seen:
                 seen.add(pipes.ids[i])
-                out.append((pipes.ids[i], why))
+                out.append((f"pipe {pipes.ids[i]}", why))
     # transitions out of reached states that were blocked
     rows = np.flatnonzero(reached[table.src] & ((table.blocked != 0) | (table.geometry_key >= 0)))
     for t in rows.tolist():
@@ -365,12 +390,52 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
             code = int(table.blocked[t])
         why = transition_reason(robot, table, pipes, t, detail, code)
         if why:
-            out.append((node_ids[int(table.node[t])], why))
+            out.append((f"node {node_ids[int(table.node[t])]}", why))
         if len(out) >= limit:
             break
     if not out:
         out.append(("network", "the goal is not connected to the start"))
     return out
+
+
+def explain_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str = "default",
+                  nodes: int = 3) -> list[tuple[str, str, str]]:
+    """Why no route reaches ``goal``: at the ``nodes`` junctions the search reached that are
+    nearest the goal (fewest pipes away), every candidate branch with its blocking reason.
+
+    Returns ``(node, "from_pipe->to_pipe", reason)`` rows; the reason is ``"open"`` for a
+    branch that is feasible (the route is then blocked further on, or by a route-wide
+    limit). For ``vineplan plan --explain``.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import shortest_path
+
+    graph, search, _ = route_problem(network, robot, start, goal, cost)
+    _, dist, _ = search.dijkstra()
+    table, pipes = graph.table, graph.pipes
+    reached = np.array([d < math.inf for d in dist[: graph.start_state]], dtype=bool)
+    _, start_arr, end_arr = network_ends(network)
+    n = len(network.nodes)
+    adj = coo_matrix((np.ones(2 * len(start_arr)), (np.r_[start_arr, end_arr], np.r_[end_arr, start_arr])),
+                     shape=(n, n)).tocsr()
+    hops = shortest_path(adj, unweighted=True, indices=graph.goal_node)
+    at = np.unique(table.node[reached[table.src]]) if len(table) else np.zeros(0, dtype=int)
+    at = at[np.isfinite(hops[at])]
+    nearest = at[np.argsort(hops[at], kind="stable")][:nodes]
+    node_ids = list(network.nodes)
+    rows: list[tuple[str, str, str]] = []
+    for node in nearest.tolist():
+        for t in np.flatnonzero((table.node == node) & reached[table.src]).tolist():
+            p_in, p_out = pipes.ids[table.src[t] // 2], pipes.ids[table.dst[t] // 2]
+            why = pipe_reason(robot, pipes, int(table.dst[t] // 2))
+            if why is None:
+                k = int(table.geometry_key[t])
+                if table.blocked[t] == 0 and k >= 0 and not search.edge_ok_key(k):
+                    why = transition_reason(robot, table, pipes, t, search.key_detail[k], R_GEOMETRY)
+                else:
+                    why = transition_reason(robot, table, pipes, t)
+            rows.append((f"node {node_ids[node]}", f"{p_in}->{p_out}", why or "open"))
+    return rows
 
 
 def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
@@ -386,14 +451,19 @@ def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
 
 
 def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
-                 states: list[int], start: str, goal: str, cost_name: str, solve_time: float,
+                 start: str, goal: str, cost_name: str, solve_time: float,
                  check_ik: bool) -> BranchPlan:
+    """The plan of the route ``edges`` (the planner's own edge list: the pipes are those
+    edges' states, never looked up from positions)."""
     table, pipes = graph.table, graph.pipes
     node_ids = list(network.nodes)
-    route_states = states[1:-1]
+    route_states = [int(graph.dst[e]) for e in edges[:-1]]       # the last edge enters the goal
     pipe_ids = tuple(pipes.ids[s // 2] for s in route_states)
     nodes = [start] + [node_ids[int(graph.exit_node[s])] for s in route_states]
+    positions = network.arrays.positions
     decisions = []
+    segment_pressures = []
+    visits: dict[str, int] = {start: 1}
     distance = 0.0
     capstan = 0.0
     total_turn = 0.0
@@ -401,31 +471,75 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
         t = int(graph.transition[e])
         if t >= 0:
             total_turn += float(table.turn[t])
-        if t >= 0 and table.kind[t] in (ACTIVE, COMPLIANT):
-            # pressure to grow on through this junction: bends so far plus this turn
-            _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-            p_in, p_out = pipes.ids[table.src[t] // 2], pipes.ids[table.dst[t] // 2]
-            decisions.append(Decision(
-                node_ids[int(table.node[t])], p_in, p_out, round(distance, 9), float(table.turn[t]),
-                tuple(round(float(v), 9) for v in table.direction[t]), bool(table.brace[t]),
-                round(pressure, 6), KIND_NAMES[int(table.kind[t])], float(table.theta[t]),
-                float(table.beta[t]), ""))
+            node = node_ids[int(table.node[t])]
+            visits[node] = visits.get(node, 0) + 1
+            if table.kind[t] != PASSIVE or table.turn[t] > LEVEL_TOLERANCE:
+                _, before = route_tension(robot, capstan)
+                segment_pressures.append(before)
+                # pressure to grow on past this bend: bends so far plus this turn
+                _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
+                decisions.append(_decision(network, robot, table, pipes, t, node, visits[node],
+                                           distance, pressure, positions))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
     if check_ik:
-        decisions = _confirm_with_ik(robot, network, decisions)
+        decisions = _confirm_with_ik(robot, decisions)
     tension, pressure = route_tension(robot, capstan)
+    segment_pressures.append(pressure)
     return BranchPlan(start, goal, cost_name, float(graph.cost[edges].sum()),
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
-                      robot.name, {})
+                      robot.name, {}, tuple(segment_pressures), network.name)
 
 
-def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> list[Decision]:
-    """Ask the IK solver about each decision's target (only the final plan's few), with
-    its compiled ``fast`` backend (IPOPT would cost ~30 ms a decision), and keep the
-    spool angles it returns as the decision's command."""
+def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
+              distance: float, pressure: float, positions: np.ndarray) -> Decision:
+    """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
+    from vineplan.kinematics import device_frame
+    from vineplan.transitions import passive_droop, tip_tilt
+
+    i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
+    p_in, p_out = pipes.ids[i_in], pipes.ids[i_out]
+    h_in = network.heading_entering(p_in, node)
+    h_out = network.heading_leaving(p_out, node)
+    d_in, d_out = float(pipes.diameter[i_in]), float(pipes.diameter[i_out])
+    kind = KIND_NAMES[int(table.kind[t])]
+    # what the unsteered tip does here: the passive way on from the same incoming state
+    same = np.flatnonzero((table.src == table.src[t]) & (table.kind == PASSIVE))
+    ways = int(np.count_nonzero(table.src == table.src[t]))
+    droop = passive_droop(robot, h_in, diameter=d_in if ways == 1 else None)
+    if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
+        lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
+    else:
+        lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg"
+    if len(same):
+        taken = pipes.ids[int(table.dst[same[0]]) // 2]
+        behaviour = f"{lead} and enters {taken} by itself"
+        if taken == p_out:
+            behaviour += "; no steer"
+    else:
+        behaviour = f"{lead} and is not clearly guided into any way on (wedged or ambiguous)"
+    frame = device_frame(h_in)
+    r_eff, spacing = robot.r_eff, robot.joint_spacing
+    return Decision(
+        node, p_in, p_out, round(distance, 9), float(table.turn[t]),
+        tuple(round(float(v), 12) for v in table.direction[t]), bool(table.brace[t]),
+        round(pressure, 6), kind, float(table.theta[t]), float(table.beta[t]), "", None,
+        visit=visit, site="node",
+        steer_start_m=round(max(distance - d_in / 2.0, 0.0), 9),
+        release_m=round(distance + r_eff + spacing + d_out / 2.0, 9),
+        passive_behaviour=behaviour,
+        position=tuple(float(v) for v in positions[int(table.node[t])]),
+        diameter_in_m=d_in, diameter_out_m=d_out,
+        heading_in=tuple(float(v) for v in h_in), heading_out=tuple(float(v) for v in h_out),
+        roll_reference=tuple(float(v) for v in frame[:, 1]))
+
+
+def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
+    """Ask the IK solver about each steer's target (only the final plan's few), with its
+    compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
+    spool angles become the decision's command, an unreachable one's never do."""
     from dataclasses import replace
 
     from vineplan.errors import VineplanError
@@ -435,16 +549,19 @@ def _confirm_with_ik(robot: Robot, network: Any, decisions: list[Decision]) -> l
 
     out = []
     for d in decisions:
-        heading = network.heading_entering(d.from_pipe, d.junction)
-        gravity = world_to_device(heading, np.array([0.0, 0.0, -STANDARD_GRAVITY]))
+        if not d.steered:
+            out.append(d)
+            continue
+        gravity = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
         try:
             sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity, backend="fast")
         except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
-            out.append(replace(d, ik_status=f"ik failed: {exc}"))
+            out.append(replace(d, ik_status=f"ik failed: {exc}", ik_reachable=False))
             continue
         status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
-        spools = tuple(float(a) for a in sol.spool_angles)
-        out.append(replace(d, ik_status=status, spool_angles=spools))
+        spools = tuple(float(a) for a in sol.spool_angles) if sol.reachable else None
+        out.append(replace(d, ik_status=status, spool_angles=spools,
+                           ik_reachable=bool(sol.reachable)))
     return out
 
 
@@ -456,27 +573,17 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
     Returns ``{planner: {"solved", "exact", "cost", "time_s", "states"}}``, the
     project's :class:`TransitionGraphPlanner` included. OMPL's PRM/PRM* are not offered:
     they grow their roadmap in a second thread, which deadlocks on the Python
-    callbacks of this problem (validity, motion validator, objective).
+    callbacks of this problem (validity, motion validator, objective). ``time_limit`` is
+    OMPL's own budget for its sampling planners (their answers are timed experiments,
+    not plans); the project's planner does not depend on it.
     """
     import ompl.geometric as og
-    import ompl.util as ou
 
-    s_idx, g_idx = network.nodes.index(start), network.nodes.index(goal)
-    graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
-    search = RouteSearch(graph, robot, None)
-    problem = OmplRouteProblem(graph, search, network)
+    graph, _, problem = route_problem(network, robot, start, goal, cost)
     results: dict[str, dict[str, Any]] = {}
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    try:
+    with ompl_log_level("none"):
         for name in ("TransitionGraphPlanner", *planners):
-            if name == "TransitionGraphPlanner":
-                planner = planner_class()(problem.si, problem, route_limits(robot))
-            else:
-                planner = getattr(og, name)(problem.si)
-                if hasattr(planner, "setRange"):
-                    # a step is one transition to any state: no index-space steering
-                    planner.setRange(float(graph.n_states))
+            planner = _planner_named(name, problem, graph, robot, og)
             t0 = time.perf_counter()
             status = problem.solve(planner, time_limit)
             dt = time.perf_counter() - t0
@@ -489,9 +596,20 @@ def compare_with_ompl(network: Any, robot: Robot, start: str, goal: str, *,
                 "time_s": dt,
                 "states": problem.path_states() if exact else [],
             }
-    finally:
-        ou.setLogLevel(level)
     return results
+
+
+def _planner_named(name: str, problem: OmplRouteProblem, graph: RouteGraph, robot: Robot, og: Any):
+    """The project's planner or OMPL's planner ``name`` on ``problem``."""
+    if name == "TransitionGraphPlanner":
+        return planner_class()(problem.si, problem, route_limits(robot))
+    if not isinstance(name, str) or not hasattr(og, name):
+        raise InvalidInputError("planners", name, "names of ompl.geometric planners, e.g. RRTConnect")
+    planner = getattr(og, name)(problem.si)
+    if hasattr(planner, "setRange"):
+        # a step is one transition to any state: no index-space steering
+        planner.setRange(float(graph.n_states))
+    return planner
 
 
 def benchmark_with_ompl(network: Any, robot: Robot, start: str, goal: str, log_path: str, *,
@@ -502,30 +620,17 @@ def benchmark_with_ompl(network: Any, robot: Robot, start: str, goal: str, log_p
     / Planner Arena) to ``log_path`` and returns it. Paths are not simplified."""
     import ompl.geometric as og
     import ompl.tools as ot
-    import ompl.util as ou
 
-    if cost not in COSTS:
-        raise UnknownCostError(cost)
-    graph = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
-                        COSTS[cost])
-    problem = OmplRouteProblem(graph, RouteSearch(graph, robot, None), network)
+    graph, _, problem = route_problem(network, robot, start, goal, cost)
     bench = ot.Benchmark(problem.setup, f"{network.name}: {start} -> {goal} ({cost})")
-    bench.addPlanner(planner_class()(problem.si, problem, route_limits(robot)))
-    for name in planners:
-        planner = getattr(og, name)(problem.si)
-        if hasattr(planner, "setRange"):
-            planner.setRange(float(graph.n_states))
-        bench.addPlanner(planner)
+    for name in ("TransitionGraphPlanner", *planners):
+        bench.addPlanner(_planner_named(name, problem, graph, robot, og))
     request = ot.Request()
     request.maxTime, request.runCount = float(time_limit), int(runs)
     request.displayProgress, request.simplify = False, False
     request.saveConsoleOutput = False  # else OMPL writes a .console file into the cwd
-    level = ou.getLogLevel()
-    ou.setLogLevel(ou.LOG_NONE)
-    try:
+    with ompl_log_level("none"):
         bench.benchmark(request)
-    finally:
-        ou.setLogLevel(level)
     bench.saveResultsToFile(str(log_path))
     return str(log_path)
 
@@ -539,7 +644,10 @@ __all__ = [
     "benchmark_with_ompl",
     "blocked_reasons",
     "build_graph",
+    "check_options",
     "compare_with_ompl",
+    "explain_route",
     "plan_route",
     "planner_class",
+    "route_problem",
 ]

@@ -147,10 +147,10 @@ class RouteSearch:
     #: polled every 4096 steps; returning True stops the search with SearchStopped
     should_stop: Any = None
 
-    def __init__(self, graph: RouteGraph, robot: Robot, fit_time: float | None):
+    def __init__(self, graph: RouteGraph, robot: Robot, fit_budget: int | None = None):
         self.g = graph
         self.robot = robot
-        self.fit_time = fit_time
+        self.fit_budget = fit_budget
         self.key_status: list[int] = [-1] * len(graph.table.keys)  # -1 unknown, 0 no, 1 yes
         self.key_detail: list[str] = [""] * len(graph.table.keys)
         self.fit_checks = 0
@@ -164,15 +164,18 @@ class RouteSearch:
             raise SearchStopped
 
     def edge_ok(self, e: int) -> bool:
+        """Whether edge ``e`` passes its junction-fit check (checked once per key)."""
         k = self.key[e]
-        if k < 0:
-            return True
+        return True if k < 0 else self.edge_ok_key(k)
+
+    def edge_ok_key(self, k: int) -> bool:
+        """Whether junction-fit key ``k`` fits (checked once, then remembered)."""
         status = self.key_status[k]
         if status < 0:
-            from vineplan.manoeuvre import TIME_BUDGET, junction_fits
+            from vineplan.manoeuvre import STATE_BUDGET, junction_fits
 
             res = junction_fits(self.robot, *self.g.table.keys[k],
-                                time_budget=self.fit_time or TIME_BUDGET)
+                                budget=self.fit_budget or STATE_BUDGET)
             status = self.key_status[k] = int(res.fits)
             self.key_detail[k] = res.detail
             self.fit_checks += 1

@@ -15,15 +15,18 @@ from vineplan.planner import plan_route
 @pytest.mark.parametrize(("name", "start", "goal"), [("maze2d", "IN", "GOAL"), ("antigravity", "IN", "UP_END")])
 def test_decisions_carry_ik_spool_angles(robot, name, start, goal):
     plan = plan_route(load_network(name), robot, start, goal)
-    assert plan.decisions
-    for d in plan.decisions:
+    assert plan.steers
+    for d in plan.steers:
         assert d.ik_status.startswith("reachable"), d
         expected = kinematics.spool_angles(robot, d.theta, d.beta)
         np.testing.assert_allclose(d.spool_angles, expected, atol=1e-5)
         # the right turns of the maze wind motor 0 (right); the up branch winds motor 2 (up)
         assert int(np.argmax(d.spool_angles)) == (0 if name == "maze2d" else 2)
-    data = json.loads(json.dumps(plan.to_json()))
-    assert len(data["decisions"][0]["spool_angles"]) == 3
+    data = json.loads(json.dumps(plan.to_dict()))
+    steered = [d for d in data["decisions"] if d["kind"] != "passive"]
+    assert len(steered[0]["spool_angles"]) == 3 and steered[0]["ik_reachable"] is True
+    # a passive pass is no command
+    assert all(d["spool_angles"] is None for d in data["decisions"] if d["kind"] == "passive")
 
 
 def test_without_ik_there_is_no_command(robot):

@@ -1,17 +1,16 @@
-"""The junction-fit manoeuvre (python-fcl walls, OMPL RRTConnect over (s, e, a1, a2))."""
+"""The junction-fit manoeuvre (python-fcl walls, OMPL RRTConnect over (s, e, a1, a2)):
+deterministic, monotone by construction, cached by shape on disk."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
 
+from vineplan import manoeuvre as mv
+from vineplan.errors import InvalidInputError
 from vineplan.manoeuvre import junction_checker, junction_fits, trivial_fit_diameter
-
-
-def geometry(robot):
-    return (robot.joint_half_height, robot.tip_length, robot.proximal_length,
-            robot.outer_diameter, robot.joint_limit, robot.proximal_joint_limit)
 
 
 def test_trivial_fit_is_the_longest_rigid_section_diagonal(robot):
@@ -20,7 +19,7 @@ def test_trivial_fit_is_the_longest_rigid_section_diagonal(robot):
 
 
 def test_configuration_validity_straight_bent_and_beyond_the_limits(robot):
-    valid, s0, s1, e_max = junction_checker(geometry(robot), 30, 80, 80)
+    valid, s0, s1, e_max = junction_checker(mv.robot_geometry(robot), 30, 80, 80)
     assert valid(s0, 0.0, 0.0, 0.0) and valid(s1, 0.0, 0.0, 0.0)
     assert not valid(s0, 0.0, robot.proximal_joint_limit + 0.01, 0.0)   # joint limit
     assert not valid(s0, 0.0, 0.0, robot.joint_limit + 0.01)
@@ -28,25 +27,56 @@ def test_configuration_validity_straight_bent_and_beyond_the_limits(robot):
     assert e_max == pytest.approx(0.04)
 
 
-def test_a_sharp_turn_in_a_roomy_pipe_fits(robot):
-    res = junction_fits(robot, 60, 80, 80, time_budget=2.0)
-    assert res.fits and res.planner == "RRTConnect"
-    assert len(res.path) >= 2 and res.path[0][0] < res.path[-1][0]   # it advanced
+def test_geometry_settles_narrow_and_wide_pipes_without_a_search(robot):
+    narrow = junction_fits(robot, 60, 40, 53)
+    assert not narrow.fits and narrow.planner == "geometry"
+    assert narrow.detail == "the device (44 mm) does not fit the 40 mm pipe"
+    wide = junction_fits(robot, 170, 90, 100)
+    assert wide.fits and wide.planner == "geometry"
 
 
-def test_straight_device_does_not_fit_a_pipe_of_its_own_diameter(robot):
-    res = junction_fits(robot, 60, 44, 53)
-    assert not res.fits
-    assert res.detail == "the straight device (44 mm) does not fit the 44 mm incoming pipe"
+def test_one_search_is_reproducible(robot):
+    g = mv.robot_geometry(robot)
+    first = mv._rrt_connect(g, 90, 80, 80, 4000)
+    assert first == mv._rrt_connect(g, 90, 80, 80, 4000)
 
 
-def test_rigid_sections_do_not_turn_90_deg_in_53_mm_pipes(robot):
+def test_a_sharp_turn_in_a_roomy_pipe_fits_and_90_deg_in_53_mm_does_not(robot):
+    roomy = junction_fits(robot, 60, 80, 80)
+    assert roomy.fits and roomy.planner == "RRTConnect"
     # 70 mm x 44 mm rigid segment 2 in a 53 mm mitred elbow: geometrically impossible
-    res = junction_fits(robot, 90, 53, 53, time_budget=0.2)
-    assert not res.fits
-    assert res.detail == "no collision-free manoeuvre found by RRTConnect in 0.2 s"
+    tight = junction_fits(robot, 90, 53, 53)
+    assert not tight.fits and "sharpest turn through 52 mm pipes" in tight.detail
 
 
-def test_results_are_cached_by_junction_shape(robot):
-    first = junction_fits(robot, 60, 80, 80, time_budget=2.0)
-    assert junction_fits(robot, 60, 80, 80, time_budget=2.0) is first
+@pytest.mark.parametrize("budget", [0, -5, 1.5, "many", True])
+def test_bad_budget_is_refused(robot, budget):
+    with pytest.raises(InvalidInputError, match="budget"):
+        junction_fits(robot, 60, 80, 80, budget=budget)
+
+
+def test_monotone_over_a_grid_of_turns_and_diameters(robot):
+    # monotone along each axis of the grid is monotone over it: check every neighbour
+    turns, dias = list(range(0, 181, 5)), list(range(40, 92, 2))
+    fits = {(t, a, b): junction_fits(robot, t, a, b).fits for t in turns for a in dias for b in dias}
+    assert any(fits.values()) and not all(fits.values())
+    for (t, a, b), ok in fits.items():
+        if ok:
+            for easier in ((t - 5, a, b), (t, a + 2, b), (t, a, b + 2)):
+                assert fits.get(easier, True), f"{t} deg in {a}/{b} mm fits but {easier} does not"
+
+
+def test_thresholds_are_cached_on_disk_across_processes(robot, tmp_path, monkeypatch):
+    monkeypatch.setenv("VINEPLAN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(mv, "_MEMORY", {})
+    monkeypatch.setattr(mv, "_shipped", lambda: {})
+    calls = []
+    monkeypatch.setattr(mv, "_raw_threshold", lambda g, m, b, floor, known:
+                        calls.append(m) or max(floor, known, 60 if m >= 50 else 0))
+    assert mv.fit_threshold(mv.robot_geometry(robot), 50) == 60
+    assert calls == [44, 46, 48, 50]
+    data = json.loads((tmp_path / "junction_fits.json").read_text())
+    (table,) = data.values()
+    assert table == {"44": 52, "46": 52, "48": 52, "50": 60}
+    monkeypatch.setattr(mv, "_MEMORY", {})          # a new process: read from disk only
+    assert mv.fit_threshold(mv.robot_geometry(robot), 50) == 60 and len(calls) == 4

@@ -12,7 +12,7 @@ def test_plan_json(capsys):
     assert main(["plan", "maze2d", "--start", "IN", "--goal", "GOAL", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["pipes"] == ["M1", "M2", "M3", "M4", "M5", "M6", "M7", "M8"]
-    assert [d["junction"] for d in data["decisions"]] == ["J2", "J4", "J7"]
+    assert [d["junction"] for d in data["decisions"] if d["kind"] != "passive"] == ["J2", "J4", "J7"]
     assert data["planner"]["name"] == "TransitionGraphPlanner"
 
 

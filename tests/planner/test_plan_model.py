@@ -22,8 +22,8 @@ def plan() -> BranchPlan:
                       0.785398, 0.2356, 0.38, 1886.8, "TransitionGraphPlanner", 0.001, "robot")
 
 
-def test_to_json_has_the_issue_keys_and_is_serialisable(plan):
-    data = plan.to_json()
+def test_to_dict_has_the_issue_keys_and_is_serialisable(plan):
+    data = plan.to_dict()
     assert ISSUE_KEYS <= set(data)
     assert DECISION_KEYS <= set(data["decisions"][0])
     assert data["planner"] == {"name": "TransitionGraphPlanner", "time_s": 0.001}

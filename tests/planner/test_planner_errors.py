@@ -36,8 +36,8 @@ def test_start_equal_to_goal_is_rejected(robot):
 def test_no_route_lists_the_blocking_pipe_and_turn(robot):
     net = star({"N": (turn_direction(0), 0.040), "X": (turn_direction(130), 0.053)})
     for goal, element, reason in (
-            ("N", "PN", "40 mm < device 44 mm"),
-            ("X", "J", "130 deg turn F->PX exceeds 52.5 deg + compliance 52.5 deg")):
+            ("N", "pipe PN", "40 mm < device 44 mm"),
+            ("X", "node J", "130 deg turn F->PX exceeds 52.5 deg + compliance 52.5 deg")):
         with pytest.raises(vineplan.InfeasibleRouteError) as exc:
             plan_route(net, robot, "IN", goal)
         assert (element, reason) in exc.value.blocked
@@ -104,7 +104,7 @@ def test_a_tight_junction_is_passed_once(robot):
         plan_route(net, robot, "IN", "GOAL")
     assert exc.value.blocked[0][1].startswith(
         "the cheapest route passes J twice, too narrow for the device beside the body (< 94 mm)")
-    assert ("J", "120 deg turn F->G exceeds 52.5 deg + compliance 52.5 deg") in exc.value.blocked
+    assert ("node J", "120 deg turn F->G exceeds 52.5 deg + compliance 52.5 deg") in exc.value.blocked
     assert reference_optimum(net, robot, "IN", "GOAL") is None
 
 

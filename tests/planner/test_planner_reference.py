@@ -91,19 +91,20 @@ def test_the_maze_route_of_the_paper(robot):
     # Fig. 9: four 45 deg right turns in all; J1..J7 chain, right at J2, J4, J7 to GOAL
     plan = plan_route(load_network("maze2d"), robot, "IN", "GOAL")
     assert plan.nodes == ("IN", "J1", "J2", "J3", "J4", "J5", "J6", "J7", "GOAL")
-    assert [d.junction for d in plan.decisions] == ["J2", "J4", "J7"]
-    for d in plan.decisions:
+    assert [d.junction for d in plan.steers] == ["J2", "J4", "J7"]
+    for d in plan.steers:
         assert d.turn_deg == pytest.approx(45.0) and not d.brace
         assert d.tip_direction == pytest.approx((np.sqrt(0.5), 0.0, np.sqrt(0.5)), abs=1e-6)  # right
-    distances = [d.distance_m for d in plan.decisions]
+    distances = [d.distance_m for d in plan.steers]
     assert distances == pytest.approx([0.3, 0.6, 1.05])
     assert all(p1 < p2 for p1, p2 in zip([d.growth_pressure_pa for d in plan.decisions],
                                          [d.growth_pressure_pa for d in plan.decisions][1:]))
+    assert plan.decisions == plan.steers     # the straight passes are no change of heading
 
 
 def test_the_anti_gravity_branch_braces_and_steers_up(robot):
     plan = plan_route(load_network("antigravity"), robot, "IN", "UP_END")
-    (d,) = plan.decisions
+    (d,) = plan.steers
     assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", True)
     assert d.tip_direction == pytest.approx((0.0, np.sqrt(0.5), np.sqrt(0.5)), abs=1e-6)
     assert d.ik_status.startswith("reachable")

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
     if network is None:
         options: dict[str, Any] = {}
         if args.xy_scale is not None:
-            options["xy_scale"] = args.xy_scale if args.xy_scale == "auto" else _scale(args.xy_scale)
+            options["xy_scale"] = parse_xy_scale(args.xy_scale)
         network = load_network(args.network, **options)
     summary = network.summary()
     picture = None
@@ -69,9 +69,13 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
     return 0
 
 
-def _scale(text: str) -> float:
+def parse_xy_scale(text: str) -> float | str:
+    """``--xy-scale``: ``"auto"`` or a number of metres per drawing unit (shared by every
+    command that reads a network)."""
     from vineplan.errors import InvalidInputError
 
+    if text == "auto":
+        return text
     try:
         return float(text)
     except ValueError:

@@ -1,7 +1,11 @@
-"""`vineplan plan NETWORK --start ID --goal ID [--cost default|length] [--json] [--plot FILE.png]`.
+"""`vineplan plan NETWORK --start ID --goal ID [--cost default|length] [--json] [--out PLAN.json]
+[--explain] [--xy-scale S] [--plot FILE.png]`.
 
 Plans the exact cheapest feasible route (:func:`vineplan.plan_route`) and prints the
-decisions the robot must take at each junction (or one JSON object with ``--json``).
+decisions the robot must take at each change of heading (or one JSON object with
+``--json``); ``--out`` writes the plan file the supervisor executes; ``--explain`` lists,
+when no route exists, the blocking reason of each candidate branch at the junctions
+nearest the goal.
 NETWORK is a network file or a bundled network name; ``--robot FILE.yaml`` (top-level
 option) picks the robot model.
 """
@@ -27,6 +31,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="route cost: default (length + steer, brace and tension penalties) or length")
     p.add_argument("--json", action="store_true", help="print the plan as one JSON object")
     p.add_argument("--plot", metavar="FILE.png", help="draw the network with the route to a PNG")
+    p.add_argument("--out", metavar="PLAN.json", help="write the plan file (JSON, plan.schema.json)")
+    p.add_argument("--explain", action="store_true",
+                   help="if no route exists, list each candidate branch's blocking reason at the "
+                   "junctions nearest the goal")
+    p.add_argument("--xy-scale", metavar="S", default=None,
+                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto'")
     p.set_defaults(func=run)
 
 
@@ -42,9 +52,15 @@ def format_plan(plan: Any) -> str:
     ]
     for d in plan.decisions:
         x, y, z = d.tip_direction
+        visit = f" (visit {d.visit})" if d.visit > 1 else ""
+        if not d.steered:
+            lines.append(f"  {d.junction:>8} at {d.distance_m:8.3f} m: {d.from_pipe} -> {d.to_pipe}, "
+                         f"turn {d.turn_deg:.1f} deg, passive{visit}, "
+                         f"{d.growth_pressure_pa / 1e3:.3g} kPa")
+            continue
         lines.append(f"  {d.junction:>8} at {d.distance_m:8.3f} m: {d.from_pipe} -> {d.to_pipe}, "
                      f"turn {d.turn_deg:.1f} deg, {d.kind} steer to ({x:+.3f}, {y:+.3f}, {z:+.3f})"
-                     f"{', BRACE' if d.brace else ''}, {d.growth_pressure_pa / 1e3:.3g} kPa")
+                     f"{', BRACE' if d.brace else ''}{visit}, {d.growth_pressure_pa / 1e3:.3g} kPa")
     lines.append(f"  planner : {plan.planner_name}, {plan.time_s:.4f} s")
     return "\n".join(lines)
 
@@ -52,16 +68,34 @@ def format_plan(plan: Any) -> str:
 def plan_markers(plan: Any) -> list[tuple[str, str, str]]:
     """Markers for :func:`vineplan.network.plot.plot_network`: start, goal, steer/brace junctions."""
     marks = [(plan.start, "start", "start"), (plan.goal, "goal", "goal")]
-    for d in plan.decisions:
+    for d in plan.steers:
         marks.append((d.junction, f"{d.turn_deg:.0f} deg", "brace" if d.brace else "steer"))
     return marks
 
 
 def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int:
     """Run the command; ``network`` and ``robot`` may be injected."""
+    from vineplan.cli.network import parse_xy_scale
+    from vineplan.errors import InfeasibleRouteError
+
     robot = load_robot(getattr(args, "robot", None)) if robot is None else robot
-    network = load_network(args.network) if network is None else network
-    plan = plan_route(network, robot, args.start, args.goal, cost=args.cost)
+    if network is None:
+        options: dict[str, Any] = {}
+        if getattr(args, "xy_scale", None) is not None:
+            options["xy_scale"] = parse_xy_scale(args.xy_scale)
+        network = load_network(args.network, **options)
+    try:
+        plan = plan_route(network, robot, args.start, args.goal, cost=args.cost)
+    except InfeasibleRouteError:
+        if getattr(args, "explain", False):
+            from vineplan.planner import explain_route
+
+            print(f"No route {args.start} -> {args.goal}; candidate branches at the junctions "
+                  "nearest the goal:")
+            for node, branch, why in explain_route(network, robot, args.start, args.goal,
+                                                   cost=args.cost):
+                print(f"  {node}: {branch}: {why}")
+        raise
     picture = None
     if args.plot:
         from vineplan.network.plot import plot_network
@@ -69,10 +103,14 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
         picture = str(plot_network(network, args.plot, route_pipes=plan.pipes,
                                    markers=plan_markers(plan),
                                    title=f"{network.name}: {plan.start} -> {plan.goal}"))
+    written = str(plan.save(args.out)) if getattr(args, "out", None) else None
     if args.json:
-        print(json.dumps({**plan.to_json(), **({"plot": picture} if picture else {})}))
+        extra = {**({"plot": picture} if picture else {}), **({"plan_file": written} if written else {})}
+        print(json.dumps({**plan.to_dict(), **extra}))
     else:
         print(format_plan(plan))
         if picture:
             print(f"  picture : {picture}")
+        if written:
+            print(f"  plan    : {written}")
     return 0
