@@ -16,7 +16,7 @@ and for the simulator alike (docs/planner.md, "Which branch the tip takes"):
   section cannot tilt more than the pipe allows (:func:`tip_tilt`): a tip that is still
   guided by a wall (an elbow, a bend inside a pipe: one way on) droops at most that far;
   at a junction (two or more ways on) the other openings give it room and it droops
-  freely. For the paper's device the free droop of a horizontal tip is about 41 deg.
+  freely. For the paper's device the free droop of a horizontal tip is about 13 deg.
 * **Branch** (:func:`branch_taken`). Of the ways on whose pipe the device fits
   (diameter >= ``outer_diameter``), the tip enters the one whose heading is closest in
   angle to the tip direction, *if it is clearly that one*: every other fitting way on is

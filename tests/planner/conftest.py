@@ -11,3 +11,11 @@ from vineplan.robot import Robot, bundled_robot_path, load_robot
 def long_reach() -> Robot:
     """The documented long-reach variant (models/robots/long_reach.yaml) for water mains."""
     return load_robot(bundled_robot_path("long_reach"))
+
+
+@pytest.fixture(scope="session")
+def soft_joint(robot) -> Robot:
+    """The default robot with the former joint-stiffness estimate, 0.012 N*m/rad: a joint
+    soft enough that the horizontal tip droops 41 deg, for the tests of what a large
+    passive droop does (the re-estimated 0.05 N*m/rad droops 12.8 deg)."""
+    return robot.with_(joint_stiffness=0.012)

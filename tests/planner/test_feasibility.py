@@ -153,19 +153,19 @@ def test_an_89_91_deg_tee_is_steered_both_ways(robot):
     assert all(table.blocked[rows[p]] == fz.OK for p in ("PA", "PB"))
 
 
-def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(robot):
+def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(soft_joint):
     # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead
     net = star({"U": (turn_direction(30, "up"), 0.053), "L": (turn_direction(45), 0.053)})
-    table, _, rows = from_feed(net, robot)
+    table, _, rows = from_feed(net, soft_joint)
     assert table.kind[rows["PL"]] == fz.PASSIVE
     assert table.kind[rows["PU"]] == fz.ACTIVE and table.brace[rows["PU"]]
 
 
-def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(robot):
+def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(soft_joint):
     # 100 mm > 61 mm brace reach: gravity does the steer, the tendons only hold it back
     net = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1)},
                feed_diameter=0.1)
-    table, _, rows = from_feed(net, robot)
+    table, _, rows = from_feed(net, soft_joint)
     d = rows["PD"]
     assert table.blocked[d] == fz.OK and not table.brace[d]
     assert math.degrees(table.theta[d]) == pytest.approx(30.0)

@@ -15,9 +15,11 @@ from vineplan.statics import gravity_torque, stiffness_torque
 X = np.array([1.0, 0.0, 0.0])
 
 
-def test_free_droop_of_a_horizontal_tip_balances_gravity_and_stiffness(robot):
+@pytest.mark.parametrize(("k", "droop_deg"), [(None, 12.85), (0.012, 41.26)])
+def test_free_droop_of_a_horizontal_tip_balances_gravity_and_stiffness(robot, k, droop_deg):
+    robot = robot if k is None else robot.with_(joint_stiffness=k)
     droop = tr.passive_droop(robot, X)
-    assert math.degrees(droop) == pytest.approx(41.26, abs=0.05)   # the robot file's ~41 deg
+    assert math.degrees(droop) == pytest.approx(droop_deg, abs=0.05)   # robot file: 12.8 deg
     g2 = np.array([0.0, -9.80665, 0.0])                             # horizontal, upright
     q = gravity_torque(robot, droop, 0.0, g2) + stiffness_torque(robot, droop, 0.0)
     assert abs(q[0]) < 1e-9
@@ -34,15 +36,15 @@ def test_a_guiding_pipe_bounds_the_droop_by_the_tip_tilt(robot):
 
 @pytest.mark.parametrize("heading", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
 def test_a_vertical_tip_does_not_droop(robot, heading):
-    # the paper's device: m g c = 0.0115 < k = 0.012 N*m/rad, so upright is stable
+    # the paper's device: m g c = 0.0115 < k = 0.05 N*m/rad, so upright is stable
     assert tr.passive_droop(robot, heading) == 0.0
     assert tr.passive_tip_direction(robot, heading) == pytest.approx(heading)
 
 
-def test_a_rising_tip_droops_more_but_ends_above_a_level_one(robot):
+def test_a_rising_tip_droops_more_but_ends_above_a_level_one(soft_joint):
     # the lever of gravity is largest when the tip is level: a rising tip droops past it
-    level = tr.passive_droop(robot, X)
-    rising = tr.passive_droop(robot, turn_direction(30, "up"))
+    level = tr.passive_droop(soft_joint, X)
+    rising = tr.passive_droop(soft_joint, turn_direction(30, "up"))
     assert rising > level
     assert 0.0 > math.radians(30) - rising > -level
 
@@ -66,13 +68,13 @@ def test_an_89_91_deg_tee_is_not_clearly_either_way(robot):
     assert passive(robot, (89, "left", 0.053), (91, "right", 0.053)) is None
 
 
-def test_a_rising_branch_is_not_taken_by_the_drooping_tip(robot):
+def test_a_rising_branch_is_not_taken_by_the_drooping_tip(soft_joint):
     # 30 deg up against a 45 deg level branch: the tip droops ~41 deg, toward the level one
-    assert passive(robot, (30, "up", 0.053), (45, "left", 0.053)) == 1
+    assert passive(soft_joint, (30, "up", 0.053), (45, "left", 0.053)) == 1
 
 
-def test_gravity_takes_the_tip_into_a_downward_branch(robot):
-    assert passive(robot, (0, "left", 0.053), (45, "down", 0.053)) == 1
+def test_gravity_takes_the_tip_into_a_downward_branch(soft_joint):
+    assert passive(soft_joint, (0, "left", 0.053), (45, "down", 0.053)) == 1
 
 
 def test_a_narrow_way_on_is_not_entered_and_a_sharp_sole_way_wedges(robot):
