@@ -5,7 +5,8 @@ to a paper measurement) is scaled in turn by each factor (default 0.5 and 1.5) w
 :func:`vineplan.robot.rederive`, so that derived parameters follow their inputs (h and
 L2 follow the container radius r). For each variant this module recomputes the
 model's predictions (:func:`figures`: maximum steerable angles, blocked force, free-tip
-wall force, payload limit, passive droop, roll of a 45 deg side steer) and plans the
+wall force, payload limit, passive droop (:func:`vineplan.transitions.passive_droop`,
+the planner's), roll of a 45 deg side steer) and plans the
 bundled networks (:data:`ROUTES`, with :func:`vineplan.planner.plan_route`: feasible or
 not, cost, braces). A variant that breaks a model-file check (say the containers no
 longer fit the shell) is reported as invalid with the reason, not computed.
@@ -20,6 +21,8 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from vineplan import statics
 from vineplan.errors import InfeasibleRouteError, InvalidInputError, ModelFileError, VineplanError
@@ -61,6 +64,8 @@ def estimated_parameters(robot: Robot) -> list[str]:
 
 def figures(robot: Robot) -> dict[str, float]:
     """The model's predictions for one robot, SI units and radians (keys of :data:`FIGURES`)."""
+    from vineplan.transitions import passive_droop
+
     steer = statics.max_steerable_angles(robot)
     blocked = statics.blocked_force_experiment(robot, 0)
     roll = statics.roll_equilibrium(robot, 0.0, math.radians(45.0))
@@ -72,7 +77,7 @@ def figures(robot: Robot) -> dict[str, float]:
         "blocked_force_lateral": float(math.hypot(blocked.force[0], blocked.force[1])),
         "free_tip_wall_force": statics.free_tip_wall_force(robot, 0),
         "payload_limit": statics.payload_limit(robot),
-        "passive_droop": statics.passive_droop(robot),
+        "passive_droop": passive_droop(robot, np.array([1.0, 0.0, 0.0])),  # level heading
         "roll_side_45": float(roll.roll),
     }
 

@@ -329,26 +329,6 @@ def payload_limit(robot: Robot, derating: float | None = None, samples: int = 20
     return max(0.0, float(best))
 
 
-def passive_droop(robot: Robot, gravity: Any = None) -> float:
-    """Angle (rad, theta > 0) the tip droops to with no tendon pulling, device horizontal.
-
-    Gravity against the joint stiffness with every tendon at ``min_tension``; the joint
-    limit when gravity wins all the way. ``gravity`` : (3,) m/s^2 in frame {2}.
-    """
-    from scipy.optimize import brentq
-
-    g = HORIZONTAL_GRAVITY if gravity is None else validate_gravity(gravity)
-    f = np.full(3, float(getattr(robot, "min_tension", 0.0)))
-
-    def net(t: float) -> float:
-        return float(equilibrium_residual(robot, t, 0.0, f, g)[0])
-
-    if net(0.0) <= 0.0:
-        return 0.0
-    if net(robot.joint_limit) > 0.0:
-        return robot.joint_limit
-    return float(brentq(net, 0.0, robot.joint_limit, xtol=1e-12))
-
 
 # ============================================================================= roll
 # While the brace is retracted the device can roll about its axis (frame {2}'s z): a

@@ -6,7 +6,6 @@ import math
 
 import pytest
 
-from vineplan import statics
 from vineplan.errors import InvalidInputError
 from vineplan.robot import load_robot
 from vineplan.sensitivity import FIGURES, estimated_parameters, figures, sensitivity
@@ -25,7 +24,7 @@ def test_base_figures_are_the_models_predictions():
     f = figures(ROBOT)
     assert set(f) == set(FIGURES)
     assert f["blocked_force_z"] == pytest.approx(7.40, rel=1e-4)
-    assert f["passive_droop"] == pytest.approx(statics.passive_droop(ROBOT))
+    assert math.degrees(f["passive_droop"]) == pytest.approx(12.85, abs=0.01)
     assert math.degrees(f["max_steer_up"]) == pytest.approx(52.5)
 
 

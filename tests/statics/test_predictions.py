@@ -89,10 +89,3 @@ def test_payload_limit_holds_on_the_whole_up_axis():
     heavier = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=1.05 * m)[0]
                   for t in np.linspace(-ROBOT.joint_limit, 0.0, 201))
     assert heavier > 0
-
-
-def test_passive_droop_balances_gravity_and_stiffness():
-    droop = statics.passive_droop(ROBOT)
-    assert math.degrees(droop) == pytest.approx(12.8, abs=0.2)
-    assert statics.passive_droop(ROBOT.with_(joint_stiffness=0.0)) == pytest.approx(ROBOT.joint_limit)
-    assert statics.passive_droop(ROBOT, [0.0, 0.0, 0.0]) == 0.0
