@@ -25,13 +25,16 @@ def test_blocked_force_from_stall_torque_is_the_papers():
 
 @given(st.floats(0.0, Q))
 def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
-    eps = 1e-6
-    fd = (kinematics.spool_from_joint_angle(ROBOT, q + eps)
-          - kinematics.spool_from_joint_angle(ROBOT, q - eps)) * ROBOT.r_m / (2 * eps)
+    eps = 1e-7
+    fd = (kinematics.tendon_shortening(ROBOT, 0.0, q + eps)[0]
+          - kinematics.tendon_shortening(ROBOT, 0.0, q - eps)[0]) / (2 * eps)
     arm = statics.tendon_moment_arm(ROBOT, q)
-    assert arm == pytest.approx(fd, abs=1e-9)
-    assert kinematics.tendon_jacobian(ROBOT, 0.0, q)[0, 1] == pytest.approx(arm, abs=1e-15)
+    assert arm == pytest.approx(fd, abs=1e-8)
+    # 1e-11: at the joint limit the pulling tendon is 0.16 um long and its direction
+    # carries the rounding of the hole-to-anchor vector (about 1e-17 m)
+    assert arm == pytest.approx(ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2), abs=1e-11)
     assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
+    assert -kinematics.tendon_jacobian(ROBOT, 0.0, -q)[1, 1] == pytest.approx(arm, abs=1e-15)
 
 
 def test_tension_limit_applies_the_derating():
@@ -97,7 +100,10 @@ def test_passive_droop_equilibrium_without_tendons():
 
     theta = brentq(lambda t: statics.equilibrium_residual(ROBOT, t, 0.0, np.zeros(3))[0], 0.0, math.pi / 2)
     assert 0 < theta < Q  # the default robot droops, but not to the joint limit
-    assert math.degrees(theta) == pytest.approx(41.0, abs=1.5)
+    # k theta = m c g cos(theta): 0.05 theta = 0.0115 cos(theta) -> 12.8 deg
+    m_g = ROBOT.tip_mass * ROBOT.com_distance * statics.STANDARD_GRAVITY
+    assert ROBOT.joint_stiffness * theta == pytest.approx(m_g * math.cos(theta), rel=1e-9)
+    assert math.degrees(theta) == pytest.approx(12.8, abs=0.1)
 
 
 def test_lifting_needs_the_up_tendon():
@@ -108,7 +114,7 @@ def test_lifting_needs_the_up_tendon():
 
 
 def test_stiffness_torque_restores():
-    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.012 * 0.2, 0.012 * 0.1])
+    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.05 * 0.2, 0.05 * 0.1])
 
 
 @pytest.mark.parametrize("bad", [[0, 0], [np.nan, 0, 0], "down"])
