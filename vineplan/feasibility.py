@@ -384,6 +384,13 @@ def route_limits(robot: Robot) -> tuple[float, float]:
     return robot.tail_length, max_total_turn(robot, friction=1.0)
 
 
+def within_limits(limits: tuple[float, float], length: float, capstan_exponent: float) -> bool:
+    """The route-limit test, written once: ``length`` (m) and ``sum(mu phi)`` within
+    ``limits`` = :func:`route_limits` (tail length, capstan exponent), with the shared
+    tolerances. Used by the searches, their pruning and the reasons alike."""
+    return length <= limits[0] + tol.length and capstan_exponent <= limits[1] + 1e-12
+
+
 def route_tension(robot: Robot, capstan_exponent: float) -> tuple[float, float]:
     """Tail tension (N) and growth pressure (Pa) after bends of ``sum(mu phi)`` = exponent."""
     tension = tail_tension(robot, capstan_exponent, friction=1.0)
@@ -393,10 +400,11 @@ def route_tension(robot: Robot, capstan_exponent: float) -> tuple[float, float]:
 def route_reasons(robot: Robot, length: float, capstan_exponent: float) -> list[str]:
     """Why a route of this length (m) and capstan exponent is out of the robot's reach."""
     out = []
-    if length > robot.tail_length + tol.length:
+    limits = route_limits(robot)
+    if not within_limits(limits, length, 0.0):
         out.append(f"route length {length:.3g} m > tail length {robot.tail_length:.3g} m")
     _, pressure = route_tension(robot, capstan_exponent)
-    if pressure > robot.max_pressure * (1 + 1e-12):
+    if not within_limits(limits, 0.0, capstan_exponent):
         out.append(f"growth pressure {pressure / 1e3:.3g} kPa > max pressure "
                    f"{robot.max_pressure / 1e3:.3g} kPa (capstan exponent {capstan_exponent:.3g})")
     return out
@@ -465,4 +473,5 @@ __all__ = [
     "steer_command",
     "transition_reason",
     "transition_table",
+    "within_limits",
 ]

@@ -39,6 +39,7 @@ from vineplan.feasibility import (
     route_reasons,
     route_tension,
     transition_reason,
+    within_limits,
 )
 from vineplan.ompl_log import ompl_log_level
 from vineplan.plan import BranchPlan, Decision
@@ -51,7 +52,6 @@ from vineplan.route_search import (
     SearchStopped,
     build_graph,
 )
-from vineplan.tolerances import tol
 
 #: time limit (s) handed to OMPL for the exact search (it normally needs far less)
 SOLVE_TIME_LIMIT = 600.0
@@ -250,8 +250,7 @@ def _make_planner_class():
             if edges is not None:
                 length = float(graph.length[edges].sum())
                 cap = float(graph.capstan[edges].sum())
-                if length > self.limits[0] + tol.length or cap > self.limits[1] + 1e-12 or \
-                        not search.simple(edges):
+                if not within_limits(self.limits, length, cap) or not search.simple(edges):
                     self.constrained = True
                     edges = search.constrained(*self.limits)
             return edges

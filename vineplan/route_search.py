@@ -25,9 +25,9 @@ from vineplan.feasibility import (
     network_ends,
     pipe_table,
     transition_table,
+    within_limits,
 )
 from vineplan.robot import Robot
-from vineplan.tolerances import tol
 
 
 @dataclass(frozen=True)
@@ -284,8 +284,8 @@ class RouteSearch:
         # only tight nodes enter the visited sets; the others may be passed again
         exit_node = np.where(np.r_[g.tight, False][g.exit_node], g.exit_node, -1).tolist()
         s, goal = g.start_state, g.goal_state
-        if h[s] == math.inf or lb_len[s] > max_length + tol.length or \
-                lb_cap[s] > max_capstan + 1e-12:
+        limits = (max_length, max_capstan)
+        if h[s] == math.inf or not within_limits(limits, lb_len[s], lb_cap[s]):
             return None
         # label: cost, length, capstan, state, edge in, parent label, visited nodes
         labels: list[tuple[float, float, float, int, int, int, frozenset]] = [
@@ -317,7 +317,7 @@ class RouteSearch:
                 if (node >= 0 and node in seen) or h[v] == math.inf:
                     continue
                 nl, nc = ln + length[e], cp + capstan[e]
-                if nl + lb_len[v] > max_length + tol.length or nc + lb_cap[v] > max_capstan + 1e-12:
+                if not within_limits(limits, nl + lb_len[v], nc + lb_cap[v]):
                     continue
                 if not self.edge_ok(e):
                     continue

@@ -10,7 +10,7 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from vineplan.feasibility import route_limits
+from vineplan.feasibility import route_limits, within_limits
 from vineplan.manoeuvre import junction_fits
 from vineplan.network import Node, Pipe, PipeNetwork
 from vineplan.robot import Robot
@@ -79,7 +79,7 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
         path = nx.dijkstra_path(graph, g.start_state, g.goal_state, weight=weight)
     except nx.NetworkXNoPath:
         return None
-    max_length, max_capstan = route_limits(robot)
+    limits = route_limits(robot)
 
     def total(path: list[int], what: str) -> float:
         return sum(graph.edges[u, v][what] for u, v in itertools.pairwise(path))
@@ -87,8 +87,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
     def within(path: list[int]) -> bool:
         nodes = [n for n in [g.start_node] + [int(g.exit_node[v]) for v in path[1:-1]]
                  if g.tight[n]]
-        return total(path, "length") <= max_length + 1e-6 and \
-            total(path, "capstan") <= max_capstan + 1e-12 and len(set(nodes)) == len(nodes)
+        return within_limits(limits, total(path, "length"), total(path, "capstan")) and \
+            len(set(nodes)) == len(nodes)
 
     if within(path):
         return total(path, "cost")

@@ -113,3 +113,45 @@ def test_a_wide_junction_may_be_passed_twice(robot):
     plan = plan_route(net, robot, "IN", "GOAL")
     assert plan.nodes.count("J") == 2 and plan.pipes[-1] == "G"
     assert plan.cost == pytest.approx(reference_optimum(net, robot, "IN", "GOAL"))
+
+
+@pytest.mark.parametrize("call", ["plan", "compare", "benchmark"])
+def test_every_entry_point_checks_cost_and_start_goal_alike(robot, tmp_path, call):
+    from vineplan.planner import benchmark_with_ompl, compare_with_ompl
+
+    net = load_network("maze2d")
+    run = {"plan": lambda **k: plan_route(net, robot, **k),
+           "compare": lambda **k: compare_with_ompl(net, robot, **k),
+           "benchmark": lambda **k: benchmark_with_ompl(net, robot, log_path=str(tmp_path / "b"),
+                                                        **k)}[call]
+    with pytest.raises(vineplan.InvalidInputError, match="Unknown cost 'lenght'"):
+        run(start="IN", goal="GOAL", cost="lenght")
+    with pytest.raises(vineplan.InvalidInputError, match="a node other than the start"):
+        run(start="J3", goal="J3")
+    with pytest.raises(vineplan.UnknownIdError, match="did you mean: GOAL"):
+        run(start="IN", goal="GOL")
+
+
+@pytest.mark.parametrize(("option", "value"), [
+    ("fit_budget", 0), ("fit_budget", -3), ("fit_budget", float("nan")), ("fit_budget", "10"),
+    ("fit_budget", True), ("fit_time", 0), ("fit_time", -1.0), ("fit_time", float("nan")),
+    ("fit_time", "0.5"), ("fit_time", 0.5), ("check_ik", "yes"), ("cost", 3)])
+def test_bad_options_are_clear_errors(robot, option, value):
+    with pytest.raises(vineplan.VineplanError, match=option if option != "cost" else "cost"):
+        plan_route(load_network("maze2d"), robot, "IN", "GOAL", **{option: value})
+
+
+def test_twin_pipes_name_the_one_the_cost_is_of(robot):
+    # two parallel pipes between the same nodes whose directed states A->B are 1009 apart
+    # (LONG state 0, SHORT drawn B->A at index 504: state 1009): their OMPL sites coincide,
+    # so a lookup by position could name LONG; the plan must name the pipe it paid for
+    nodes = [Node("A", [0.0, 0.0, 0.0], "entry"), Node("B", [0.3, 0.0, 0.0])]
+    filler = [Node(f"F{i}", [0.0, 1.0 + 0.3 * i, 0.0]) for i in range(504)]
+    pipes = [Pipe("LONG", "A", "B", (), 0.053, 0.9)]
+    pipes += [Pipe(f"Q{i}", f"F{i}", f"F{i + 1}", (), 0.053) for i in range(503)]
+    pipes.append(Pipe("SHORT", "B", "A", (), 0.053, 0.3))
+    net = PipeNetwork("twins", nodes + filler, pipes)
+    assert list(net.pipes).index("SHORT") == 504
+    plan = plan_route(net, robot, "A", "B", cost="length", check_ik=False)
+    assert plan.pipes == ("SHORT",) and plan.cost == pytest.approx(0.3)
+    assert plan.length_m == pytest.approx(0.3)
