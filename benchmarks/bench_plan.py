@@ -14,9 +14,15 @@ Robot: the paper's device (models/robots/default.yaml) first; where its limits (
 never switched off. The grid has 100 mm pipes (at the default 53 mm the rigid sections
 cannot turn 90 deg, so no corner of a grid could be reached).
 
-Targets on a 2-core machine: Net6 planned in <= 0.5 s after loading, the grid in <= 10 s.
-The last lines are ``net6_plan_s: N`` and ``grid100k_plan_s: N``; exit status 1 if a
-target is missed or a cost differs from the reference.
+Each case is planned *cold* (a fresh process's state: no junction-fit thresholds in
+memory, read again from disk: the table the package ships for the bundled robots' tip
+device, and the user cache) and then *warm* (a replan: same network, thresholds in
+memory). The fast IK's compiled solver is on disk in both (its first compilation is not
+timed here: benchmarks/bench_ik.py). Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
+warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
+reference planner's agreement is printed for every case. The last lines are
+``<case>_cold_s: N`` / ``<case>_warm_s: N``; exit status 1 if a target is missed or a cost
+differs from the reference.
 
     .venv/bin/python benchmarks/bench_plan.py
 """
@@ -29,8 +35,9 @@ import sys
 import time
 from pathlib import Path
 
-NET6_TARGET_S = 0.5
-GRID_TARGET_S = 10.0
+#: (cold, warm) targets in s; None: no target
+TARGETS = {"Net3": (None, None), "ky4": (0.5, 0.05), "ky10": (0.5, 0.05), "Net6": (0.5, None),
+           "grid100k": (0.5, None)}
 CANDIDATE_STARTS = 8
 
 
@@ -41,7 +48,7 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
-    from vineplan.feasibility import route_limits
+    from vineplan.feasibility import route_limits, within_limits
     from vineplan.manoeuvre import junction_fits
     from vineplan.route_search import COSTS, build_graph
 
@@ -81,8 +88,7 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
         idx = [graph.edges[a, b]["e"] for a, b in itertools.pairwise(nodes)]
         best = float(g.cost[idx].sum())
         length, cap = float(g.length[idx].sum()), float(g.capstan[idx].sum())
-    max_len, max_cap = route_limits(robot)
-    if length > max_len + 1e-6 or cap > max_cap + 1e-12:
+    if not within_limits(route_limits(robot), length, cap):
         best = float("nan")  # the cheapest route breaks a route-wide limit: not comparable here
     return best, time.perf_counter() - t0
 
@@ -115,8 +121,8 @@ def main() -> int:
     import wntr
 
     import vineplan
+    from vineplan.manoeuvre import clear_memory_cache
     from vineplan.network.generators import grid_network_with_pipes
-    from vineplan.manoeuvre import _fits_cached
     from vineplan.network.io import load_network
     from vineplan.planner import plan_route
     from vineplan.robot import bundled_robot_path, load_robot
@@ -126,7 +132,7 @@ def main() -> int:
     library = Path(wntr.__file__).parent / "library" / "networks"
     cases = [(n, lambda n=n: load_network(library / f"{n}.inp")) for n in ("Net3", "ky4", "ky10", "Net6")]
     cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
-    plan_times: dict[str, float] = {}
+    times: dict[str, tuple[float, float]] = {}
     all_equal = True
     for name, load in cases:
         t0 = time.perf_counter()
@@ -143,39 +149,52 @@ def main() -> int:
             robot = long_reach
             why = "; ".join(f"{el}: {r}" for el, r in exc.blocked[:2])
             note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
-        _fits_cached.cache_clear()  # time the junction-fit searches too, not the warm cache
-        t0 = time.perf_counter()
-        try:
-            plan = plan_route(net, robot, start, goal)
-            cost = plan.cost
-        except vineplan.InfeasibleRouteError as exc:
-            plan, cost = None, None
-            note += f"; no route for this robot either: {str(exc)[:150]}"
-        plan_s = time.perf_counter() - t0
+        clear_memory_cache()  # cold: a fresh process's state (the user cache dir is empty)
+        runs = []
+        plan, cost = None, None
+        for _ in range(2):  # cold, then warm (a replan)
+            t0 = time.perf_counter()
+            try:
+                plan = plan_route(net, robot, start, goal)
+                cost = plan.cost
+            except vineplan.InfeasibleRouteError as exc:
+                plan, cost = None, None
+                if not runs:
+                    note += f"; no route for this robot either: {str(exc)[:150]}"
+            runs.append(time.perf_counter() - t0)
         ref, ref_s = reference_cost(net, robot, start, goal)
         equal = (cost is None and ref is None) or (
             cost is not None and ref is not None and math.isclose(cost, ref, rel_tol=1e-9, abs_tol=1e-9))
         all_equal &= equal
-        plan_times[name] = plan_s
+        times[name] = (runs[0], runs[1])
         print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
         print(f"  robot            : {note}")
         print(f"  load             : {load_s:.3f} s")
         if plan is not None:
-            print(f"  plan             : {plan_s:.3f} s (search {plan.time_s:.3f} s, "
-                  f"{len(plan.pipes)} pipes, {plan.length_m:.1f} m, {len(plan.decisions)} decisions, "
-                  f"{plan.braces} braces, {plan.stats['junction_fit_checks']} junction-fit searches)")
+            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (search {plan.time_s:.3f} s, "
+                  f"{len(plan.pipes)} pipes, {plan.length_m:.1f} m, {len(plan.steers)} steers of "
+                  f"{len(plan.decisions)} decisions, {plan.braces} braces, "
+                  f"{plan.stats['junction_fit_checks']} junction-fit keys checked)")
         else:
-            print(f"  plan             : {plan_s:.3f} s (no route)")
-        print(f"  reference search : {ref_s:.3f} s (junction-fit results: the planner's cache)")
-        print(f"  cost             : {cost} (reference {ref}): {'EQUAL' if equal else 'DIFFERENT'}")
-    net6_ok = plan_times["Net6"] <= NET6_TARGET_S
-    grid_ok = plan_times["grid100k"] <= GRID_TARGET_S
-    print(f"targets: Net6 <= {NET6_TARGET_S} s {'met' if net6_ok else 'MISSED'}, "
-          f"grid <= {GRID_TARGET_S} s {'met' if grid_ok else 'MISSED'}, "
-          f"costs {'all equal' if all_equal else 'NOT all equal'} to the reference")
-    print(f"net6_plan_s: {plan_times['Net6']:.4f}")
-    print(f"grid100k_plan_s: {plan_times['grid100k']:.4f}")
-    return 0 if (net6_ok and grid_ok and all_equal) else 1
+            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (no route)")
+        print(f"  reference search : {ref_s:.3f} s")
+        print(f"  cost             : {cost} (reference {ref}): "
+              f"{'AGREES' if equal else 'DIFFERENT'} with the reference planner")
+    ok = all_equal
+    print("targets:")
+    for name, (cold_t, warm_t) in TARGETS.items():
+        cold, warm = times[name]
+        for label, got, want in (("cold", cold, cold_t), ("warm", warm, warm_t)):
+            if want is None:
+                continue
+            met = got <= want
+            ok &= met
+            print(f"  {name} {label} {got:.3f} s <= {want} s: {'met' if met else 'MISSED'}")
+    print(f"  costs {'all agree' if all_equal else 'do NOT all agree'} with the reference planner")
+    for name, (cold, warm) in times.items():
+        print(f"{name}_cold_s: {cold:.4f}")
+        print(f"{name}_warm_s: {warm:.4f}")
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

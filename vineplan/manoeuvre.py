@@ -163,6 +163,13 @@ _LOCK = threading.Lock()
 _MEMORY: dict[str, dict[str, int]] = {}
 
 
+def clear_memory_cache() -> None:
+    """Forget the thresholds held in this process (the disk cache stays): the state of a
+    fresh process, for benchmarks."""
+    with _LOCK:
+        _MEMORY.clear()
+
+
 def _geometry_key(geometry: tuple, budget: int) -> str:
     return json.dumps([round(float(v), 9) for v in geometry] + [budget, FIT_SEED, TURN_STEP_DEG,
                                                                  DIAMETER_STEP_MM])
@@ -411,5 +418,5 @@ def _rrt_connect(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
 
 
 __all__ = ["DIAMETER_STEP_MM", "FIT_SEED", "STATE_BUDGET", "TURN_STEP_DEG", "FitResult",
-           "fit_cache_dir", "fit_threshold", "junction_fits", "robot_geometry",
+           "clear_memory_cache", "fit_cache_dir", "fit_threshold", "junction_fits", "robot_geometry",
            "trivial_fit_diameter"]

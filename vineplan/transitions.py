@@ -20,9 +20,9 @@ and for the simulator alike (docs/planner.md, "Which branch the tip takes"):
 * **Branch** (:func:`branch_taken`). Of the ways on whose pipe the device fits
   (diameter >= ``outer_diameter``), the tip enters the one whose heading is closest in
   angle to the tip direction, *if it is clearly that one*: every other fitting way on is
-  at least ``AMBIGUITY_TOLERANCE`` + the rigid tip section's tilt in the narrower of the
-  two pipes further away (the tip's direction is not known better than the play of
-  its rigid section), and the angle is within the passive conformance of both soft
+  at least ``AMBIGUITY_TOLERANCE`` + the rigid tip section's play (:func:`tip_play`) in
+  the narrower of the two pipes further away (the tip's direction is not known better
+  than the play of its rigid section), and the angle is within the passive conformance of both soft
   joints (``joint_limit + proximal_joint_limit``: the wall bends the tip that far). A
   steered tip is held on its commanded direction by the tendons: the margin is then
   ``AMBIGUITY_TOLERANCE`` alone (``steered=True``). If
@@ -73,6 +73,18 @@ def tip_tilt(robot: Robot, diameter: float | np.ndarray) -> float | np.ndarray:
     a = np.arcsin(np.clip(d / rho, -1.0, 1.0)) - math.atan2(width, length)
     a = np.where(d >= rho, math.pi / 2, np.where(d <= width, 0.0, np.clip(a, 0.0, math.pi / 2)))
     return float(a) if a.ndim == 0 else a
+
+
+def tip_play(robot: Robot, diameter: float | np.ndarray) -> float | np.ndarray:
+    """Uncertainty (rad) of an unsteered tip's direction in a pipe of ``diameter`` (m).
+
+    The tip section's tilt in the pipe (:func:`tip_tilt`), at most its tilt in a tube of
+    the body's diameter: the everted body carries the device on its own axis, so in a
+    pipe wider than the body the device does not tilt more than the body's wall lets it
+    (6.1 deg for the paper's device, in its 53 mm pipes too).
+    """
+    cap = tip_tilt(robot, robot.body_diameter)
+    return np.minimum(tip_tilt(robot, diameter), cap)
 
 
 def passive_droops(robot: Robot, headings: np.ndarray, gravity: np.ndarray | None = None,
@@ -187,7 +199,7 @@ def branches_taken(robot: Robot, tip_directions: np.ndarray, group: np.ndarray,
     dia_best[best_group] = dia[best]
     margin = AMBIGUITY_TOLERANCE
     if not steered:
-        margin = margin + tip_tilt(robot, np.minimum(dia, dia_best[grp]))
+        margin = margin + tip_play(robot, np.minimum(dia, dia_best[grp]))
     is_best = np.zeros(t, dtype=bool)
     is_best[best] = True
     close = fits & ~is_best & (ang - ang_best[grp] < margin - tol.angle)
@@ -255,5 +267,6 @@ __all__ = [
     "passive_limit",
     "passive_tip_direction",
     "passive_tip_directions",
+    "tip_play",
     "tip_tilt",
 ]

@@ -51,21 +51,25 @@ def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
         "brace needed to steer F->PU but F is 100 mm > brace reach 61 mm"
 
 
-def test_down_is_passive_up_to_the_droop(robot):
+def test_down_branches_gravity_takes_the_nearest_and_straight_on_is_held(robot):
     net = star({"S": (turn_direction(0), 0.053), "D": (turn_direction(30, "down"), 0.053),
                 "E": (turn_direction(60, "down"), 0.053)})
     table, _, rows = from_feed(net, robot)
-    assert table.kind[rows["PD"]] == fz.ACTIVE            # 30 deg down: within the droop
-    assert math.degrees(table.theta[rows["PD"]]) == pytest.approx(30.0)
-    e = rows["PE"]                                          # 60 deg: beyond the droop
-    assert table.kind[e] == fz.COMPLIANT
-    droop = table.theta[e]
-    assert 0 < droop < robot.joint_limit
+    assert table.kind[rows["PD"]] == fz.PASSIVE          # the ~41 deg droop is nearest D
+    assert table.blocked[rows["PE"]] == fz.R_SELECT       # steered to the droop it is D again
+    s = rows["PS"]                                        # straight on: hold the tip up
+    assert table.kind[s] == fz.ACTIVE and table.theta[s] == 0.0 and not table.brace[s]
+
+
+def test_a_down_steer_beyond_the_droop_holds_the_droop(robot):
+    g = np.array([[0.0, -9.80665, 0.0]])
+    target = np.array([[0.0, -math.sin(math.radians(60)), math.cos(math.radians(60))]])
+    theta, beta, reached, residual = fz.steer_command(robot, target, g)
+    assert not reached[0] and 0 < theta[0] < robot.joint_limit
+    assert math.degrees(residual[0]) == pytest.approx(60 - math.degrees(theta[0]))
     # at the commanded droop, gravity and stiffness balance (no down tendon)
-    assert fz.droop_ok(robot, np.array([droop]), np.array([0.0]),
-                       np.array([[0.0], [-9.80665], [0.0]]))[0]
-    assert not fz.droop_ok(robot, np.array([droop + 0.01]), np.array([0.0]),
-                           np.array([[0.0], [-9.80665], [0.0]]))[0]
+    assert fz.droop_ok(robot, theta, beta, g.T)[0]
+    assert not fz.droop_ok(robot, theta + 0.01, beta, g.T)[0]
 
 
 def test_sharp_turns_need_compliance_and_the_geometry_check(robot):
@@ -161,12 +165,18 @@ def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(robot):
 
 
 def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(robot):
-    # 100 mm > 61 mm brace reach: gravity does the steer, the tendons only hold it back
-    net = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1)},
-               feed_diameter=0.1)
-    table, _, rows = from_feed(net, robot)
+    # 100 mm > 61 mm brace reach. Alone, the 30 deg down branch is where the drooping tip
+    # goes by itself; beside a 50 deg one (both near the ~41 deg droop) it is a steer that
+    # gravity does, the tendons only holding the tip back: no brace either way
+    alone = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1)},
+                 feed_diameter=0.1)
+    table, _, rows = from_feed(alone, robot)
+    assert table.kind[rows["PD"]] == fz.PASSIVE and not table.brace[rows["PD"]]
+    both = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1),
+                 "E": (turn_direction(50, "down"), 0.1)}, feed_diameter=0.1)
+    table, _, rows = from_feed(both, robot)
     d = rows["PD"]
-    assert table.blocked[d] == fz.OK and not table.brace[d]
+    assert table.kind[d] == fz.ACTIVE and table.blocked[d] == fz.OK and not table.brace[d]
     assert math.degrees(table.theta[d]) == pytest.approx(30.0)
 
 

@@ -57,8 +57,10 @@ def test_segment_pressures_rise_between_decisions(lab_plan):
 def test_a_junction_passed_twice_is_numbered_per_visit(robot):
     net = loop_back(0.1)          # 100 mm: wide enough to pass J beside the body
     plan = plan_route(net, robot.with_(brace_diameter=0.12), "IN", "GOAL")
+    assert plan.nodes.count("J") == 2
+    # the first pass of J is straight on (no change of heading), the second turns: visit 2
     at_j = [d.visit for d in plan.decisions if d.junction == "J"]
-    assert at_j == [1, 2]
+    assert at_j == [2]
 
 
 def test_a_vertical_riser_has_a_defined_roll_reference(robot):

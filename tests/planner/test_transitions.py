@@ -110,8 +110,13 @@ def test_batched_and_scalar_rule_agree(robot):
         assert batch[i] == (-1 if k is None else 3 * i + k)
 
 
-def test_a_steered_tip_is_held_but_an_unsteered_one_flops_in_a_wide_pipe(robot):
+def test_a_steered_tip_is_held_an_unsteered_one_known_to_its_play(robot):
     heads, dias = ways((0, "left", 0.1), (45, "up", 0.1))
     up = np.array(turn_direction(45, "up"))
     assert tr.branch_taken(robot, up, heads, dias, steered=True) == 1
-    assert tr.branch_taken(robot, up, heads, dias) is None   # 100 mm: the tip tilts freely
+    # unsteered, its direction is known to the play of the tip in the body (6.1 deg)
+    assert math.degrees(tr.tip_play(robot, 0.1)) == pytest.approx(6.14, abs=0.01)
+    near = np.array(turn_direction(5, "left"))
+    heads, dias = ways((0, "left", 0.1), (6, "right", 0.1))   # 5 and 11 deg away
+    assert tr.branch_taken(robot, near, heads, dias) is None
+    assert tr.branch_taken(robot, near, heads, dias, steered=True) == 0
