@@ -31,7 +31,6 @@ import numpy as np
 
 from sims import models
 from sims.floatmath import FLOAT
-from vineplan.kinematics import spool_domain
 from vineplan.robot import Robot
 
 #: tendon axial stiffness (N/m). Estimate: braided line, EA ~ 450 N over ~0.15 m.
@@ -129,19 +128,18 @@ def _angle(a, b) -> float:
 @dataclass(frozen=True)
 class Walls:
     """The lumen in frame {2} (:class:`sims.world.Lumen` expressed in the device frame):
-    in a pipe the tip stays within ``cone`` of ``axis`` (3,); at a junction (``floor``
-    not None) its component along ``up`` (3,) stays above ``floor``."""
+    in a pipe the tip stays within ``cone`` of ``axis`` (3,); ``free`` at a junction's
+    openings (no wall)."""
 
     axis: tuple[float, float, float]
     cone: float
-    up: tuple[float, float, float]
-    floor: float | None
+    free: bool = False
 
     def penetration(self, d) -> float:
-        """How far (rad, about) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
-        if self.floor is None:
-            return _angle(d, self.axis) - self.cone
-        return self.floor - (d[0] * self.up[0] + d[1] * self.up[1] + d[2] * self.up[2])
+        """How far (rad) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
+        if self.free:
+            return -math.inf
+        return _angle(d, self.axis) - self.cone
 
 
 def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
@@ -166,7 +164,9 @@ class Device:
         spec = GearmotorSpec.for_robot(robot) if spec is None else spec
         self.motors = [Gearmotor(spec, phi=p) for p in installed_spool_angles(robot)]
         self.pose = DevicePose()
-        self.phi_min, self.phi_max = spool_domain(robot)
+        # the spool pays out at most twice the installed slack beyond it (estimate: the
+        # tendon's spare length on the spool); winding in is stopped by the joint cone
+        self.phi_min = 3.0 * min(m.phi for m in self.motors)
         self._key: tuple | None = None
         self._jac: tuple[float, ...] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
@@ -212,9 +212,7 @@ class Device:
             w = m.speed(load)
             m.run_time_s += dt
             phi = m.phi + w * dt
-            if phi >= self.phi_max:
-                phi, w = self.phi_max, 0.0
-            elif phi <= self.phi_min:
+            if phi <= self.phi_min:
                 phi = self.phi_min
             m.phi = phi
             m.stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
@@ -259,20 +257,15 @@ class Device:
             w = walls.penetration(d)
             gx, gy, gz = g0, g1, g2_
             if w > 0.0:
+                # pushed back towards the axis: -dw/dd = axis / sin(angle)
                 f = k * w / moment
-                if walls.floor is None:
-                    # pushed back towards the axis: -dw/dd = axis / sin(angle)
-                    sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
-                    gx += f * walls.axis[0] / sa
-                    gy += f * walls.axis[1] / sa
-                    gz += f * walls.axis[2] / sa
-                else:
-                    gx += f * walls.up[0]
-                    gy += f * walls.up[1]
-                    gz += f * walls.up[2]
-            over = models.bend_angle(th, be) - limit
+                sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
+                gx += f * walls.axis[0] / sa
+                gy += f * walls.axis[1] / sa
+                gz += f * walls.axis[2] / sa
+            over = models.tilt_angle(th, be, FLOAT) - limit
             if over > 0.0:
-                # the rigid sections touch: pushed back towards the device axis e_z
+                # the rigid sections touch (the joint cone): pushed back towards e_z
                 sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
                 gz += k * over / moment / sb
             q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be),

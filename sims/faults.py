@@ -142,7 +142,7 @@ class TipWedged(FaultSpec):
     def apply(self, sim: VineSim) -> None:
         world = sim.world
 
-        def wedged(node, leg, tip_direction, headings, diameters):
+        def wedged(node, leg, tip_direction, headings, diameters, steered):
             return None
 
         world.decide = wedged

@@ -15,24 +15,40 @@ from typing import Any
 
 
 class Vec(tuple):
-    """A small vector: a tuple of floats with elementwise + and -."""
+    """A small vector: a tuple of floats with elementwise arithmetic, a scalar
+    broadcasting as in CasADi (``2 h - L``, ``s / r_m``)."""
 
     __slots__ = ()
 
+    @staticmethod
+    def _pair(a: Vec, b: Any) -> Any:
+        if isinstance(b, tuple):
+            if len(a) != len(b):
+                raise ValueError(f"length {len(a)} against length {len(b)}")
+            return zip(a, b)
+        return ((x, b) for x in a)
+
     def __add__(self, other: Any) -> Vec:  # type: ignore[override]
-        if len(self) != len(other):
-            raise ValueError(f"length {len(self)} + length {len(other)}")
-        return Vec([a + b for a, b in zip(self, other)])
+        return Vec([x + y for x, y in self._pair(self, other)])
 
     __radd__ = __add__
 
     def __sub__(self, other: Any) -> Vec:
-        if len(self) != len(other):
-            raise ValueError(f"length {len(self)} - length {len(other)}")
-        return Vec([a - b for a, b in zip(self, other)])
+        return Vec([x - y for x, y in self._pair(self, other)])
+
+    def __rsub__(self, other: Any) -> Vec:
+        return Vec([y - x for x, y in self._pair(self, other)])
+
+    def __mul__(self, other: Any) -> Vec:  # type: ignore[override]
+        return Vec([x * y for x, y in self._pair(self, other)])
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other: Any) -> Vec:
+        return Vec([x / y for x, y in self._pair(self, other)])
 
     def __neg__(self) -> Vec:
-        return Vec(-a for a in self)
+        return Vec([-x for x in self])
 
 
 class Mat(tuple):

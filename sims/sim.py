@@ -40,7 +40,6 @@ from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfi
 from sims.world import World
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
-from vineplan.kinematics import joint_rotation
 from vineplan.network import PipeNetwork
 from vineplan.recording import Recorder
 from vineplan.robot import Robot
@@ -49,8 +48,14 @@ from vineplan.robot import Robot
 HEARTBEAT_MISSES = 3.0
 #: the body rolls towards its equilibrium with this time constant (s, estimate)
 ROLL_TIME_CONSTANT_S = 0.3
+#: the roll model's inputs are rounded to these (rad, Pa) before it is evaluated
+ROLL_POSE_QUANTUM_RAD = 0.02
+ROLL_PRESSURE_QUANTUM_PA = 100.0
 #: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
+#: a tendon holding more than this (N) holds the tip on its direction: "steered"
+#: for the transition rule (vineplan.transitions.branch_taken)
+STEERED_TENSION_N = 0.05
 #: arc resolution (m) of the lumen's chord while the tip section spans a bend
 CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
@@ -62,7 +67,7 @@ PRESSURE_FAULT_AFTER_S = 1.0
 class Truth:
     """Ground truth at time ``t``: tip ``tip_position`` (3,) m and ``tip_heading`` (3,)
     unit in the world; ``pipe`` the tip is in; ``arc_m`` its arc from the start node;
-    ``roll`` (rad, right-handed about the heading); joint angles ``theta``, ``beta``
+    ``roll`` (rad, positive lifts the device's right side: statics' convention); joint angles ``theta``, ``beta``
     (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad; ``released_m`` material
     released; ``pressure_pa``; ``braced`` (gripping); ``blocked`` why the tip stopped
     (None, "dead_end", "wedged", "pressure"); ``route`` the pipes entered."""
@@ -423,17 +428,21 @@ class VineSim:
         if rate > 0:
             extra = self._resistance() + self.brace.drag(self._device_diameter())
             if self.pneumatics.pressure_pa > w.needed_pressure(extra):
-                moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+                moved = w.advance(0.5 * rate * dt, self._tip_state)
             else:
                 self.growth_blocked_by_pressure = True
         elif rate < 0:
-            moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+            moved = w.advance(0.5 * rate * dt, self._tip_state)
         if moved:
             self.encoder.update(2.0 * moved)
         if moved or self.device.active or self._brace_moving or self.roll != self._roll_target \
                 or self._fast_key is None:
             self._update_pose(dt)
         self._brace_moving = self.brace.next_event(t + dt) != math.inf
+
+    def _tip_state(self) -> tuple[np.ndarray, bool]:
+        """The tip's world direction and whether the tendons hold it (for junctions)."""
+        return np.asarray(self._tip_world), max(self.device.pose.tensions) > STEERED_TENSION_N
 
     def _update_pose(self, dt: float) -> None:
         """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
@@ -459,14 +468,21 @@ class VineSim:
         # carried by the wall (friction holds the roll); otherwise the body rolls
         # towards the roll model's equilibrium
         if not braced and not self._resting:
-            rkey = (round(pose.theta, 7), round(pose.beta, 7), heading)
+            # the roll model is evaluated at the pose and pressure rounded to
+            # ROLL_POSE_QUANTUM_RAD and ROLL_PRESSURE_QUANTUM_PA (its cost; the roll
+            # changes by hundredths of a degree within them)
+            q = ROLL_POSE_QUANTUM_RAD
+            th_q, be_q = round(pose.theta / q) * q, round(pose.beta / q) * q
+            pressure = round(self.pneumatics.pressure_pa / ROLL_PRESSURE_QUANTUM_PA) \
+                * ROLL_PRESSURE_QUANTUM_PA
+            rkey = (th_q, be_q, heading, pressure)
             if rkey != self._roll_key:
                 self._roll_key = rkey
                 a0 = self._frame_for(heading, 0.0)
                 g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
                 g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
                 self._roll_target = models.roll_equilibrium(
-                    robot, pose.theta, pose.beta, g0, route.leg_at(s).diameter, self.roll)
+                    robot, th_q, be_q, g0, route.leg_at(s).diameter, pressure)
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -478,8 +494,7 @@ class VineSim:
         a = self._frame_for(heading, self.roll)          # (3, 3) rows: world -> {2}
         lumen = w.lumen(s if s_q is None else s_q)
         ax = lumen.axis
-        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone,
-                      (a[0][2], a[1][2], a[2][2]), lumen.floor)
+        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone, lumen.free)
         g = models.STANDARD_GRAVITY
         g2 = (-g * a[0][2], -g * a[1][2], -g * a[2][2])
         dev.solve(g2, walls, key=(heading, self.roll, lumen.key))
@@ -488,10 +503,10 @@ class VineSim:
         if qkey != self._q_key:
             self._q_key = qkey
             at = np.array(a).T                               # columns: {2} axes in world
-            m = at @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
+            m = at @ models.joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
             self._q_true = quat_from_matrix(m.tolist())
             self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
-        self._resting = pose.contact and (lumen.floor is not None or self._tip_world[2] < ax[2])
+        self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
                           self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
 
@@ -508,9 +523,10 @@ class VineSim:
             return base
         x, y, z = base
         c, sn = math.cos(roll), math.sin(roll)
-        # right-handed roll about the heading z; {2} is left-handed, so z cross x = -y
-        return ((x[0] * c - y[0] * sn, x[1] * c - y[1] * sn, x[2] * c - y[2] * sn),
-                (y[0] * c + x[0] * sn, y[1] * c + x[1] * sn, y[2] * c + x[2] * sn), z)
+        # statics' roll convention (statics.roll_rotate): positive lifts the right side,
+        # x' = c x + s y, y' = -s x + c y in the unrolled frame's axes
+        return ((x[0] * c + y[0] * sn, x[1] * c + y[1] * sn, x[2] * c + y[2] * sn),
+                (y[0] * c - x[0] * sn, y[1] * c - x[1] * sn, y[2] * c - x[2] * sn), z)
 
     def _report(self) -> P.Telemetry:
         t = self._t

@@ -8,12 +8,12 @@
   spool, a brake the tail pulls on, releases nothing.
 * **Junctions.** When the tip reaches a node, the way on follows from the tip's world
   direction, the branch headings and diameters, by the planner's rule
-  (:func:`sims.models.branch_taken`). No way on (a dead end) or a rejected fit (None)
+  (:func:`vineplan.transitions.branch_taken`, steered when the tendons hold the tip). No way on (a dead end) or a rejected fit (None)
   stops the tip at the node: it is wedged and growth stalls until it is steered into a
   way on (every growth attempt asks the rule again with the tip's direction then).
 * **Walls.** :meth:`World.lumen` says which directions the tip section may point in: a
-  cone about the lumen's chord (clearance of the tip container in the pipe); at a
-  junction just ahead of the tip, open towards every way on with only the floor below.
+  cone about the lumen's chord (the rigid tip's play in the pipe, the planner's
+  ``tip_play``); at a junction just ahead of the tip the openings leave it free.
 """
 
 from __future__ import annotations
@@ -39,29 +39,18 @@ OPENING_REACH_DIAMETERS = 0.5
 class Lumen:
     """Where the walls let the tip section point, in the world frame.
 
-    In a pipe: within ``cone`` (rad) of ``axis`` (3,) unit, the lumen's chord over the
-    tip section (the tip container's clearance). At a junction just ahead (``floor`` not
-    None) the walls are open towards the ways on and only the junction's floor holds
-    the tip: its direction's upward (world z) component may not fall below ``floor``
-    (the lowest way on's, less the clearance), so a tip steered up there has nothing
-    beside it. ``key`` changes whenever any of these does (for caching).
+    In a pipe (or at an elbow, one way on: the wall guides the tip round it) the tip
+    stays within ``cone`` (rad) of ``axis`` (3,) unit, the lumen's chord over the tip
+    section: the rigid tip's play in the pipe (:func:`vineplan.transitions.tip_play`).
+    At a junction just ahead (``free``: two or more ways on) the openings give it room:
+    no wall holds it, as the planner's transition rules take it (it droops freely, or
+    points where it is steered). ``key`` changes whenever any of these does.
     """
 
     axis: tuple[float, float, float]
     cone: float
-    floor: float | None
+    free: bool
     key: tuple
-
-
-def wall_cone(robot: Robot, diameter: float) -> float:
-    """Half angle (rad) the tip section can tilt in a pipe of inner ``diameter`` (m).
-
-    The tip container (diameter 2 r) of length r_eff pivots at the distal joint on the
-    axis: it touches the wall when its far rim has used the clearance ``D - 2 r``
-    (estimate of the contact geometry; the paper gives none).
-    """
-    clearance = max(0.0, diameter - 2.0 * robot.joint_radius)
-    return math.atan2(clearance, robot.r_eff)
 
 
 class World:
@@ -81,8 +70,9 @@ class World:
         self.start_arc = float(start_arc)
         self.released_m = 0.0
         self.blocked: str | None = None      # why the tip stopped: "dead_end", "wedged", ...
-        self.decide: Callable[[str, Leg, np.ndarray, np.ndarray, np.ndarray], int | None] = \
-            self.branch_rule
+        self.decide: Callable[[str, Leg, np.ndarray, np.ndarray, np.ndarray, bool],
+                              int | None] = self.branch_rule
+        self._cones: dict[float, float] = {}
         self._need_key: tuple | None = None
         self._need = 0.0
         self._branch_cache: dict[tuple[str, str], tuple[list[str], np.ndarray, np.ndarray]] = {}
@@ -100,9 +90,11 @@ class World:
         return hit
 
     def branch_rule(self, node: str, leg: Leg, tip_direction: np.ndarray,
-                    headings: np.ndarray, diameters: np.ndarray) -> int | None:
-        """The planner's rule: :func:`sims.models.branch_taken`."""
-        return models.branch_taken(self.robot, tip_direction, headings, diameters)
+                    headings: np.ndarray, diameters: np.ndarray, steered: bool) -> int | None:
+        """The planner's rule, :func:`vineplan.transitions.branch_taken`: ``steered`` when
+        the tendons hold the tip on its direction."""
+        return models.branch_taken(self.robot, tip_direction, headings, diameters,
+                                   steered=steered)
 
     # ------------------------------------------------------------------ growth
     def needed_pressure(self, extra_force: float = 0.0) -> float:
@@ -113,11 +105,12 @@ class World:
             self._need = models.growth_needed_pressure(self.robot, key[0], extra_force)
         return self._need
 
-    def advance(self, ds: float, tip_direction: Callable[[], np.ndarray]) -> float:
+    def advance(self, ds: float, tip: Callable[[], tuple[np.ndarray, bool]]) -> float:
         """Move the tip by ``ds`` m of arc (negative: retract); returns the arc moved.
 
-        Crossing a node asks the junction rule with ``tip_direction()`` (world, unit).
-        Released material changes by twice the arc moved.
+        Crossing a node asks the junction rule with ``tip()``: the tip's world direction
+        (3,) unit and whether the tendons hold it there (steered). Released material
+        changes by twice the arc moved.
         """
         s0 = self.tip_arc
         if ds < 0:
@@ -146,7 +139,8 @@ class World:
                 if not ids:
                     self.blocked = "dead_end"
                     break
-                choice = self.decide(node, leg, tip_direction(), heads, diams)
+                direction, steered = tip()
+                choice = self.decide(node, leg, direction, heads, diams, steered)
                 if choice is None:
                     self.blocked = "wedged"
                     break
@@ -163,9 +157,12 @@ class World:
 
     # ------------------------------------------------------------------ walls
     def at_opening(self, s: float) -> bool:
-        """Whether the tip at arc ``s`` is at the junction ahead (its openings in reach)."""
+        """Whether the tip at arc ``s`` is at a junction ahead (two or more ways on) whose
+        openings are within its reach."""
         last = self.route.legs[-1]
-        return 0.0 <= self.route.end_arc - s <= OPENING_REACH_DIAMETERS * last.diameter
+        if not 0.0 <= self.route.end_arc - s <= OPENING_REACH_DIAMETERS * last.diameter:
+            return False
+        return len(self.ways_on(last.exit, last.pipe)[0]) >= 2
 
     def lumen(self, s: float | None = None) -> Lumen:
         """The walls around the tip section with the tip at arc ``s`` (default: now)."""
@@ -174,17 +171,18 @@ class World:
         joint = s - r.r_eff
         route = self.route
         leg = route.leg_at(s)
-        cone = wall_cone(r, leg.diameter)
+        cone = self._cone(leg.diameter)
         p0, p1 = route.point(joint), route.point(s)
         chord = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
         n = math.sqrt(chord[0] ** 2 + chord[1] ** 2 + chord[2] ** 2)
         axis = route.tangent(joint) if n < 1e-9 else (chord[0] / n, chord[1] / n, chord[2] / n)
-        floor = None
-        if self.at_opening(s):
-            last = route.legs[-1]
-            _, heads, _ = self.ways_on(last.exit, last.pipe)
-            lowest = min([axis[2], *(float(h[2]) for h in heads)])
-            floor = math.sin(max(-math.pi / 2, math.asin(max(-1.0, min(1.0, lowest))) - cone))
+        free = self.at_opening(s)
         seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
-        key = (seg_j, seg_t, len(route.legs), leg.pipe, floor, s if seg_j != seg_t else None)
-        return Lumen(axis, cone, floor, key)
+        key = (seg_j, seg_t, len(route.legs), leg.pipe, free, s if seg_j != seg_t else None)
+        return Lumen(axis, cone, free, key)
+
+    def _cone(self, diameter: float) -> float:
+        hit = self._cones.get(diameter)
+        if hit is None:
+            hit = self._cones[diameter] = float(models.tip_play(self.robot, diameter))
+        return hit

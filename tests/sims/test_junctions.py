@@ -46,8 +46,8 @@ def _approach(make_sim, maze, junction):
 def test_steering_right_enters_the_right_branch(make_sim, maze, junction):
     sim = _approach(make_sim, maze, junction)
     right, _ = _right_and_straight(maze, junction, _incoming(maze, junction)[0])
-    sim.send(P.MotorPWM(P.MOTOR_RIGHT, 1.0, 7.0))
-    keep_alive(sim, 7.5)
+    sim.send(P.MotorPWM(P.MOTOR_RIGHT, 1.0, 8.5))
+    keep_alive(sim, 9.0)
     assert math.degrees(sim.truth().beta) > 40.0      # steered right, about 45 deg
     grow_to(sim, 0.22)
     assert sim.truth().route[-1] == right
