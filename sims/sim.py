@@ -340,6 +340,16 @@ class VineSim:
                 "faults": [{"fault": f.name, **dataclasses.asdict(f)} for f in self.faults],
                 "vineplan": getattr(vineplan, "__version__", "unknown")}
 
+    def set_spool_angles(self, angles: Iterable[float]) -> None:
+        """Set the three spool angles (rad, from the taut straight calibration) directly:
+        a calibration, or a test's initial condition. The tip settles at the next step."""
+        values = [float(a) for a in angles]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise InvalidInputError("angles", angles, "three finite spool angles (rad)")
+        for m, v in zip(self.device.motors, values):
+            m.phi = v
+        self._fast_key = None
+
     def add_obstruction(self, from_arc: float, to_arc: float, resistance_n: float) -> None:
         """Resistance (N) to growth while the tip is within [from_arc, to_arc] of the route."""
         self._obstacles.append((float(from_arc), float(to_arc), float(resistance_n)))
