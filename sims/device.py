@@ -45,8 +45,9 @@ BACKDRIVE_FACTOR = 1.5
 SLACK_MARGIN_M = 1e-4
 #: largest Newton step (rad of joint angle)
 MAX_NEWTON_STEP = 0.1
-#: newton iterations stop below this residual (N*m/rad)
-RESIDUAL_TOLERANCE = 1e-7
+#: newton iterations stop below this residual (N*m/rad): with the joint's stiffness of
+#: 0.05 N*m/rad and more, the pose is then within 2e-5 rad
+RESIDUAL_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
@@ -169,6 +170,7 @@ class Device:
         self.phi_min = 3.0 * min(m.phi for m in self.motors)
         self._key: tuple | None = None
         self._jac: tuple[float, ...] | None = None
+        self._last_step: tuple[float, float] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
         self.evaluations = 0
@@ -278,8 +280,14 @@ class Device:
             rb = residual(th, be + h)
             return ((rt[0] - r[0]) / h, (rb[0] - r[0]) / h, (rt[1] - r[1]) / h, (rb[1] - r[1]) / h)
 
-        th, be = self.pose.theta, self.pose.beta
+        th0, be0 = th, be = self.pose.theta, self.pose.beta
         r = residual(th, be)
+        if self._last_step is not None and abs(r[0]) + abs(r[1]) > RESIDUAL_TOLERANCE:
+            # while a motor turns the pose moves steadily: try the last solve's step first
+            pt, pb = th + self._last_step[0], be + self._last_step[1]
+            rp = residual(pt, pb)
+            if abs(rp[0]) + abs(rp[1]) < abs(r[0]) + abs(r[1]):
+                th, be, r = pt, pb, rp
         it = 0
         jac = self._jac
         fresh = False
@@ -311,6 +319,7 @@ class Device:
             th, be, r = th + dth, be + dbe, rn
             fresh = False
         self._jac = jac
+        self._last_step = (th - th0, be - be0)
         self.pose.theta, self.pose.beta = th, be
         self.pose.tensions = self.tensions_at(th, be)
         self._shortening = models.tendon_shortening(robot, th, be, FLOAT)
