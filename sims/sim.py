@@ -60,7 +60,7 @@ STEERED_TENSION_N = 0.05
 CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
 #: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
-PRESSURE_FAULT_AFTER_S = 1.0
+PRESSURE_FAULT_AFTER_S = 2.0
 
 
 @dataclass(frozen=True)

@@ -47,9 +47,11 @@ def test_bad_script_lines_name_the_line_and_what_was_expected(line, expected):
 
 def test_cli_runs_a_bundled_script_and_writes_the_recording(tmp_path, capsys):
     out = tmp_path / "rec.jsonl"
+    png = tmp_path / "run.png"
     assert main(["sim", "antigravity", "--script", "antigravity_brace", "--out", str(out),
-                 "--json", "--seed", "4"]) == 0
+                 "--json", "--seed", "4", "--plot", str(png)]) == 0
     summary = json.loads(capsys.readouterr().out)
+    assert summary["plot"] == str(png) and png.stat().st_size > 10_000
     assert summary["route"] == ["FEED", "UP"] and summary["seed"] == 4
     records = list(read_recording(out))
     assert records[0]["type"] == "meta" and records[0]["network"] == "antigravity"

@@ -1,4 +1,4 @@
-"""`vineplan sim NETWORK --script FILE [--out FILE.jsonl] [--seed N] [--start NODE[:PIPE]]`.
+"""`vineplan sim NETWORK --script FILE [--out FILE.jsonl] [--seed N] [--start NODE[:PIPE]] [--plot FILE.png]`.
 
 Runs a scripted list of timed port commands (docs/simulator.md) against the kinematic
 simulator (:class:`sims.VineSim`) on NETWORK, and writes the recording (telemetry,
@@ -33,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="start node, with the pipe where it has several (default: the entry)")
     p.add_argument("--truth-period", type=float, default=0.1, metavar="S",
                    help="seconds between truth lines in the recording (default 0.1)")
+    p.add_argument("--plot", metavar="FILE.png", default=None,
+                   help="draw the run (true tip path, growth, joint angles, pressure) to a PNG")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=run)
 
@@ -70,6 +72,11 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
         "roll_deg": round(float(truth.roll) * 180.0 / 3.141592653589793, 3),
         "recording": str(out),
     }
+    if args.plot:
+        from sims.plot import plot_run
+
+        summary["plot"] = str(plot_run(out, network, args.plot,
+                                       title=f"{network.name}: {Path(str(args.script)).stem}"))
     if args.json:
         print(json.dumps(summary))
     else:
@@ -80,4 +87,6 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
               f"{truth.released_m:.4f} m, roll {summary['roll_deg']:.1f} deg"
               + (f", stopped: {truth.blocked}" if truth.blocked else ""))
         print(f"  recording : {out}")
+        if args.plot:
+            print(f"  picture   : {summary['plot']}")
     return 0
