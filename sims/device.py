@@ -46,8 +46,8 @@ SLACK_MARGIN_M = 1e-4
 #: largest Newton step (rad of joint angle)
 MAX_NEWTON_STEP = 0.1
 #: newton iterations stop below this residual (N*m/rad): with the joint's stiffness of
-#: 0.05 N*m/rad and more, the pose is then within 2e-5 rad
-RESIDUAL_TOLERANCE = 1e-6
+#: 0.05 N*m/rad and more, the pose is then within 2e-4 rad (0.01 deg)
+RESIDUAL_TOLERANCE = 1e-5
 
 
 @dataclass(frozen=True)
@@ -174,25 +174,32 @@ class Device:
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
         self.evaluations = 0
+        self.version = 0          # bumped whenever a motor's command or state changes
+        self.active = False
+        self._next = math.inf
 
     # ---------------------------------------------------------------- commands
     def drive(self, motor: int, duty: float, until: float) -> None:
         m = self.motors[motor]
         m.duty, m.until, m.running = duty, until, duty != 0.0
         m.stalled = False
+        self._changed()
 
     def stop(self, motor: int | None = None) -> None:
         for i, m in enumerate(self.motors):
             if motor is None or i == motor:
                 m.duty, m.running, m.stalled = 0.0, False, False
+        self._changed()
+
+    def _changed(self) -> None:
+        """The motors' commands or states changed: refresh what is derived from them."""
+        self.version += 1
+        self.active = any(m.running for m in self.motors)
+        self._next = min((m.until for m in self.motors if m.running), default=math.inf)
 
     def next_event(self) -> float:
         """Earliest time a running motor's duration ends (inf: none runs)."""
-        return min((m.until for m in self.motors if m.running), default=math.inf)
-
-    @property
-    def active(self) -> bool:
-        return any(m.running for m in self.motors)
+        return self._next
 
     # ---------------------------------------------------------------- physics
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
@@ -206,7 +213,10 @@ class Device:
 
     def advance_motors(self, t: float, dt: float) -> None:
         """Turn the spools for ``dt`` s against the current tensions; stop expired ones."""
+        if not self.active:
+            return
         rm = self.robot.r_m
+        changed = False
         for j, m in enumerate(self.motors):
             if not m.running:
                 continue
@@ -217,9 +227,14 @@ class Device:
             if phi <= self.phi_min:
                 phi = self.phi_min
             m.phi = phi
-            m.stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
+            stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
+            if stalled != m.stalled:
+                m.stalled, changed = stalled, True
             if t + 1e-12 >= m.until:
                 m.running, m.duty, m.stalled = False, 0.0, False
+                changed = True
+        if changed:
+            self._changed()
 
     def inputs_key(self) -> tuple:
         """What the equilibrium depends on from the motors: the spool angle of every
@@ -281,13 +296,11 @@ class Device:
             return ((rt[0] - r[0]) / h, (rb[0] - r[0]) / h, (rt[1] - r[1]) / h, (rb[1] - r[1]) / h)
 
         th0, be0 = th, be = self.pose.theta, self.pose.beta
+        if self._last_step is not None:
+            # while a motor turns the pose moves steadily: start from the last solve's step
+            # (Newton's method checks the residual there and corrects it)
+            th, be = th + self._last_step[0], be + self._last_step[1]
         r = residual(th, be)
-        if self._last_step is not None and abs(r[0]) + abs(r[1]) > RESIDUAL_TOLERANCE:
-            # while a motor turns the pose moves steadily: try the last solve's step first
-            pt, pb = th + self._last_step[0], be + self._last_step[1]
-            rp = residual(pt, pb)
-            if abs(rp[0]) + abs(rp[1]) < abs(r[0]) + abs(r[1]):
-                th, be, r = pt, pb, rp
         it = 0
         jac = self._jac
         fresh = False

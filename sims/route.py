@@ -154,6 +154,11 @@ class Route:
         """Unit tangent (3,) at arc ``s`` (the segment after a vertex at ``s``)."""
         return self._dir[self._segment(s)]
 
+    def segment_end(self, s: float) -> float:
+        """Arc (m) where the segment holding ``s`` ends (the next vertex; inf past the end)."""
+        k = self._segment(s)
+        return self._arc[k + 1] if k + 1 < len(self._arc) and s < self._arc[k + 1] else math.inf
+
     def segment_index(self, s: float) -> int:
         """Index of the polyline segment holding arc ``s`` (for caching per segment)."""
         return self._segment(s)

@@ -37,7 +37,7 @@ from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
 from sims.pneumatics import Pneumatics
 from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig, quat_from_matrix
-from sims.world import World
+from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
 from vineplan.network import PipeNetwork
@@ -196,6 +196,7 @@ class VineSim:
         self._closed = False
         self._frames: dict[tuple, tuple] = {}
         self._fast_key: tuple | None = None
+        self._quiet_lo = self._quiet_hi = 0.0
         self._brace_moving = False
         self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
@@ -206,7 +207,10 @@ class VineSim:
         self._resting = False
         self._imu_same_since: float | None = None
         self._p_bad_since: float | None = None
-        self._motor_cache: dict[tuple, tuple[P.MotorState, P.MotorState, P.MotorState]] = {}
+        self._motor_version = -1
+        self._motors: tuple[P.MotorState, P.MotorState, P.MotorState] = (
+            P.MotorState(False), P.MotorState(False), P.MotorState(False))
+        self._any_stalled = False
         self.growth_blocked_by_pressure = False
         self._recorder: Recorder | None = None
         self._owns_recorder = False
@@ -445,8 +449,10 @@ class VineSim:
             moved = w.advance(0.5 * rate * dt, self._tip_state)
         if moved:
             self.encoder.update(2.0 * moved)
-        if moved or self.device.active or self._brace_moving or self.roll != self._roll_target \
-                or self._fast_key is None:
+        if self.device.active or self._brace_moving or self.roll != self._roll_target \
+                or not self.pneumatics.settled \
+                or self._fast_key is None or moved < 0 \
+                or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi):
             self._update_pose(dt)
         self._brace_moving = self.brace.next_event(t + dt) != math.inf
 
@@ -519,6 +525,17 @@ class VineSim:
         self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
                           self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
+        # growing on from here changes nothing of the pose until the tip or the joint
+        # reaches a vertex, or the tip the junction window ahead (the quiet zone)
+        if s_q is None:
+            last = route.legs[-1]
+            window = route.end_arc - OPENING_REACH_DIAMETERS * last.diameter
+            self._quiet_lo = s
+            self._quiet_hi = min(route.segment_end(s),
+                                 route.segment_end(s - robot.r_eff) + robot.r_eff,
+                                 window if s < window else route.end_arc, route.end_arc)
+        else:
+            self._quiet_lo = self._quiet_hi = s
 
     def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
         """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
@@ -563,7 +580,7 @@ class VineSim:
         else:
             self._imu_same_since = None
         motors = self._motor_states()
-        if self.sensors.report_stall and any(m.stalled for m in motors):
+        if self._any_stalled:
             faults.add(P.Fault.MOTOR_STALL)
         pressure = self.pressure_sensor.read(self.pneumatics.pressure_pa)
         sp = self.pneumatics.set_point_pa
@@ -593,13 +610,13 @@ class VineSim:
         return tm
 
     def _motor_states(self) -> tuple[P.MotorState, P.MotorState, P.MotorState]:
-        key = tuple((m.running, m.duty, m.stalled) for m in self.device.motors)
-        hit = self._motor_cache.get(key)
-        if hit is None:
-            hit = tuple(P.MotorState(running=r, duty=d if r else 0.0,
-                                     stalled=st and self.sensors.report_stall)
-                        for r, d, st in key)  # type: ignore[assignment]
-            if len(self._motor_cache) < 256:
-                self._motor_cache[key] = hit  # type: ignore[assignment]
-        return hit  # type: ignore[return-value]
+        dev = self.device
+        if dev.version != self._motor_version:
+            self._motor_version = dev.version
+            self._motors = tuple(
+                P.MotorState(running=m.running, duty=m.duty if m.running else 0.0,
+                             stalled=m.stalled and self.sensors.report_stall)
+                for m in dev.motors)  # type: ignore[assignment]
+            self._any_stalled = any(m.stalled for m in self._motors)
+        return self._motors
 
