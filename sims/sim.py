@@ -195,6 +195,7 @@ class VineSim:
         self._last_hb = 0.0
         self._closed = False
         self._frames: dict[tuple, tuple] = {}
+        self._rolls: dict[tuple, float] = {}
         self._fast_key: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
         self._brace_moving = False
@@ -494,11 +495,16 @@ class VineSim:
             rkey = (th_q, be_q, heading, pressure)
             if rkey != self._roll_key:
                 self._roll_key = rkey
-                a0 = self._frame_for(heading, 0.0)
-                g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
-                g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
-                self._roll_target = models.roll_equilibrium(
-                    robot, th_q, be_q, g0, route.leg_at(s).diameter, pressure)
+                diameter = route.leg_at(s).diameter
+                hit = self._rolls.get((rkey, diameter))
+                if hit is None:
+                    a0 = self._frame_for(heading, 0.0)
+                    g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
+                    g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
+                    hit = models.roll_equilibrium(robot, th_q, be_q, g0, diameter, pressure)
+                    if len(self._rolls) < 65536:
+                        self._rolls[(rkey, diameter)] = hit
+                self._roll_target = hit
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -535,7 +541,11 @@ class VineSim:
                                  route.segment_end(s - robot.r_eff) + robot.r_eff,
                                  window if s < window else route.end_arc, route.end_arc)
         else:
-            self._quiet_lo = self._quiet_hi = s
+            # the chord is taken at the arc rounded to the quantum: quiet until it rounds on
+            self._quiet_lo = s
+            self._quiet_hi = min((math.floor(s / CHORD_QUANTUM_M + 0.5) + 0.5) * CHORD_QUANTUM_M,
+                                 route.segment_end(s),
+                                 route.segment_end(s - robot.r_eff) + robot.r_eff)
 
     def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
         """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
