@@ -154,20 +154,20 @@ def test_unreachable_targets_say_why(backend, d, why):
 
 def test_down_is_passive_and_needs_the_up_tendon_slack(backend):
     """A little down is reached by letting the tip droop: up tendon partly paid out."""
-    d = tip_direction(math.radians(20.0), 0.0)
+    d = tip_direction(math.radians(10.0), 0.0)
     sol = solve_ik(ROBOT, d, backend=backend)
-    assert sol.reachable and sol.theta == pytest.approx(math.radians(20.0), abs=ANGLE_TOL)
+    assert sol.reachable and sol.theta == pytest.approx(math.radians(10.0), abs=ANGLE_TOL)
     assert 0.0 < sol.tendon_tensions[2] < F_MAX
     # the passive droop limit: with the up tendon slack, gravity holds the tip lower still
-    # only as far as co-contraction within the pretension allows
+    # only as far as co-contraction within the pretension allows: the free droop of the
+    # 0.05 N*m/rad joint is 12.8 deg (k theta = m c g cos theta), a little more here
     lowest = solve_ik(ROBOT, tip_direction(math.radians(60.0), 0.0), backend=backend)
     assert "gravity" in lowest.limiting
     assert lowest.tendon_tensions[2] == pytest.approx(0.0, abs=1e-6)
-    assert math.radians(40.0) < lowest.theta < math.radians(50.0)
-    # straight down is nearest at the joint limit, where a side tendon pulls the bent tip
-    # further down (its moment arm about theta is h sin(theta) cos(beta) > 0)
+    assert math.radians(12.8) < lowest.theta < math.radians(15.0)
+    # straight down is nearest where the tip droops lowest, far above the joint limit
     down = solve_ik(ROBOT, [0.0, -1.0, 0.0], backend=backend)
-    assert down.theta == pytest.approx(LIM, abs=1e-6) and down.limiting
+    assert math.radians(12.8) < down.theta < LIM and "gravity" in down.limiting
 
 
 def test_device_pointing_down_hangs_straight_and_cannot_go_down(backend):
@@ -180,12 +180,21 @@ def test_device_pointing_down_hangs_straight_and_cannot_go_down(backend):
     assert_physical(sol, gravity=g)
 
 
-def test_device_pointing_up_lets_the_tip_fall_over(backend):
-    """Gravity along -z: an inverted pendulum that helps the tip away from the axis."""
+@pytest.mark.parametrize(("stiffness", "falls"), [(None, False), (0.006, True)])
+def test_device_pointing_up_lets_a_soft_tip_fall_over(backend, stiffness, falls):
+    """Gravity along -z: an inverted pendulum that helps the tip away from the axis, by
+    m c g sin(theta) = 0.0115 sin(theta) N*m. The default joint (0.05 N*m/rad) holds the
+    tip upright, so down is out of reach; a joint softer than m c g lets it fall over."""
     g = [0.0, 0.0, -9.80665]
-    sol = solve_ik(ROBOT, tip_direction(0.3, 0.0), gravity=g, backend=backend)
-    assert sol.reachable
-    assert_physical(sol, gravity=g)
+    robot = ROBOT if stiffness is None else ROBOT.with_(joint_stiffness=stiffness)
+    sol = solve_ik(robot, tip_direction(0.3, 0.0), gravity=g, backend=backend)
+    assert sol.reachable == falls
+    if falls:  # (assert_physical checks against the default robot)
+        res = equilibrium_residual(robot, sol.theta, sol.beta, sol.tendon_tensions, g)
+        assert np.max(np.abs(res)) <= 1e-8 * F_MAX * ROBOT.r
+    else:
+        assert "gravity" in sol.limiting and abs(sol.theta) < 1e-6
+        assert_physical(sol, gravity=g)
 
 
 def test_heavy_payload_that_the_up_tendon_cannot_lift_is_reported(backend):
@@ -369,8 +378,9 @@ def test_to_dict_is_plain_json_in_si_units():
     assert "solver_state" not in data
     expected = {"theta", "beta", "spool_angles", "tendon_tensions", "motor_torques", "direction",
                 "target", "error", "reachable", "converged", "limiting", "status", "backend",
-                "solve_time"}
+                "solve_time", "roll"}
     assert set(data) == expected
+    assert data["roll"] == 0.0  # braced: roll locked
 
 
 # ----------------------------------------------------------------------------- bad input
