@@ -20,9 +20,10 @@ and along a route, from the robot model's limits alone (docs/planner.md):
 * **Geometry.** For a turn sharper than the active joint limit the rigid sections must
   fit through the junction (:mod:`vineplan.manoeuvre`, python-fcl and an OMPL sampling
   planner, cached by key); gentler turns are the paper's demonstrated cases.
-* **Brace.** Needed for an active steer up (against gravity) or out of the horizontal
-  plane; possible only where the pipe the robot is in is no wider than
-  ``brace_diameter``.
+* **Brace.** Considered for an active steer up (against gravity) or out of the
+  horizontal plane, and needed there only where the body, left unbraced, would roll
+  out of tolerance (:func:`vineplan.statics.unbraced_steer_ok`); possible only where
+  the pipe the robot is in is no wider than ``brace_diameter``.
 * **Route.** Capstan tail tension ``T0 exp(sum mu phi)`` and its growth pressure against
   ``max_pressure``; total length against ``tail_length``.
 
@@ -42,7 +43,7 @@ from vineplan.errors import NetworkValidationError
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
 from vineplan.kinematics import device_frames, joint_angles_from_directions, tip_direction
 from vineplan.robot import Robot
-from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
+from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque, unbraced_steer_ok
 from vineplan.tolerances import tol
 from vineplan.transitions import (
     AMBIGUITY_TOLERANCE,
@@ -350,7 +351,10 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
         tilted = (nn > 1e-9) & (np.abs(normal[:, 2]) < np.cos(HORIZONTAL_TOLERANCE) * nn)
         up = tc < -LEVEL_TOLERANCE
         by_gravity = (tc > LEVEL_TOLERANCE) & (np.abs(bc) <= LEVEL_TOLERANCE)
-        brace[act] = up | (tilted & ~by_gravity)
+        # ... but only where the body, left unbraced, would roll out of tolerance
+        # (statics.unbraced_steer_ok: roll equilibrium against the pipe's clearance)
+        rolls = ~unbraced_steer_ok(robot, tc, bc, gravity2[act], pipes.diameter[p_in[act]])
+        brace[act] = (up | (tilted & ~by_gravity)) & rolls
     brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
     blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
     no_heading = flat[ia] | flat[ib]

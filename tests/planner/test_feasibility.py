@@ -32,22 +32,32 @@ def test_straight_on_is_passive_and_a_45_deg_branch_is_an_active_level_steer(rob
     assert math.degrees(table.beta[left]) == pytest.approx(-45.0)
 
 
-def test_up_branch_needs_the_brace_and_steers_up(robot):
+def test_up_branch_without_roll_needs_no_brace(robot):
+    # a straight-up steer puts no roll torque on the body, and 0.2 N*m/rad holds the
+    # inverted pendulum (m c g sin 45 = 0.0081 N*m/rad): the unbraced steer is feasible
     net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
     table, _, rows = from_feed(net, robot)
+    up = rows["PU"]
+    assert not table.brace[up] and table.blocked[up] == fz.OK
+    assert math.degrees(table.theta[up]) == pytest.approx(-45.0)
+
+
+def test_up_branch_needs_the_brace_and_steers_up(soft_roll):
+    net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
+    table, _, rows = from_feed(net, soft_roll)
     up = rows["PU"]
     assert table.brace[up] and table.blocked[up] == fz.OK
     assert math.degrees(table.theta[up]) == pytest.approx(-45.0)  # theta < 0 is up
     assert table.direction[up][1] == pytest.approx(math.sqrt(0.5))
 
 
-def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
+def test_brace_impossible_in_a_pipe_wider_than_its_reach(soft_roll):
     net = star({"S": (turn_direction(0), 0.1), "U": (turn_direction(45, "up"), 0.1)},
                feed_diameter=0.1)
-    table, pipes, rows = from_feed(net, robot)
+    table, pipes, rows = from_feed(net, soft_roll)
     up = rows["PU"]
     assert table.blocked[up] == fz.R_BRACE
-    assert fz.transition_reason(robot, table, pipes, up) == \
+    assert fz.transition_reason(soft_roll, table, pipes, up) == \
         "brace needed to steer F->PU but F is 100 mm > brace reach 61 mm"
 
 
@@ -157,9 +167,10 @@ def test_an_89_91_deg_tee_is_steered_both_ways(robot):
 
 
 def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(soft_joint):
-    # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead
+    # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead;
+    # on a body soft in torsion (soft_roll's 0.004 N*m/rad) the up steer needs the brace
     net = star({"U": (turn_direction(30, "up"), 0.053), "L": (turn_direction(45), 0.053)})
-    table, _, rows = from_feed(net, soft_joint)
+    table, _, rows = from_feed(net, soft_joint.with_(roll_stiffness=0.004))
     assert table.kind[rows["PL"]] == fz.PASSIVE
     assert table.kind[rows["PU"]] == fz.ACTIVE and table.brace[rows["PU"]]
 
@@ -182,7 +193,8 @@ def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(soft_joint):
 
 def test_in_a_vertical_riser_nothing_steers_toward_world_minus_y(robot):
     # roll reference of a vertical heading: {2}'s y is world +y; no tendon pulls to -y and
-    # gravity is along the axis, so that branch cannot be selected; +y is a braced steer up
+    # gravity is along the axis, so that branch cannot be selected; +y is a steer up that
+    # needs no brace: gravity along the axis puts no roll torque on the body
     s2 = math.sqrt(0.5)
     net = star({"S": ((0.0, 0.0, 1.0), 0.053), "M": ((0.0, -s2, s2), 0.053),
                 "P": ((0.0, s2, s2), 0.053)}, feed=(0.0, 0.0, -1.0))
@@ -190,4 +202,4 @@ def test_in_a_vertical_riser_nothing_steers_toward_world_minus_y(robot):
     assert table.kind[rows["PS"]] == fz.PASSIVE
     assert table.blocked[rows["PM"]] == fz.R_SELECT
     assert "toward PM (45 deg turn from F) would not clearly enter it" in fz.transition_reason(robot, table, pipes, rows["PM"])
-    assert table.blocked[rows["PP"]] == fz.OK and table.brace[rows["PP"]]
+    assert table.blocked[rows["PP"]] == fz.OK and not table.brace[rows["PP"]]

@@ -69,7 +69,7 @@ def test_a_vertical_riser_has_a_defined_roll_reference(robot):
                feed=(0.0, 0.0, -1.0))
     plan = plan_route(net, robot, "IN", "P", check_ik=False)
     (d,) = plan.decisions
-    assert d.kind != "passive" and d.brace
+    assert d.kind != "passive" and not d.brace  # gravity along the axis: no roll torque
     assert d.roll_reference == pytest.approx((0.0, 1.0, 0.0))     # world +y stands in for up
 
 

@@ -102,10 +102,14 @@ def test_the_maze_route_of_the_paper(robot):
     assert plan.decisions == plan.steers     # the straight passes are no change of heading
 
 
-def test_the_anti_gravity_branch_braces_and_steers_up(robot):
+@pytest.mark.parametrize("body", ["default", "soft_roll"])
+def test_the_anti_gravity_branch_braces_and_steers_up(robot, soft_roll, body):
+    # the paper braced (Fig. 10); the model braces only where the unbraced body would roll
+    # out of tolerance: the default body holds the straight-up steer, a soft one does not
+    robot = soft_roll if body == "soft_roll" else robot
     plan = plan_route(load_network("antigravity"), robot, "IN", "UP_END")
     (d,) = plan.steers
-    assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", True)
+    assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", body == "soft_roll")
     assert d.tip_direction == pytest.approx((0.0, np.sqrt(0.5), np.sqrt(0.5)), abs=1e-6)
     assert d.ik_status.startswith("reachable")
     # the pressure to grow through the elbow: capstan over its 45 deg turn (mu 0.3)
