@@ -188,6 +188,8 @@ class RouteSearch:
         unchecked and checked only when its label is popped, i.e. only if it can lie on
         a cheapest route; a label that fails is dropped and the state stays open.
         """
+        if not len(self.g.table.keys):
+            return self._dijkstra_scipy()
         n = self.g.n_states
         dist = [math.inf] * n
         via = [-1] * n
@@ -227,6 +229,33 @@ class RouteSearch:
             edges.append(e)
             u = int(self.g.src[e])
         return edges[::-1], dist, via
+
+    def _dijkstra_scipy(self) -> tuple[list[int] | None, list[float], list[int]]:
+        """:meth:`dijkstra` where no edge waits for a junction-fit check: scipy's compiled
+        Dijkstra on the same CSR graph (the same optimum; ties may pick another route of
+        equal cost, always the same one)."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        self._poll()  # the termination condition is honoured before the compiled search
+        g = self.g
+        n = g.n_states
+        # one edge per (src, dst) pair (one transition per ordered pipe pair); zero-cost
+        # edges must stay edges in the sparse matrix
+        w = csr_matrix((g.cost + 1e-300, g.dst, g.offsets), shape=(n, n))
+        dist, pred = dijkstra(w, indices=g.start_state, return_predecessors=True)
+        dist_list = dist.tolist()
+        if not math.isfinite(dist[g.goal_state]):
+            return None, dist_list, [-1] * n
+        states = [g.goal_state]
+        while states[-1] != g.start_state:
+            states.append(int(pred[states[-1]]))
+        states.reverse()
+        edges = []
+        for a, b in zip(states[:-1], states[1:]):
+            row = np.arange(self.off[a], self.off[a + 1])
+            edges.append(int(row[g.dst[row] == b][0]))
+        return edges, dist_list, [-1] * n
 
     def _bounds(self, weights: np.ndarray) -> list[float]:
         """Least sum of ``weights`` from each state to the goal (reverse Dijkstra), every

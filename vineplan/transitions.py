@@ -95,10 +95,30 @@ def passive_droops(robot: Robot, headings: np.ndarray, gravity: np.ndarray | Non
     extra bound per heading (the tilt a pipe allows), none if omitted.
     """
     h = np.asarray(headings, dtype=float)
-    e = len(h)
-    if not e:
+    if not len(h):
         return np.zeros(0)
+    hi = np.full(len(h), robot.joint_limit)
+    if limit is not None:
+        hi = np.minimum(hi, np.asarray(limit, dtype=float))
+    hi = np.maximum(hi, 0.0)
+    # the droop depends on the heading only through its angle to gravity: solve once per
+    # distinct (angle, bound) pair (a network's headings share few of them)
     g = WORLD_GRAVITY if gravity is None else np.asarray(gravity, dtype=float)
+    gn = float(np.linalg.norm(g))
+    unit = h / np.linalg.norm(h, axis=1)[:, None]
+    along = unit @ (g / gn) if gn > 0 else np.zeros(len(h))
+    pairs, inverse = np.unique(np.column_stack((along, hi)), axis=0, return_inverse=True)
+    # a representative heading per pair in the vertical plane: its frame {2} sees gravity
+    # as the real one does (x component 0, the roll reference)
+    c = np.clip(pairs[:, 0], -1.0, 1.0)
+    rep = np.column_stack((np.sqrt(1.0 - c * c), np.zeros(len(c)), -c))
+    rep_g = np.array([0.0, 0.0, -gn])
+    return _droops(robot, rep, rep_g, pairs[:, 1])[inverse.ravel()]
+
+
+def _droops(robot: Robot, h: np.ndarray, g: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Bisection for the droop of (E, 3) headings under world gravity ``g``, bounded by hi."""
+    e = len(h)
     frames = device_frames(h)
     g2 = np.einsum("eji,j->ei", frames, g).T                  # (3, E) in frame {2}
     zero = np.zeros(e)
@@ -106,10 +126,6 @@ def passive_droops(robot: Robot, headings: np.ndarray, gravity: np.ndarray | Non
     def torque(theta: np.ndarray) -> np.ndarray:
         return (gravity_torque(robot, theta, zero, g2) + stiffness_torque(robot, theta, zero))[0]
 
-    hi = np.full(e, robot.joint_limit)
-    if limit is not None:
-        hi = np.minimum(hi, np.asarray(limit, dtype=float))
-    hi = np.maximum(hi, 0.0)
     # the torque on theta is positive (down) at theta = 0 unless gravity is along the axis;
     # the droop is where it first vanishes, or the bound if it never does
     lo = np.zeros(e)
@@ -183,14 +199,22 @@ def branches_taken(robot: Robot, tip_directions: np.ndarray, group: np.ndarray,
     if not t:
         return out
     tip = d[grp]
-    ang = np.arctan2(np.linalg.norm(np.cross(tip, hv), axis=1), np.einsum("ij,ij->i", tip, hv))
+    # angle between unit vectors, accurate at 0 and pi, without a cross product
+    ang = 2.0 * np.arctan2(np.linalg.norm(tip - hv, axis=1), np.linalg.norm(tip + hv, axis=1))
     fits = dia >= robot.outer_diameter - tol.length
     key = np.where(fits, ang, np.inf)
-    order = np.lexsort((np.arange(t), key, grp))
-    g_sorted = grp[order]
-    first = np.r_[True, g_sorted[1:] != g_sorted[:-1]]
-    best = order[first]                                          # per group present
-    best_group = g_sorted[first]
+    if np.any(grp[1:] < grp[:-1]):                       # contiguous groups for reduceat
+        order = np.argsort(grp, kind="stable")
+        inv = np.empty_like(order)
+        inv[order] = np.arange(t)
+        got = branches_taken(robot, d, grp[order], hv[order], dia[order], steered=steered)
+        return np.where(got >= 0, order[np.maximum(got, 0)], -1)
+    starts = np.flatnonzero(np.r_[True, grp[1:] != grp[:-1]])
+    best_group = grp[starts]
+    low = np.minimum.reduceat(key, starts)
+    hit = np.flatnonzero(key == low[np.searchsorted(best_group, grp)])
+    first = np.r_[True, grp[hit][1:] != grp[hit][:-1]]
+    best = hit[first]                                    # first candidate at each group's minimum
     ok = np.isfinite(key[best]) & (ang[best] <= passive_limit(robot) + tol.angle)
     # every other fitting candidate must be clearly further away than the best
     dia_best = np.full(e, np.inf)
