@@ -28,10 +28,9 @@ TARGET = 1000.0
 
 
 def run_mission():
+    import vineplan
     from sims import VineSim
     from sims.script import load_script, run_script, script_path
-
-    import vineplan
 
     robot = vineplan.load_robot()
     net = vineplan.load_network("maze2d")

@@ -224,8 +224,7 @@ class Device:
             w = m.speed(load)
             m.run_time_s += dt
             phi = m.phi + w * dt
-            if phi <= self.phi_min:
-                phi = self.phi_min
+            phi = max(self.phi_min, phi)
             m.phi = phi
             stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
             if stalled != m.stalled:

@@ -57,7 +57,7 @@ class Mat(tuple):
     __slots__ = ()
 
     @property
-    def T(self) -> Mat:  # noqa: N802 - numpy's name
+    def T(self) -> Mat:
         return Mat(list(zip(*self)))
 
     def __matmul__(self, v: Any) -> Vec:

@@ -16,7 +16,6 @@ from collections.abc import Callable
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
 
-
 #: simulated seconds the pacer lets pass per wait at most
 PACING_QUANTUM_S = 0.005
 

@@ -147,4 +147,4 @@ def run_script(port: P.RobotPort, script: Script, *, poll_period_s: float = 0.02
     return reports
 
 
-__all__ = ["Script", "ScriptStep", "bundled_scripts", "script_path", "load_script", "parse_script", "run_script"]
+__all__ = ["Script", "ScriptStep", "bundled_scripts", "load_script", "parse_script", "run_script", "script_path"]

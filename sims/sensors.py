@@ -68,10 +68,10 @@ class SensorConfig:
     @classmethod
     def ideal(cls, **changes) -> SensorConfig:
         """Noise-free sensors (resolution kept), for tests of the physics."""
-        base = dict(imu_tilt_noise_rad=0.0, imu_heading_drift_rad=0.0, gyro_bias_rad_s=0.0,
-                    gyro_noise_density=0.0, accel_noise_density=0.0, mag_noise_t=0.0,
-                    dht_temperature_accuracy_c=0.0, dht_humidity_accuracy=0.0,
-                    pressure_noise_pa=0.0)
+        base = {"imu_tilt_noise_rad": 0.0, "imu_heading_drift_rad": 0.0, "gyro_bias_rad_s": 0.0,
+                    "gyro_noise_density": 0.0, "accel_noise_density": 0.0, "mag_noise_t": 0.0,
+                    "dht_temperature_accuracy_c": 0.0, "dht_humidity_accuracy": 0.0,
+                    "pressure_noise_pa": 0.0}
         base.update(changes)
         return cls(**base)
 

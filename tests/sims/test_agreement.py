@@ -7,12 +7,11 @@ import pytest
 
 import vineplan
 from sims import SensorConfig, VineSim
+from tests.sims.conftest import keep_alive
 from vineplan import feasibility as fz
 from vineplan import kinematics, transitions
 from vineplan import port as P
 from vineplan.network.io import bundled_networks
-
-from tests.sims.conftest import keep_alive
 
 NETWORKS = {name: vineplan.load_network(name) for name in bundled_networks()}
 

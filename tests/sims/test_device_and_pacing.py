@@ -2,19 +2,16 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from sims import VineSim
 from sims.device import Device, Gearmotor, GearmotorSpec, installed_spool_angles
 from sims.pacing import Paced
+from tests.port.contract import PortContract
+from tests.sims.conftest import keep_alive
 from vineplan import kinematics
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
-
-from tests.port.contract import PortContract
-from tests.sims.conftest import keep_alive
 
 
 @pytest.fixture

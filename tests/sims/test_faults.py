@@ -7,10 +7,9 @@ import math
 import pytest
 
 import sims
+from tests.sims.conftest import grow_to, keep_alive
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
-
-from tests.sims.conftest import grow_to, keep_alive
 
 
 def _growing(make_sim, network="antigravity", **options):
@@ -53,7 +52,7 @@ def test_tendon_snap_the_motor_runs_free_and_the_tip_relaxes(make_sim, antigravi
     up = keep_alive(sim, 8.5)
     assert _imu_pitch_deg(up) > 40.0                     # steered up at the elbow
     sim.applied_faults.clear()
-    sim._pending = [sims.TendonSnap(motor=2)]            # noqa: SLF001 - inject now
+    sim._pending = [sims.TendonSnap(motor=2)]
     sim.send(P.MotorPWM(2, 1.0, 8.0))
     tm = keep_alive(sim, 2.0)
     assert tm.motors[2].running and not tm.motors[2].stalled

@@ -8,10 +8,9 @@ import pytest
 
 import vineplan
 from sims import SensorConfig
+from tests.sims.conftest import grow_to, keep_alive
 from vineplan import growth
 from vineplan import port as P
-
-from tests.sims.conftest import grow_to, keep_alive
 
 
 @pytest.mark.parametrize("rate", [0.01, 0.02, 0.05])

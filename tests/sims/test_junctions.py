@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from vineplan import port as P
-
 from tests.sims.conftest import grow_to, keep_alive, play, script, without
+from vineplan import port as P
 
 MAZE_JUNCTIONS = [f"J{k}" for k in range(1, 8)]
 
@@ -109,6 +108,6 @@ def test_steering_up_without_the_brace_rolls_and_misses_the_branch(make_sim, ant
     assert abs(math.degrees(tr.roll)) > 45.0
     # the IMU saw it: the tip's up axis (z of {imu}) no longer points up
     q = reports[-1].imu.orientation
-    w, x, y, z = q
+    _w, x, y, _z = q
     up_z = 1 - 2 * (x * x + y * y)                       # world z of {imu} z
     assert up_z < math.cos(math.radians(45.0))

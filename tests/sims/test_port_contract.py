@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 
 from sims import VineSim
-
 from tests.port.contract import PortContract
 
 

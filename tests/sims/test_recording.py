@@ -8,10 +8,9 @@ import pytest
 
 import sims
 from sims import VineSim
+from tests.sims.conftest import Script, play, script
 from vineplan import port as P
 from vineplan.recording import read_recording, telemetry_from_dict
-
-from tests.sims.conftest import Script, play, script
 
 
 def _record(robot, seed, path, faults=()):

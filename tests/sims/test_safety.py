@@ -5,10 +5,9 @@ from __future__ import annotations
 import pytest
 
 from sims import VineSim
+from tests.sims.conftest import keep_alive
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
-
-from tests.sims.conftest import keep_alive
 
 
 def test_capabilities_carry_the_heartbeat_period(robot):

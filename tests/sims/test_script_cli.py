@@ -23,8 +23,8 @@ def test_bundled_scripts_parse_in_time_order():
 
 def test_a_script_line_gives_a_port_command():
     sc = parse_script(['# comment', '',
-                       '{"t": 2, "command": "MotorPWM", "fields": {"motor": 1, "duty": 0.5,'
-                       ' "duration_s": 3}}',
+                       ('{"t": 2, "command": "MotorPWM", "fields": {"motor": 1, "duty": 0.5,'
+                       ' "duration_s": 3}}'),
                        '{"t": 1, "command": "Brace", "fields": {"extend": true}}',
                        '{"t": 9, "end": true}'])
     assert [s.command for s in sc.steps] == [P.Brace(True), P.MotorPWM(1, 0.5, 3.0)]

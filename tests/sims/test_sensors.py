@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -9,9 +10,8 @@ import pytest
 
 from sims import SensorConfig
 from sims.sensors import quat_rotate
-from vineplan import port as P
-
 from tests.sims.conftest import grow_to, keep_alive
+from vineplan import port as P
 
 
 def _heading(tm):
@@ -70,7 +70,7 @@ def test_dht22_reads_at_most_every_two_seconds_at_its_resolution(make_sim):
         if tm.environment is not None:
             readings.append((tm.t, tm.environment))
     times = [t for t, _ in readings]
-    assert len(readings) == 10 and all(b - a >= 2.0 - 1e-9 for a, b in zip(times, times[1:]))
+    assert len(readings) == 10 and all(b - a >= 2.0 - 1e-9 for a, b in itertools.pairwise(times))
     for _, env in readings:
         assert round(env.temperature_c * 10) == pytest.approx(env.temperature_c * 10, abs=1e-9)
         assert round(env.relative_humidity * 1000) == pytest.approx(env.relative_humidity * 1000,
