@@ -2,7 +2,8 @@
 
 ``VineSim(robot, network, *, start, seed, sensors=..., faults=...)`` implements
 :class:`vineplan.port.RobotPort` on its own clock; ``truth()`` gives ground truth for
-tests and logs. Imports ``vineplan`` only (never ``hardware_io``). docs/simulator.md.
+tests and logs; ``Paced(sim, factor)`` paces it to the wall clock. Imports ``vineplan``
+only (never ``hardware_io``). docs/simulator.md.
 """
 
 from sims.environment import BURROW, LAB, Climate, Obstruction
@@ -19,11 +20,13 @@ from sims.faults import (
     TipWedged,
 )
 from sims.faults import Obstruction as ObstructionFault
+from sims.pacing import Paced
 from sims.sensors import SensorConfig
 from sims.sim import Truth, VineSim
 
 __all__ = [
     "BURROW", "FAULT_TYPES", "LAB", "BraceNoGrip", "Climate", "EncoderSlip", "FaultSpec",
-    "ImuFrozen", "ImuNan", "MotorStall", "Obstruction", "ObstructionFault", "PressureLeak",
+    "ImuFrozen", "ImuNan", "MotorStall", "Obstruction", "ObstructionFault", "Paced",
+    "PressureLeak",
     "SensorConfig", "TendonSnap", "TipWedged", "Truth", "VineSim",
 ]

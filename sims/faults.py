@@ -57,30 +57,26 @@ class FaultSpec:
         return type(self).__name__
 
 
-def _motor(m: int) -> int:
-    if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m <= 2:
-        raise InvalidInputError("motor", m, "0 (right), 1 (left) or 2 (up)")
-    return m
-
-
 @dataclass(frozen=True)
-class MotorStall(FaultSpec):
+class _MotorFault(FaultSpec):
+    """A fault of one spool motor, ``motor`` 0 right, 1 left, 2 up."""
+
     motor: int = 0
 
     def __post_init__(self) -> None:
-        _motor(self.motor)
+        m = self.motor
+        if not isinstance(m, int) or isinstance(m, bool) or not 0 <= m <= 2:
+            raise InvalidInputError("motor", m, "0 (right), 1 (left) or 2 (up)")
 
+
+@dataclass(frozen=True)
+class MotorStall(_MotorFault):
     def apply(self, sim: VineSim) -> None:
         sim.device.motors[self.motor].torque_scale = 0.0
 
 
 @dataclass(frozen=True)
-class TendonSnap(FaultSpec):
-    motor: int = 0
-
-    def __post_init__(self) -> None:
-        _motor(self.motor)
-
+class TendonSnap(_MotorFault):
     def apply(self, sim: VineSim) -> None:
         sim.device.motors[self.motor].tendon_intact = False
 

@@ -67,10 +67,11 @@ PRESSURE_FAULT_AFTER_S = 2.0
 class Truth:
     """Ground truth at time ``t``: tip ``tip_position`` (3,) m and ``tip_heading`` (3,)
     unit in the world; ``pipe`` the tip is in; ``arc_m`` its arc from the start node;
-    ``roll`` (rad, positive lifts the device's right side: statics' convention); joint angles ``theta``, ``beta``
-    (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad; ``released_m`` material
-    released; ``pressure_pa``; ``braced`` (gripping); ``blocked`` why the tip stopped
-    (None, "dead_end", "wedged", "pressure"); ``route`` the pipes entered."""
+    ``roll`` (rad, positive lifts the device's right side: statics' convention); joint
+    angles ``theta``, ``beta`` (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad;
+    ``released_m`` material released; ``pressure_pa``; ``braced`` (gripping);
+    ``blocked`` why the tip stopped (None, "dead_end", "wedged", "pressure"); ``route``
+    the pipes entered."""
 
     t: float
     tip_position: tuple[float, float, float]
@@ -89,13 +90,10 @@ class Truth:
     route: tuple[str, ...]
 
     def to_record(self) -> dict[str, Any]:
-        """Fields of a recording's ``"truth"`` line (vineplan.recording)."""
-        return {"tip_position": self.tip_position, "tip_heading": self.tip_heading,
-                "pipe": self.pipe, "arc_m": self.arc_m, "roll": self.roll,
-                "theta": self.theta, "beta": self.beta, "tensions": self.tensions,
-                "spool_angles": self.spool_angles, "released_m": self.released_m,
-                "pressure_pa": self.pressure_pa, "braced": self.braced,
-                "blocked": self.blocked, "route": list(self.route)}
+        """Fields of a recording's ``"truth"`` line (vineplan.recording): all but ``t``."""
+        record = dataclasses.asdict(self)
+        del record["t"]
+        return record
 
 
 _NO_FAULTS: frozenset[P.Fault] = frozenset()
