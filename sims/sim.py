@@ -49,8 +49,8 @@ HEARTBEAT_MISSES = 3.0
 #: the body rolls towards its equilibrium with this time constant (s, estimate)
 ROLL_TIME_CONSTANT_S = 0.3
 #: the roll model's inputs are rounded to these (rad, Pa) before it is evaluated
-ROLL_POSE_QUANTUM_RAD = 0.02
-ROLL_PRESSURE_QUANTUM_PA = 100.0
+ROLL_POSE_QUANTUM_RAD = 0.05
+ROLL_PRESSURE_QUANTUM_PA = 250.0
 #: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
 #: a tendon holding more than this (N) holds the tip on its direction: "steered"
