@@ -170,6 +170,8 @@ class Device:
         self.phi_min = 3.0 * min(m.phi for m in self.motors)
         self._key: tuple | None = None
         self._jac: tuple[float, ...] | None = None
+        self._short_at: tuple[float, float] | None = None
+        self._short: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._last_step: tuple[float, float] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
@@ -202,8 +204,15 @@ class Device:
         return self._next
 
     # ---------------------------------------------------------------- physics
+    def shortening_at(self, theta: float, beta: float) -> tuple[float, float, float]:
+        """The tendons' shortening (m), (3,), at (theta, beta); the last one is kept."""
+        if (theta, beta) != self._short_at:
+            self._short_at = (theta, beta)
+            self._short = models.tendon_shortening(self.robot, theta, beta, FLOAT)
+        return self._short
+
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        s = models.tendon_shortening(self.robot, theta, beta, FLOAT)
+        s = self.shortening_at(theta, beta)
         rm = self.robot.r_m
         out = []
         for j, m in enumerate(self.motors):
@@ -334,7 +343,7 @@ class Device:
         self._last_step = (th - th0, be - be0)
         self.pose.theta, self.pose.beta = th, be
         self.pose.tensions = self.tensions_at(th, be)
-        self._shortening = models.tendon_shortening(robot, th, be, FLOAT)
+        self._shortening = self.shortening_at(th, be)
         self.pose.residual = abs(r[0]) + abs(r[1])
         if self.pose.residual > RESIDUAL_TOLERANCE:
             self._key = None   # not converged: go on from here at the next step
