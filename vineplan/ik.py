@@ -200,7 +200,7 @@ ROLL_ITERATIONS = 30
 def _solve_unbraced(engine: _Engine, robot: Robot, target: np.ndarray, g: np.ndarray,
                     payload: float, warm: IKSolution | None, start: float) -> IKSolution:
     """Braced solves in the rolled device frame until the roll they cause stops changing."""
-    phi, sol, moved = 0.0, warm, math.inf
+    phi, sol, moved = (0.0 if warm is None else warm.roll), warm, math.inf
     for _ in range(ROLL_ITERATIONS):
         # pipe-frame vectors seen from the device rolled by phi: rotate by -phi
         t_dev, g_dev = roll_rotate(-phi, target), roll_rotate(-phi, g)

@@ -53,3 +53,15 @@ def test_braced_default_is_unchanged(backend):
     b = solve_ik(ROBOT, target, backend=backend, braced=True)
     assert a.theta == b.theta and a.beta == b.beta and a.roll == 0.0
     assert np.allclose(a.direction, b.direction)
+
+
+def test_warm_started_unbraced_sweep_matches_cold(backend):
+    robot = ROBOT.with_(roll_stiffness=0.02)
+    warm = None
+    for deg in (20.0, 30.0, 40.0):
+        target = kinematics.tip_direction(DEG(-10), DEG(deg))
+        warm = solve_ik(robot, target, backend=backend, braced=False, warm_start=warm)
+        cold = solve_ik(robot, target, backend=backend, braced=False)
+        assert warm.reachable and cold.reachable
+        assert warm.roll == pytest.approx(cold.roll, abs=1e-5)
+        assert warm.theta == pytest.approx(cold.theta, abs=1e-5)
