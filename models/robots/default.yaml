@@ -76,7 +76,7 @@ tip:
   joint_stiffness:       # rotational stiffness k_theta = k_beta of the silicone joint
     value: 0.05
     unit: N*m/rad
-    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~12 mm and bore ~9 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (12^4 - 9^4) / 4 mm^4 = 1.11e-8 m^4 -> 0.051 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.17 N*m/rad, else the stall tension could not reach the 52.5 deg limit. 0.05 sits at the geometric mean of the bounds (0.044)"
+    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~12 mm and bore ~9 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (12^4 - 9^4) / 4 mm^4 = 1.11e-8 m^4 -> 0.051 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.19 N*m/rad, else the stall tension (moment arm sqrt(h^2 + r^2) = 22.3 mm at the limit) could not reach the 52.5 deg limit. 0.05 sits near the geometric mean of the bounds (0.047)"
 
 brace:
   extended_diameter:
