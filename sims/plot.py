@@ -1,8 +1,8 @@
 """Pictures of a simulated run, from its recording (vineplan.recording's JSON lines).
 
-:func:`plot_run` draws (a) the network from above with the true tip path, coloured by
-time, and the junctions the route passed; (b) the tip's arc length and the released
-material against time; (c) the true joint angles and roll with the motors' activity;
+:func:`plot_run` draws (a) the network in the plane of its two largest extents with the
+true tip path, coloured by time, and the nodes the route passed; (b) the tip's arc length and the released
+material against time; (c) the true joint angles and roll with the motors' activity and the brace;
 (d) the body pressure, set point and faults. Matplotlib (a dependency) with the Agg
 canvas: no display needed.
 """
@@ -47,23 +47,28 @@ def plot_run(recording: str | Path, network: PipeNetwork, path: str | Path, *,
     ax_map = fig.add_subplot(grid[:, 0])
     t = np.array([r["t"] for r in truth])
     pos = np.array([r["tip_position"] for r in truth])
+    # the view: the plane of the network's two largest extents (top view for a flat maze,
+    # side view for the anti-gravity branch)
+    lo, hi = network.bounds
+    i, j = sorted(np.argsort(hi - lo)[-2:])
+    names = "xyz"
     for pid in network.pipes:
         line = network.centreline(pid)
-        ax_map.plot(line[:, 0], line[:, 1], color="0.75",
+        ax_map.plot(line[:, i], line[:, j], color="0.75",
                     linewidth=max(1.0, network.pipes[pid].diameter * 60), solid_capstyle="round",
                     zorder=1)
-    sc = ax_map.scatter(pos[:, 0], pos[:, 1], c=t, s=4, cmap="viridis", zorder=3)
+    sc = ax_map.scatter(pos[:, i], pos[:, j], c=t, s=4, cmap="viridis", zorder=3)
     fig.colorbar(sc, ax=ax_map, label="time (s)", shrink=0.6)
     route = truth[-1]["route"]
     nodes = {network.pipes[p].start for p in route} | {network.pipes[p].end for p in route}
     for nid in nodes:
-        x, y, _ = network.nodes[nid].position
-        ax_map.annotate(nid, (x, y), fontsize=7, color="0.3", xytext=(3, 3),
+        p = network.nodes[nid].position
+        ax_map.annotate(nid, (p[i], p[j]), fontsize=7, color="0.3", xytext=(3, 3),
                         textcoords="offset points")
     ax_map.set_aspect("equal")
-    ax_map.set_xlabel("x (m)")
-    ax_map.set_ylabel("y (m)")
-    ax_map.set_title("(a) true tip path, top view")
+    ax_map.set_xlabel(f"{names[i]} (m)")
+    ax_map.set_ylabel(f"{names[j]} (m)")
+    ax_map.set_title(f"(a) true tip path, {names[i]}-{names[j]} plane")
 
     ax_arc = fig.add_subplot(grid[0, 1])
     ax_arc.plot(t, [r["arc_m"] for r in truth], label="tip arc (truth)")
@@ -84,6 +89,10 @@ def plot_run(recording: str | Path, network: PipeNetwork, path: str | Path, *,
             if on.any():
                 ax_j.fill_between(tt, -60 - 8 * i, -60 - 8 * i + 6 * on, step="post",
                                   alpha=0.5, label=f"motor {name}")
+        braced = np.array([r["brace"] == "extended" for r in tel], dtype=float)
+        if braced.any():
+            ax_j.fill_between(tt, -90, -84 + 0 * braced, where=braced > 0, step="post",
+                              color="0.4", alpha=0.5, label="brace extended")
     ax_j.set_ylabel("deg")
     ax_j.legend(fontsize=7, loc="upper left", ncol=2)
     ax_j.set_title("(c) joint angles and roll (truth), motors running")
