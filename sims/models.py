@@ -27,11 +27,10 @@ from vineplan.robot import Robot
 tendon_shortening = kinematics.tendon_shortening
 tip_direction = kinematics.tip_direction
 #: tilt (rad) of the tip axis from the device axis; the joint cone is tilt <= joint_limit
+#: (the test of kinematics.in_joint_cone)
 tilt_angle = kinematics.tilt_angle
-in_joint_cone = kinematics.in_joint_cone
 device_frame = kinematics.device_frame
 joint_rotation = kinematics.joint_rotation
-spool_angles = kinematics.spool_angles
 
 # ------------------------------------------------------------------ statics
 equilibrium_residual = statics.equilibrium_residual
@@ -80,10 +79,9 @@ def growth_needed_pressure(robot: Robot, capstan_exponent: float, extra_force: f
 
 
 # ------------------------------------------------------------------ transition rules
-passive_limit = transitions.passive_limit
 #: largest tilt (rad) of the unsteered rigid tip section in a pipe of a diameter: the
 #: walls' cone about the lumen's axis
 tip_play = transitions.tip_play
+#: which way on the tip takes (the simulator's unsteered tip finds its droop from the
+#: same statics as transitions.passive_tip_direction: tests/sims/test_agreement.py)
 branch_taken = transitions.branch_taken
-passive_tip_direction = transitions.passive_tip_direction
-passive_branch = transitions.passive_branch

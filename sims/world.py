@@ -151,10 +151,6 @@ class World:
         self.released_m += 2.0 * moved
         return moved
 
-    def at_node_ahead(self) -> bool:
-        """True when the tip stands at the end node of its route (waiting to decide)."""
-        return self.tip_arc >= self.route.end_arc - 1e-12
-
     # ------------------------------------------------------------------ walls
     def at_opening(self, s: float) -> bool:
         """Whether the tip at arc ``s`` is at a junction ahead (two or more ways on) whose
