@@ -109,6 +109,8 @@ class Route:
             self._pts.append(tuple(float(c) for c in p))
             self._arc.append(arc)
             self._dir.append(u)
+        if not self._dir:
+            raise InvalidInputError("pipe", pipe_id, "a pipe with a drawn extent to grow along")
         leg = Leg(pipe_id, entry_node, net.other_end(pipe_id, entry_node), arc0, arc,
                   forward, float(pipe.diameter), mu)
         self.legs.append(leg)

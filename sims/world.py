@@ -79,11 +79,14 @@ class World:
 
     # ------------------------------------------------------------------ junctions
     def ways_on(self, node: str, incoming: str) -> tuple[list[str], np.ndarray, np.ndarray]:
-        """Pipes leaving ``node`` other than ``incoming``: ids, headings (B, 3), diameters (B,)."""
+        """Pipes leaving ``node`` other than ``incoming`` (pumps and valves excluded): ids,
+        headings (B, 3), diameters (B,)."""
         key = (node, incoming)
         hit = self._branch_cache.get(key)
         if hit is None:
-            ids = [p for p in self.network.pipes_at(node) if p != incoming]
+            # pumps and valves are fittings the body cannot grow through: walls here
+            ids = [p for p in self.network.pipes_at(node)
+                   if p != incoming and self.network.pipes[p].kind == "pipe"]
             heads = np.array([self.network.heading_leaving(p, node) for p in ids]).reshape(-1, 3)
             diams = np.array([self.network.pipes[p].diameter for p in ids], dtype=float)
             hit = self._branch_cache[key] = (ids, heads, diams)

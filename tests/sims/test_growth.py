@@ -97,3 +97,17 @@ def test_retracting_reels_the_tip_back(make_sim):
     keep_alive(sim, 15.0)
     tr = sim.truth()
     assert tr.arc_m == pytest.approx(0.25, abs=1e-3) and tr.route == ("FEED",)
+
+
+def test_pumps_and_valves_are_not_grown_into(make_sim):
+    """A fitting (EPANET pump or valve) is a wall to the tip: the node is a dead end."""
+    net = vineplan.network.PipeNetwork(
+        "fitting", [vineplan.network.Node("A", [0, 0, 0], "entry"),
+                    vineplan.network.Node("B", [0.2, 0, 0]), vineplan.network.Node("C", [0.4, 0, 0])],
+        [vineplan.network.Pipe("P", "A", "B", (), 0.053),
+         vineplan.network.Pipe("V", "B", "C", (), 0.053, kind="valve")])
+    sim = make_sim(net)
+    sim.send(P.SetPressure(5500.0))
+    keep_alive(sim, 2.0)
+    grow_to(sim, 0.3)
+    assert sim.truth().blocked == "dead_end" and sim.truth().route == ("P",)
