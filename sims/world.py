@@ -8,9 +8,11 @@
   spool, a brake the tail pulls on, releases nothing.
 * **Junctions.** When the tip reaches a node, the way on follows from the tip's world
   direction, the branch headings and diameters, by the planner's rule
-  (:func:`vineplan.transitions.branch_taken`, steered when the tendons hold the tip). No way on (a dead end) or a rejected fit (None)
-  stops the tip at the node: it is wedged and growth stalls until it is steered into a
-  way on (every growth attempt asks the rule again with the tip's direction then).
+  (:func:`vineplan.transitions.branch_taken`, steered when the tendons hold the tip).
+  No way on (a dead end) stops the tip at the node; so does no answer from the rule, or
+  a way on whose junction fit the planner rejects (:meth:`World.fits`): the tip is
+  wedged and growth stalls until it is steered into a way on (every growth attempt
+  asks again with the tip's direction then).
 * **Walls.** :meth:`World.lumen` says which directions the tip section may point in: a
   cone about the lumen's chord (the rigid tip's play in the pipe, the planner's
   ``tip_play``); at a junction just ahead of the tip the openings leave it free.
@@ -73,6 +75,8 @@ class World:
         self.decide: Callable[[str, Leg, np.ndarray, np.ndarray, np.ndarray, bool],
                               int | None] = self.branch_rule
         self._cones: dict[float, float] = {}
+        self._fits: dict[tuple[str, str, str], bool] = {}
+        self._table = None
         self._need_key: tuple | None = None
         self._need = 0.0
         self._branch_cache: dict[tuple[str, str], tuple[list[str], np.ndarray, np.ndarray]] = {}
@@ -98,6 +102,32 @@ class World:
         the tendons hold the tip on its direction."""
         return models.branch_taken(self.robot, tip_direction, headings, diameters,
                                    steered=steered)
+
+    def fits(self, node: str, incoming: str, outgoing: str) -> bool:
+        """Whether the rigid sections get through ``node`` from ``incoming`` into
+        ``outgoing``: the planner's junction fit (:func:`vineplan.manoeuvre.junction_fits`)
+        where the planner's transition table says the turn needs one, else True."""
+        key = (node, incoming, outgoing)
+        hit = self._fits.get(key)
+        if hit is None:
+            if self._table is None:
+                from vineplan.feasibility import transition_table
+
+                self._table = transition_table(self.network, self.robot)
+            table = self._table
+            n = self.network.node_index(node)
+            i, o = self.network.pipe_index(incoming), self.network.pipe_index(outgoing)
+            rows = np.flatnonzero((table.node == n) & (table.src // 2 == i)
+                                  & (table.dst // 2 == o))
+            hit = True
+            for t in rows:
+                k = int(table.geometry_key[t])
+                if k >= 0:
+                    from vineplan.manoeuvre import junction_fits
+
+                    hit = bool(junction_fits(self.robot, *table.keys[k]).fits)
+            self._fits[key] = hit
+        return hit
 
     # ------------------------------------------------------------------ growth
     def needed_pressure(self, extra_force: float = 0.0) -> float:
@@ -144,6 +174,8 @@ class World:
                     break
                 direction, steered = tip()
                 choice = self.decide(node, leg, direction, heads, diams, steered)
+                if choice is not None and not self.fits(node, leg.pipe, ids[choice]):
+                    choice = None   # the rigid sections do not get through: wedged
                 if choice is None:
                     self.blocked = "wedged"
                     break

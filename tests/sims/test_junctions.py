@@ -111,3 +111,29 @@ def test_steering_up_without_the_brace_rolls_and_misses_the_branch(make_sim, ant
     _w, x, y, _z = q
     up_z = 1 - 2 * (x * x + y * y)                       # world z of {imu} z
     assert up_z < math.cos(math.radians(45.0))
+
+
+def test_a_junction_fit_the_planner_rejects_wedges_the_tip(make_sim, robot):
+    """A 60 deg branch of 53 mm pipes: the rigid sections do not get round it
+    (vineplan.manoeuvre.junction_fits); the tip steered into it jams at the node."""
+    from vineplan.feasibility import transition_table
+    from vineplan.manoeuvre import junction_fits
+    from vineplan.network import Node, Pipe, PipeNetwork
+
+    assert not junction_fits(robot, 60, 53, 53).fits
+    a = math.radians(60.0)
+    net = PipeNetwork("y60", [Node("IN", [0, 0, 0], "entry"), Node("J", [0.2, 0, 0]),
+                              Node("S", [0.4, 0, 0]),
+                              Node("R", [0.2 + 0.2 * math.cos(a), -0.2 * math.sin(a), 0])],
+                      [Pipe("F", "IN", "J", (), 0.053), Pipe("PS", "J", "S", (), 0.053),
+                       Pipe("PR", "J", "R", (), 0.053)])
+    plan_ok = transition_table(net, robot)
+    assert (plan_ok.geometry_key >= 0).any()                 # the planner must check the fit
+    sim = make_sim(net, start_arc=0.1)
+    sim.send(P.SetPressure(5500.0))
+    keep_alive(sim, 2.0)
+    grow_to(sim, 0.19)
+    sim.send(P.MotorPWM(P.MOTOR_RIGHT, 1.0, 12.0))
+    keep_alive(sim, 12.5)
+    grow_to(sim, 0.25, timeout_s=20.0)
+    assert sim.truth().blocked == "wedged" and sim.truth().route == ("F",)
