@@ -85,3 +85,18 @@ tip_play = transitions.tip_play
 #: which way on the tip takes (the simulator's unsteered tip finds its droop from the
 #: same statics as transitions.passive_tip_direction: tests/sims/test_agreement.py)
 branch_taken = transitions.branch_taken
+
+
+def transition_table(network: Any, robot: Robot) -> Any:
+    """The planner's table of every transition (:func:`vineplan.feasibility.transition_table`)."""
+    from vineplan.feasibility import transition_table as table
+
+    return table(network, robot)
+
+
+def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int) -> bool:
+    """Whether the rigid sections get through a junction of that shape: the planner's
+    :func:`vineplan.manoeuvre.junction_fits` (imported when first needed: OMPL, fcl)."""
+    from vineplan.manoeuvre import junction_fits as fits
+
+    return bool(fits(robot, turn_deg, d_in_mm, d_out_mm).fits)

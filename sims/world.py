@@ -105,15 +105,13 @@ class World:
 
     def fits(self, node: str, incoming: str, outgoing: str) -> bool:
         """Whether the rigid sections get through ``node`` from ``incoming`` into
-        ``outgoing``: the planner's junction fit (:func:`vineplan.manoeuvre.junction_fits`)
+        ``outgoing``: the planner's junction fit (:func:`sims.models.junction_fits`)
         where the planner's transition table says the turn needs one, else True."""
         key = (node, incoming, outgoing)
         hit = self._fits.get(key)
         if hit is None:
             if self._table is None:
-                from vineplan.feasibility import transition_table
-
-                self._table = transition_table(self.network, self.robot)
+                self._table = models.transition_table(self.network, self.robot)
             table = self._table
             n = self.network.node_index(node)
             i, o = self.network.pipe_index(incoming), self.network.pipe_index(outgoing)
@@ -123,9 +121,7 @@ class World:
             for t in rows:
                 k = int(table.geometry_key[t])
                 if k >= 0:
-                    from vineplan.manoeuvre import junction_fits
-
-                    hit = bool(junction_fits(self.robot, *table.keys[k]).fits)
+                    hit = models.junction_fits(self.robot, *table.keys[k])
             self._fits[key] = hit
         return hit
 
