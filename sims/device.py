@@ -25,6 +25,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -117,11 +118,11 @@ class DevicePose:
 
 
 # ---------------------------------------------------------------- contact geometry
-def _dot(a, b) -> float:
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _angle(a, b) -> float:
+def _angle(a: Sequence[float], b: Sequence[float]) -> float:
     cx, cy, cz = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
@@ -136,7 +137,7 @@ class Walls:
     cone: float
     free: bool = False
 
-    def penetration(self, d) -> float:
+    def penetration(self, d: Sequence[float]) -> float:
         """How far (rad) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
         if self.free:
             return -math.inf

@@ -26,6 +26,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,8 +107,9 @@ class Noise:
 
 
 # ---------------------------------------------------------------- quaternions
-def quat_from_matrix(m) -> Quat:
-    """Unit quaternion (w, x, y, z) of a rotation matrix given as rows m[i][j], w >= 0."""
+def quat_from_matrix(m: Sequence[Sequence[float]]) -> Quat:
+    """Unit quaternion (w, x, y, z) of a (3, 3) rotation matrix given as rows ``m[i][j]``;
+    w >= 0."""
     m00, m01, m02 = m[0]
     m10, m11, m12 = m[1]
     m20, m21, m22 = m[2]
@@ -139,7 +141,7 @@ def quat_mul(a: Quat, b: Quat) -> Quat:
             aw * bz + ax * by - ay * bx + az * bw)
 
 
-def quat_rotate(q: Quat, v) -> tuple[float, float, float]:
+def quat_rotate(q: Quat, v: Sequence[float]) -> tuple[float, float, float]:
     """``R(q) @ v`` for a unit quaternion ``q`` and a (3,) vector."""
     w, x, y, z = q
     vx, vy, vz = v
