@@ -22,7 +22,8 @@ from sims.faults import (
 from sims.faults import Obstruction as ObstructionFault
 from sims.pacing import Paced
 from sims.sensors import SensorConfig
-from sims.sim import Truth, VineSim
+from sims.sim import VineSim
+from sims.truth import Truth
 
 __all__ = [
     "BURROW", "FAULT_TYPES", "LAB", "BraceNoGrip", "Climate", "EncoderSlip", "FaultSpec",

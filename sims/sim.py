@@ -24,7 +24,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,6 +36,7 @@ from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
 from sims.pneumatics import Pneumatics
 from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig, quat_from_matrix
+from sims.truth import Truth
 from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
@@ -61,39 +61,6 @@ CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
 #: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
 PRESSURE_FAULT_AFTER_S = 2.0
-
-
-@dataclass(frozen=True)
-class Truth:
-    """Ground truth at time ``t``: tip ``tip_position`` (3,) m and ``tip_heading`` (3,)
-    unit in the world; ``pipe`` the tip is in; ``arc_m`` its arc from the start node;
-    ``roll`` (rad, positive lifts the device's right side: statics' convention); joint
-    angles ``theta``, ``beta`` (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad;
-    ``released_m`` material released; ``pressure_pa``; ``braced`` (gripping);
-    ``blocked`` why the tip stopped (None, "dead_end", "wedged", "pressure"); ``route``
-    the pipes entered."""
-
-    t: float
-    tip_position: tuple[float, float, float]
-    tip_heading: tuple[float, float, float]
-    pipe: str
-    arc_m: float
-    roll: float
-    theta: float
-    beta: float
-    tensions: tuple[float, float, float]
-    spool_angles: tuple[float, float, float]
-    released_m: float
-    pressure_pa: float
-    braced: bool
-    blocked: str | None
-    route: tuple[str, ...]
-
-    def to_record(self) -> dict[str, Any]:
-        """Fields of a recording's ``"truth"`` line (vineplan.recording): all but ``t``."""
-        record = dataclasses.asdict(self)
-        del record["t"]
-        return record
 
 
 _NO_FAULTS: frozenset[P.Fault] = frozenset()
