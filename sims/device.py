@@ -25,13 +25,13 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from sims import models
 from sims.floatmath import FLOAT
-from vineplan.kinematics import spool_domain
 from vineplan.robot import Robot
 
 #: tendon axial stiffness (N/m). Estimate: braided line, EA ~ 450 N over ~0.15 m.
@@ -46,8 +46,9 @@ BACKDRIVE_FACTOR = 1.5
 SLACK_MARGIN_M = 1e-4
 #: largest Newton step (rad of joint angle)
 MAX_NEWTON_STEP = 0.1
-#: newton iterations stop below this residual (N*m/rad)
-RESIDUAL_TOLERANCE = 1e-7
+#: newton iterations stop below this residual (N*m/rad): with the joint's stiffness of
+#: 0.05 N*m/rad and more, the pose is then within 2e-4 rad (0.01 deg)
+RESIDUAL_TOLERANCE = 1e-5
 
 
 @dataclass(frozen=True)
@@ -117,11 +118,11 @@ class DevicePose:
 
 
 # ---------------------------------------------------------------- contact geometry
-def _dot(a, b) -> float:
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def _angle(a, b) -> float:
+def _angle(a: Sequence[float], b: Sequence[float]) -> float:
     cx, cy, cz = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
 
@@ -129,19 +130,18 @@ def _angle(a, b) -> float:
 @dataclass(frozen=True)
 class Walls:
     """The lumen in frame {2} (:class:`sims.world.Lumen` expressed in the device frame):
-    in a pipe the tip stays within ``cone`` of ``axis`` (3,); at a junction (``floor``
-    not None) its component along ``up`` (3,) stays above ``floor``."""
+    in a pipe the tip stays within ``cone`` of ``axis`` (3,); ``free`` at a junction's
+    openings (no wall)."""
 
     axis: tuple[float, float, float]
     cone: float
-    up: tuple[float, float, float]
-    floor: float | None
+    free: bool = False
 
-    def penetration(self, d) -> float:
-        """How far (rad, about) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
-        if self.floor is None:
-            return _angle(d, self.axis) - self.cone
-        return self.floor - (d[0] * self.up[0] + d[1] * self.up[1] + d[2] * self.up[2])
+    def penetration(self, d: Sequence[float]) -> float:
+        """How far (rad) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
+        if self.free:
+            return -math.inf
+        return _angle(d, self.axis) - self.cone
 
 
 def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
@@ -166,35 +166,54 @@ class Device:
         spec = GearmotorSpec.for_robot(robot) if spec is None else spec
         self.motors = [Gearmotor(spec, phi=p) for p in installed_spool_angles(robot)]
         self.pose = DevicePose()
-        self.phi_min, self.phi_max = spool_domain(robot)
+        # the spool pays out at most twice the installed slack beyond it (estimate: the
+        # tendon's spare length on the spool); winding in is stopped by the joint cone
+        self.phi_min = 3.0 * min(m.phi for m in self.motors)
         self._key: tuple | None = None
         self._jac: tuple[float, ...] | None = None
+        self._short_at: tuple[float, float] | None = None
+        self._short: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._last_step: tuple[float, float] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
         self.evaluations = 0
+        self.version = 0          # bumped whenever a motor's command or state changes
+        self.active = False
+        self._next = math.inf
 
     # ---------------------------------------------------------------- commands
     def drive(self, motor: int, duty: float, until: float) -> None:
         m = self.motors[motor]
         m.duty, m.until, m.running = duty, until, duty != 0.0
         m.stalled = False
+        self._changed()
 
     def stop(self, motor: int | None = None) -> None:
         for i, m in enumerate(self.motors):
             if motor is None or i == motor:
                 m.duty, m.running, m.stalled = 0.0, False, False
+        self._changed()
+
+    def _changed(self) -> None:
+        """The motors' commands or states changed: refresh what is derived from them."""
+        self.version += 1
+        self.active = any(m.running for m in self.motors)
+        self._next = min((m.until for m in self.motors if m.running), default=math.inf)
 
     def next_event(self) -> float:
         """Earliest time a running motor's duration ends (inf: none runs)."""
-        return min((m.until for m in self.motors if m.running), default=math.inf)
-
-    @property
-    def active(self) -> bool:
-        return any(m.running for m in self.motors)
+        return self._next
 
     # ---------------------------------------------------------------- physics
+    def shortening_at(self, theta: float, beta: float) -> tuple[float, float, float]:
+        """The tendons' shortening (m), (3,), at (theta, beta); the last one is kept."""
+        if (theta, beta) != self._short_at:
+            self._short_at = (theta, beta)
+            self._short = models.tendon_shortening(self.robot, theta, beta, FLOAT)
+        return self._short
+
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        s = models.tendon_shortening(self.robot, theta, beta, FLOAT)
+        s = self.shortening_at(theta, beta)
         rm = self.robot.r_m
         out = []
         for j, m in enumerate(self.motors):
@@ -204,7 +223,10 @@ class Device:
 
     def advance_motors(self, t: float, dt: float) -> None:
         """Turn the spools for ``dt`` s against the current tensions; stop expired ones."""
+        if not self.active:
+            return
         rm = self.robot.r_m
+        changed = False
         for j, m in enumerate(self.motors):
             if not m.running:
                 continue
@@ -212,14 +234,16 @@ class Device:
             w = m.speed(load)
             m.run_time_s += dt
             phi = m.phi + w * dt
-            if phi >= self.phi_max:
-                phi, w = self.phi_max, 0.0
-            elif phi <= self.phi_min:
-                phi = self.phi_min
+            phi = max(self.phi_min, phi)
             m.phi = phi
-            m.stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
+            stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
+            if stalled != m.stalled:
+                m.stalled, changed = stalled, True
             if t + 1e-12 >= m.until:
                 m.running, m.duty, m.stalled = False, 0.0, False
+                changed = True
+        if changed:
+            self._changed()
 
     def inputs_key(self) -> tuple:
         """What the equilibrium depends on from the motors: the spool angle of every
@@ -259,20 +283,15 @@ class Device:
             w = walls.penetration(d)
             gx, gy, gz = g0, g1, g2_
             if w > 0.0:
+                # pushed back towards the axis: -dw/dd = axis / sin(angle)
                 f = k * w / moment
-                if walls.floor is None:
-                    # pushed back towards the axis: -dw/dd = axis / sin(angle)
-                    sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
-                    gx += f * walls.axis[0] / sa
-                    gy += f * walls.axis[1] / sa
-                    gz += f * walls.axis[2] / sa
-                else:
-                    gx += f * walls.up[0]
-                    gy += f * walls.up[1]
-                    gz += f * walls.up[2]
-            over = models.bend_angle(th, be) - limit
+                sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
+                gx += f * walls.axis[0] / sa
+                gy += f * walls.axis[1] / sa
+                gz += f * walls.axis[2] / sa
+            over = models.tilt_angle(th, be, FLOAT) - limit
             if over > 0.0:
-                # the rigid sections touch: pushed back towards the device axis e_z
+                # the rigid sections touch (the joint cone): pushed back towards e_z
                 sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
                 gz += k * over / moment / sb
             q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be),
@@ -285,7 +304,11 @@ class Device:
             rb = residual(th, be + h)
             return ((rt[0] - r[0]) / h, (rb[0] - r[0]) / h, (rt[1] - r[1]) / h, (rb[1] - r[1]) / h)
 
-        th, be = self.pose.theta, self.pose.beta
+        th0, be0 = th, be = self.pose.theta, self.pose.beta
+        if self._last_step is not None:
+            # while a motor turns the pose moves steadily: start from the last solve's step
+            # (Newton's method checks the residual there and corrects it)
+            th, be = th + self._last_step[0], be + self._last_step[1]
         r = residual(th, be)
         it = 0
         jac = self._jac
@@ -318,9 +341,10 @@ class Device:
             th, be, r = th + dth, be + dbe, rn
             fresh = False
         self._jac = jac
+        self._last_step = (th - th0, be - be0)
         self.pose.theta, self.pose.beta = th, be
         self.pose.tensions = self.tensions_at(th, be)
-        self._shortening = models.tendon_shortening(robot, th, be, FLOAT)
+        self._shortening = self.shortening_at(th, be)
         self.pose.residual = abs(r[0]) + abs(r[1])
         if self.pose.residual > RESIDUAL_TOLERANCE:
             self._key = None   # not converged: go on from here at the next step

@@ -109,6 +109,8 @@ class Route:
             self._pts.append(tuple(float(c) for c in p))
             self._arc.append(arc)
             self._dir.append(u)
+        if not self._dir:
+            raise InvalidInputError("pipe", pipe_id, "a pipe with a drawn extent to grow along")
         leg = Leg(pipe_id, entry_node, net.other_end(pipe_id, entry_node), arc0, arc,
                   forward, float(pipe.diameter), mu)
         self.legs.append(leg)
@@ -153,6 +155,11 @@ class Route:
     def tangent(self, s: float) -> tuple[float, float, float]:
         """Unit tangent (3,) at arc ``s`` (the segment after a vertex at ``s``)."""
         return self._dir[self._segment(s)]
+
+    def segment_end(self, s: float) -> float:
+        """Arc (m) where the segment holding ``s`` ends (the next vertex; inf past the end)."""
+        k = self._segment(s)
+        return self._arc[k + 1] if k + 1 < len(self._arc) and s < self._arc[k + 1] else math.inf
 
     def segment_index(self, s: float) -> int:
         """Index of the polyline segment holding arc ``s`` (for caching per segment)."""

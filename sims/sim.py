@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,10 +36,10 @@ from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
 from sims.pneumatics import Pneumatics
 from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig, quat_from_matrix
-from sims.world import World
+from sims.truth import Truth
+from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
-from vineplan.kinematics import joint_rotation
 from vineplan.network import PipeNetwork
 from vineplan.recording import Recorder
 from vineplan.robot import Robot
@@ -49,54 +48,25 @@ from vineplan.robot import Robot
 HEARTBEAT_MISSES = 3.0
 #: the body rolls towards its equilibrium with this time constant (s, estimate)
 ROLL_TIME_CONSTANT_S = 0.3
+#: the roll model's inputs are rounded to these (rad, Pa) before it is evaluated
+ROLL_POSE_QUANTUM_RAD = 0.05
+ROLL_PRESSURE_QUANTUM_PA = 250.0
 #: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
+#: a tendon holding more than this (N) holds the tip on its direction: "steered"
+#: for the transition rule (vineplan.transitions.branch_taken)
+STEERED_TENSION_N = 0.05
 #: arc resolution (m) of the lumen's chord while the tip section spans a bend
 CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
 #: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
-PRESSURE_FAULT_AFTER_S = 1.0
-
-
-@dataclass(frozen=True)
-class Truth:
-    """Ground truth at time ``t``: tip ``tip_position`` (3,) m and ``tip_heading`` (3,)
-    unit in the world; ``pipe`` the tip is in; ``arc_m`` its arc from the start node;
-    ``roll`` (rad, right-handed about the heading); joint angles ``theta``, ``beta``
-    (rad); ``tensions`` (3,) N; ``spool_angles`` (3,) rad; ``released_m`` material
-    released; ``pressure_pa``; ``braced`` (gripping); ``blocked`` why the tip stopped
-    (None, "dead_end", "wedged", "pressure"); ``route`` the pipes entered."""
-
-    t: float
-    tip_position: tuple[float, float, float]
-    tip_heading: tuple[float, float, float]
-    pipe: str
-    arc_m: float
-    roll: float
-    theta: float
-    beta: float
-    tensions: tuple[float, float, float]
-    spool_angles: tuple[float, float, float]
-    released_m: float
-    pressure_pa: float
-    braced: bool
-    blocked: str | None
-    route: tuple[str, ...]
-
-    def to_record(self) -> dict[str, Any]:
-        """Fields of a recording's ``"truth"`` line (vineplan.recording)."""
-        return {"tip_position": self.tip_position, "tip_heading": self.tip_heading,
-                "pipe": self.pipe, "arc_m": self.arc_m, "roll": self.roll,
-                "theta": self.theta, "beta": self.beta, "tensions": self.tensions,
-                "spool_angles": self.spool_angles, "released_m": self.released_m,
-                "pressure_pa": self.pressure_pa, "braced": self.braced,
-                "blocked": self.blocked, "route": list(self.route)}
+PRESSURE_FAULT_AFTER_S = 2.0
 
 
 _NO_FAULTS: frozenset[P.Fault] = frozenset()
 
 
-def _dot(a, b) -> float:
+def _dot(a: Sequence[float], b: Sequence[float]) -> float:
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
@@ -190,7 +160,9 @@ class VineSim:
         self._last_hb = 0.0
         self._closed = False
         self._frames: dict[tuple, tuple] = {}
+        self._rolls: dict[tuple, float] = {}
         self._fast_key: tuple | None = None
+        self._quiet_lo = self._quiet_hi = 0.0
         self._brace_moving = False
         self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
@@ -201,7 +173,10 @@ class VineSim:
         self._resting = False
         self._imu_same_since: float | None = None
         self._p_bad_since: float | None = None
-        self._motor_cache: dict[tuple, tuple[P.MotorState, P.MotorState, P.MotorState]] = {}
+        self._motor_version = -1
+        self._motors: tuple[P.MotorState, P.MotorState, P.MotorState] = (
+            P.MotorState(False), P.MotorState(False), P.MotorState(False))
+        self._any_stalled = False
         self.growth_blocked_by_pressure = False
         self._recorder: Recorder | None = None
         self._owns_recorder = False
@@ -335,6 +310,16 @@ class VineSim:
                 "faults": [{"fault": f.name, **dataclasses.asdict(f)} for f in self.faults],
                 "vineplan": getattr(vineplan, "__version__", "unknown")}
 
+    def set_spool_angles(self, angles: Iterable[float]) -> None:
+        """Set the three spool angles (rad, from the taut straight calibration) directly:
+        a calibration, or a test's initial condition. The tip settles at the next step."""
+        values = [float(a) for a in angles]
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise InvalidInputError("angles", angles, "three finite spool angles (rad)")
+        for m, v in zip(self.device.motors, values):
+            m.phi = v
+        self._fast_key = None
+
     def add_obstruction(self, from_arc: float, to_arc: float, resistance_n: float) -> None:
         """Resistance (N) to growth while the tip is within [from_arc, to_arc] of the route."""
         self._obstacles.append((float(from_arc), float(to_arc), float(resistance_n)))
@@ -423,17 +408,23 @@ class VineSim:
         if rate > 0:
             extra = self._resistance() + self.brace.drag(self._device_diameter())
             if self.pneumatics.pressure_pa > w.needed_pressure(extra):
-                moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+                moved = w.advance(0.5 * rate * dt, self._tip_state)
             else:
                 self.growth_blocked_by_pressure = True
         elif rate < 0:
-            moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
+            moved = w.advance(0.5 * rate * dt, self._tip_state)
         if moved:
             self.encoder.update(2.0 * moved)
-        if moved or self.device.active or self._brace_moving or self.roll != self._roll_target \
-                or self._fast_key is None:
+        if self.device.active or self._brace_moving or self.roll != self._roll_target \
+                or not self.pneumatics.settled \
+                or self._fast_key is None or moved < 0 \
+                or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi):
             self._update_pose(dt)
         self._brace_moving = self.brace.next_event(t + dt) != math.inf
+
+    def _tip_state(self) -> tuple[np.ndarray, bool]:
+        """The tip's world direction and whether the tendons hold it (for junctions)."""
+        return np.asarray(self._tip_world), max(self.device.pose.tensions) > STEERED_TENSION_N
 
     def _update_pose(self, dt: float) -> None:
         """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
@@ -459,14 +450,26 @@ class VineSim:
         # carried by the wall (friction holds the roll); otherwise the body rolls
         # towards the roll model's equilibrium
         if not braced and not self._resting:
-            rkey = (round(pose.theta, 7), round(pose.beta, 7), heading)
+            # the roll model is evaluated at the pose and pressure rounded to
+            # ROLL_POSE_QUANTUM_RAD and ROLL_PRESSURE_QUANTUM_PA (its cost; the roll
+            # changes by hundredths of a degree within them)
+            q = ROLL_POSE_QUANTUM_RAD
+            th_q, be_q = round(pose.theta / q) * q, round(pose.beta / q) * q
+            pressure = round(self.pneumatics.pressure_pa / ROLL_PRESSURE_QUANTUM_PA) \
+                * ROLL_PRESSURE_QUANTUM_PA
+            rkey = (th_q, be_q, heading, pressure)
             if rkey != self._roll_key:
                 self._roll_key = rkey
-                a0 = self._frame_for(heading, 0.0)
-                g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
-                g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
-                self._roll_target = models.roll_equilibrium(
-                    robot, pose.theta, pose.beta, g0, route.leg_at(s).diameter, self.roll)
+                diameter = route.leg_at(s).diameter
+                hit = self._rolls.get((rkey, diameter))
+                if hit is None:
+                    a0 = self._frame_for(heading, 0.0)
+                    g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
+                    g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
+                    hit = models.roll_equilibrium(robot, th_q, be_q, g0, diameter, pressure)
+                    if len(self._rolls) < 65536:
+                        self._rolls[(rkey, diameter)] = hit
+                self._roll_target = hit
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -478,8 +481,7 @@ class VineSim:
         a = self._frame_for(heading, self.roll)          # (3, 3) rows: world -> {2}
         lumen = w.lumen(s if s_q is None else s_q)
         ax = lumen.axis
-        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone,
-                      (a[0][2], a[1][2], a[2][2]), lumen.floor)
+        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone, lumen.free)
         g = models.STANDARD_GRAVITY
         g2 = (-g * a[0][2], -g * a[1][2], -g * a[2][2])
         dev.solve(g2, walls, key=(heading, self.roll, lumen.key))
@@ -488,12 +490,27 @@ class VineSim:
         if qkey != self._q_key:
             self._q_key = qkey
             at = np.array(a).T                               # columns: {2} axes in world
-            m = at @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
+            m = at @ models.joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
             self._q_true = quat_from_matrix(m.tolist())
             self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
-        self._resting = pose.contact and (lumen.floor is not None or self._tip_world[2] < ax[2])
+        self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
                           self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
+        # growing on from here changes nothing of the pose until the tip or the joint
+        # reaches a vertex, or the tip the junction window ahead (the quiet zone)
+        if s_q is None:
+            last = route.legs[-1]
+            window = route.end_arc - OPENING_REACH_DIAMETERS * last.diameter
+            self._quiet_lo = s
+            self._quiet_hi = min(route.segment_end(s),
+                                 route.segment_end(s - robot.r_eff) + robot.r_eff,
+                                 window if s < window else route.end_arc, route.end_arc)
+        else:
+            # the chord is taken at the arc rounded to the quantum: quiet until it rounds on
+            self._quiet_lo = s
+            self._quiet_hi = min((math.floor(s / CHORD_QUANTUM_M + 0.5) + 0.5) * CHORD_QUANTUM_M,
+                                 route.segment_end(s),
+                                 route.segment_end(s - robot.r_eff) + robot.r_eff)
 
     def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
         """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
@@ -508,9 +525,10 @@ class VineSim:
             return base
         x, y, z = base
         c, sn = math.cos(roll), math.sin(roll)
-        # right-handed roll about the heading z; {2} is left-handed, so z cross x = -y
-        return ((x[0] * c - y[0] * sn, x[1] * c - y[1] * sn, x[2] * c - y[2] * sn),
-                (y[0] * c + x[0] * sn, y[1] * c + x[1] * sn, y[2] * c + x[2] * sn), z)
+        # statics' roll convention (statics.roll_rotate): positive lifts the right side,
+        # x' = c x + s y, y' = -s x + c y in the unrolled frame's axes
+        return ((x[0] * c + y[0] * sn, x[1] * c + y[1] * sn, x[2] * c + y[2] * sn),
+                (y[0] * c - x[0] * sn, y[1] * c - x[1] * sn, y[2] * c - x[2] * sn), z)
 
     def _report(self) -> P.Telemetry:
         t = self._t
@@ -537,7 +555,7 @@ class VineSim:
         else:
             self._imu_same_since = None
         motors = self._motor_states()
-        if self.sensors.report_stall and any(m.stalled for m in motors):
+        if self._any_stalled:
             faults.add(P.Fault.MOTOR_STALL)
         pressure = self.pressure_sensor.read(self.pneumatics.pressure_pa)
         sp = self.pneumatics.set_point_pa
@@ -567,13 +585,13 @@ class VineSim:
         return tm
 
     def _motor_states(self) -> tuple[P.MotorState, P.MotorState, P.MotorState]:
-        key = tuple((m.running, m.duty, m.stalled) for m in self.device.motors)
-        hit = self._motor_cache.get(key)
-        if hit is None:
-            hit = tuple(P.MotorState(running=r, duty=d if r else 0.0,
-                                     stalled=st and self.sensors.report_stall)
-                        for r, d, st in key)  # type: ignore[assignment]
-            if len(self._motor_cache) < 256:
-                self._motor_cache[key] = hit  # type: ignore[assignment]
-        return hit  # type: ignore[return-value]
+        dev = self.device
+        if dev.version != self._motor_version:
+            self._motor_version = dev.version
+            self._motors = tuple(
+                P.MotorState(running=m.running, duty=m.duty if m.running else 0.0,
+                             stalled=m.stalled and self.sensors.report_stall)
+                for m in dev.motors)  # type: ignore[assignment]
+            self._any_stalled = any(m.stalled for m in self._motors)
+        return self._motors
 

@@ -173,3 +173,10 @@ class CommandRefusedError(LinkError):
         self.code = code
         self.reason = reason
         super().__init__(f"{command!r} refused ({code}): {reason}")
+class PlanFileError(VineplanError):
+    """A plan file (vineplan/schemas/plan.schema.json) is missing, malformed or unwritable."""
+
+    def __init__(self, path: str | Path | None, problem: str):
+        self.path = None if path is None else Path(path)
+        self.problem = problem
+        super().__init__(f"{self.path if self.path is not None else '<plan>'}: {problem}")

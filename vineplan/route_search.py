@@ -25,9 +25,9 @@ from vineplan.feasibility import (
     network_ends,
     pipe_table,
     transition_table,
+    within_limits,
 )
 from vineplan.robot import Robot
-from vineplan.tolerances import tol
 
 
 @dataclass(frozen=True)
@@ -147,10 +147,10 @@ class RouteSearch:
     #: polled every 4096 steps; returning True stops the search with SearchStopped
     should_stop: Any = None
 
-    def __init__(self, graph: RouteGraph, robot: Robot, fit_time: float | None):
+    def __init__(self, graph: RouteGraph, robot: Robot, fit_budget: int | None = None):
         self.g = graph
         self.robot = robot
-        self.fit_time = fit_time
+        self.fit_budget = fit_budget
         self.key_status: list[int] = [-1] * len(graph.table.keys)  # -1 unknown, 0 no, 1 yes
         self.key_detail: list[str] = [""] * len(graph.table.keys)
         self.fit_checks = 0
@@ -164,15 +164,18 @@ class RouteSearch:
             raise SearchStopped
 
     def edge_ok(self, e: int) -> bool:
+        """Whether edge ``e`` passes its junction-fit check (checked once per key)."""
         k = self.key[e]
-        if k < 0:
-            return True
+        return True if k < 0 else self.edge_ok_key(k)
+
+    def edge_ok_key(self, k: int) -> bool:
+        """Whether junction-fit key ``k`` fits (checked once, then remembered)."""
         status = self.key_status[k]
         if status < 0:
-            from vineplan.manoeuvre import TIME_BUDGET, junction_fits
+            from vineplan.manoeuvre import STATE_BUDGET, junction_fits
 
             res = junction_fits(self.robot, *self.g.table.keys[k],
-                                time_budget=self.fit_time or TIME_BUDGET)
+                                budget=self.fit_budget or STATE_BUDGET)
             status = self.key_status[k] = int(res.fits)
             self.key_detail[k] = res.detail
             self.fit_checks += 1
@@ -185,6 +188,8 @@ class RouteSearch:
         unchecked and checked only when its label is popped, i.e. only if it can lie on
         a cheapest route; a label that fails is dropped and the state stays open.
         """
+        if not len(self.g.table.keys):
+            return self._dijkstra_scipy()
         n = self.g.n_states
         dist = [math.inf] * n
         via = [-1] * n
@@ -224,6 +229,33 @@ class RouteSearch:
             edges.append(e)
             u = int(self.g.src[e])
         return edges[::-1], dist, via
+
+    def _dijkstra_scipy(self) -> tuple[list[int] | None, list[float], list[int]]:
+        """:meth:`dijkstra` where no edge waits for a junction-fit check: scipy's compiled
+        Dijkstra on the same CSR graph (the same optimum; ties may pick another route of
+        equal cost, always the same one)."""
+        from scipy.sparse import csr_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        self._poll()  # the termination condition is honoured before the compiled search
+        g = self.g
+        n = g.n_states
+        # one edge per (src, dst) pair (one transition per ordered pipe pair); zero-cost
+        # edges must stay edges in the sparse matrix
+        w = csr_matrix((g.cost + 1e-300, g.dst, g.offsets), shape=(n, n))
+        dist, pred = dijkstra(w, indices=g.start_state, return_predecessors=True)
+        dist_list = dist.tolist()
+        if not math.isfinite(dist[g.goal_state]):
+            return None, dist_list, [-1] * n
+        states = [g.goal_state]
+        while states[-1] != g.start_state:
+            states.append(int(pred[states[-1]]))
+        states.reverse()
+        edges = []
+        for a, b in zip(states[:-1], states[1:]):
+            row = np.arange(self.off[a], self.off[a + 1])
+            edges.append(int(row[g.dst[row] == b][0]))
+        return edges, dist_list, [-1] * n
 
     def _bounds(self, weights: np.ndarray) -> list[float]:
         """Least sum of ``weights`` from each state to the goal (reverse Dijkstra), every
@@ -281,8 +313,8 @@ class RouteSearch:
         # only tight nodes enter the visited sets; the others may be passed again
         exit_node = np.where(np.r_[g.tight, False][g.exit_node], g.exit_node, -1).tolist()
         s, goal = g.start_state, g.goal_state
-        if h[s] == math.inf or lb_len[s] > max_length + tol.length or \
-                lb_cap[s] > max_capstan + 1e-12:
+        limits = (max_length, max_capstan)
+        if h[s] == math.inf or not within_limits(limits, lb_len[s], lb_cap[s]):
             return None
         # label: cost, length, capstan, state, edge in, parent label, visited nodes
         labels: list[tuple[float, float, float, int, int, int, frozenset]] = [
@@ -314,7 +346,7 @@ class RouteSearch:
                 if (node >= 0 and node in seen) or h[v] == math.inf:
                     continue
                 nl, nc = ln + length[e], cp + capstan[e]
-                if nl + lb_len[v] > max_length + tol.length or nc + lb_cap[v] > max_capstan + 1e-12:
+                if not within_limits(limits, nl + lb_len[v], nc + lb_cap[v]):
                     continue
                 if not self.edge_ok(e):
                     continue

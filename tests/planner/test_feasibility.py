@@ -32,40 +32,54 @@ def test_straight_on_is_passive_and_a_45_deg_branch_is_an_active_level_steer(rob
     assert math.degrees(table.beta[left]) == pytest.approx(-45.0)
 
 
-def test_up_branch_needs_the_brace_and_steers_up(robot):
+def test_up_branch_without_roll_needs_no_brace(robot):
+    # a straight-up steer puts no roll torque on the body, and 0.2 N*m/rad holds the
+    # inverted pendulum (m c g sin 45 = 0.0081 N*m/rad): the unbraced steer is feasible
     net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
     table, _, rows = from_feed(net, robot)
+    up = rows["PU"]
+    assert not table.brace[up] and table.blocked[up] == fz.OK
+    assert math.degrees(table.theta[up]) == pytest.approx(-45.0)
+
+
+def test_up_branch_needs_the_brace_and_steers_up(soft_roll):
+    net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
+    table, _, rows = from_feed(net, soft_roll)
     up = rows["PU"]
     assert table.brace[up] and table.blocked[up] == fz.OK
     assert math.degrees(table.theta[up]) == pytest.approx(-45.0)  # theta < 0 is up
     assert table.direction[up][1] == pytest.approx(math.sqrt(0.5))
 
 
-def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
+def test_brace_impossible_in_a_pipe_wider_than_its_reach(soft_roll):
     net = star({"S": (turn_direction(0), 0.1), "U": (turn_direction(45, "up"), 0.1)},
                feed_diameter=0.1)
-    table, pipes, rows = from_feed(net, robot)
+    table, pipes, rows = from_feed(net, soft_roll)
     up = rows["PU"]
     assert table.blocked[up] == fz.R_BRACE
-    assert fz.transition_reason(robot, table, pipes, up) == \
+    assert fz.transition_reason(soft_roll, table, pipes, up) == \
         "brace needed to steer F->PU but F is 100 mm > brace reach 61 mm"
 
 
-def test_down_is_passive_up_to_the_droop(robot):
+def test_down_branches_gravity_takes_the_nearest_and_straight_on_is_held(soft_joint):
     net = star({"S": (turn_direction(0), 0.053), "D": (turn_direction(30, "down"), 0.053),
                 "E": (turn_direction(60, "down"), 0.053)})
-    table, _, rows = from_feed(net, robot)
-    assert table.kind[rows["PD"]] == fz.ACTIVE            # 30 deg down: within the droop
-    assert math.degrees(table.theta[rows["PD"]]) == pytest.approx(30.0)
-    e = rows["PE"]                                          # 60 deg: beyond the droop
-    assert table.kind[e] == fz.COMPLIANT
-    droop = table.theta[e]
-    assert 0 < droop < robot.joint_limit
+    table, _, rows = from_feed(net, soft_joint)
+    assert table.kind[rows["PD"]] == fz.PASSIVE          # the ~41 deg droop is nearest D
+    assert table.blocked[rows["PE"]] == fz.R_SELECT       # steered to the droop it is D again
+    s = rows["PS"]                                        # straight on: hold the tip up
+    assert table.kind[s] == fz.ACTIVE and table.theta[s] == 0.0 and not table.brace[s]
+
+
+def test_a_down_steer_beyond_the_droop_holds_the_droop(robot):
+    g = np.array([[0.0, -9.80665, 0.0]])
+    target = np.array([[0.0, -math.sin(math.radians(60)), math.cos(math.radians(60))]])
+    theta, beta, reached, residual = fz.steer_command(robot, target, g)
+    assert not reached[0] and 0 < theta[0] < robot.joint_limit
+    assert math.degrees(residual[0]) == pytest.approx(60 - math.degrees(theta[0]))
     # at the commanded droop, gravity and stiffness balance (no down tendon)
-    assert fz.droop_ok(robot, np.array([droop]), np.array([0.0]),
-                       np.array([[0.0], [-9.80665], [0.0]]))[0]
-    assert not fz.droop_ok(robot, np.array([droop + 0.01]), np.array([0.0]),
-                           np.array([[0.0], [-9.80665], [0.0]]))[0]
+    assert fz.droop_ok(robot, theta, beta, g.T)[0]
+    assert not fz.droop_ok(robot, theta + 0.01, beta, g.T)[0]
 
 
 def test_sharp_turns_need_compliance_and_the_geometry_check(robot):
@@ -88,14 +102,16 @@ def test_wide_pipes_skip_the_geometry_search(robot):
     assert table.geometry_key[rows["PT"]] == -1 and table.blocked[rows["PT"]] == fz.OK
 
 
-def test_elbow_is_passive_within_conformance_and_blocked_beyond(robot):
-    for deg, code in ((90, fz.OK), (120, fz.R_TURN)):
+def test_elbow_is_passive_within_conformance_and_a_steer_beyond(robot):
+    # beyond the passive conformance the wall no longer bends the tip: it must be steered,
+    # and 120 deg is beyond the workspace plus the proximal joint's compliance too
+    for deg, kind, code in ((90, fz.PASSIVE, fz.OK), (120, fz.ACTIVE, fz.R_WORKSPACE)):
         net = star({"B": (turn_direction(deg), 0.053)})
         table, pipes, rows = from_feed(net, robot)
         b = rows["PB"]
-        assert table.kind[b] == fz.PASSIVE and table.blocked[b] == code
+        assert table.kind[b] == kind and table.blocked[b] == code
     assert fz.transition_reason(robot, table, pipes, b) == \
-        "120 deg turn F->PB exceeds passive conformance 105 deg"
+        "120 deg turn F->PB exceeds 52.5 deg + compliance 52.5 deg"
 
 
 def test_narrow_pipe_cannot_be_entered(robot):
@@ -141,3 +157,49 @@ def test_heading_skips_a_zero_length_first_segment(robot):
     table = fz.transition_table(net, robot)
     turns = {(int(s), int(d)): math.degrees(a) for s, d, a in zip(table.src, table.dst, table.turn)}
     assert turns[(0, 2)] == pytest.approx(90.0)   # p a->b, then q b->c: a 90 deg elbow
+
+
+def test_an_89_91_deg_tee_is_steered_both_ways(robot):
+    net = star({"A": (turn_direction(89), 0.053), "B": (turn_direction(91, "right"), 0.053)})
+    table, _, rows = from_feed(net, robot)
+    assert {int(table.kind[rows[p]]) for p in ("PA", "PB")} == {fz.COMPLIANT}
+    assert all(table.blocked[rows[p]] == fz.OK for p in ("PA", "PB"))
+
+
+def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(soft_joint):
+    # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead;
+    # on a body soft in torsion (soft_roll's 0.004 N*m/rad) the up steer needs the brace
+    net = star({"U": (turn_direction(30, "up"), 0.053), "L": (turn_direction(45), 0.053)})
+    table, _, rows = from_feed(net, soft_joint.with_(roll_stiffness=0.004))
+    assert table.kind[rows["PL"]] == fz.PASSIVE
+    assert table.kind[rows["PU"]] == fz.ACTIVE and table.brace[rows["PU"]]
+
+
+def test_a_downward_branch_from_a_wide_pipe_needs_no_brace(soft_joint):
+    # 100 mm > 61 mm brace reach. Alone, the 30 deg down branch is where the drooping tip
+    # goes by itself; beside a 50 deg one (both near the ~41 deg droop) it is a steer that
+    # gravity does, the tendons only holding the tip back: no brace either way
+    alone = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1)},
+                 feed_diameter=0.1)
+    table, _, rows = from_feed(alone, soft_joint)
+    assert table.kind[rows["PD"]] == fz.PASSIVE and not table.brace[rows["PD"]]
+    both = star({"S": (turn_direction(0), 0.1), "D": (turn_direction(30, "down"), 0.1),
+                 "E": (turn_direction(50, "down"), 0.1)}, feed_diameter=0.1)
+    table, _, rows = from_feed(both, soft_joint)
+    d = rows["PD"]
+    assert table.kind[d] == fz.ACTIVE and table.blocked[d] == fz.OK and not table.brace[d]
+    assert math.degrees(table.theta[d]) == pytest.approx(30.0)
+
+
+def test_in_a_vertical_riser_nothing_steers_toward_world_minus_y(robot):
+    # roll reference of a vertical heading: {2}'s y is world +y; no tendon pulls to -y and
+    # gravity is along the axis, so that branch cannot be selected; +y is a steer up that
+    # needs no brace: gravity along the axis puts no roll torque on the body
+    s2 = math.sqrt(0.5)
+    net = star({"S": ((0.0, 0.0, 1.0), 0.053), "M": ((0.0, -s2, s2), 0.053),
+                "P": ((0.0, s2, s2), 0.053)}, feed=(0.0, 0.0, -1.0))
+    table, pipes, rows = from_feed(net, robot)
+    assert table.kind[rows["PS"]] == fz.PASSIVE
+    assert table.blocked[rows["PM"]] == fz.R_SELECT
+    assert "toward PM (45 deg turn from F) would not clearly enter it" in fz.transition_reason(robot, table, pipes, rows["PM"])
+    assert table.blocked[rows["PP"]] == fz.OK and not table.brace[rows["PP"]]

@@ -33,6 +33,7 @@ COMMANDS = (
     "network",
     "plan",
     "robots",
+    "sensitivity",
     "sim",
     "localize",
     "ports",
