@@ -2,16 +2,18 @@
 
 At given joint angles (theta, beta) the torque balance ``J^T F = tau`` fixes two of the
 three tensions; the third degree of freedom is co-contraction along the null direction
-``n`` of ``J^T``. Tendons only pull and stay under the motors' holding limit, and the
-right/left pair obeys the antagonist rule ``F0 F1 <= P^2``. This module finds every
+``n`` of ``J^T``. Every tendon keeps the robot's holding tension ``f_min`` (position-
+controlled spools need them taut) and stays under the motors' holding limit ``f_max``,
+and the right/left pair obeys the antagonist rule ``(F0 - f_min)(F1 - f_min) <= (P - f_min)^2``
+(both may hold ``P`` at once, either alone any tension). This module finds every
 feasible end of the resulting intervals and the least-effort point, in closed form and
 branch-free, so the very same code runs on floats (here) and on CasADi expressions
 (compiled into the IK solvers, :mod:`vineplan.ik`).
 
 >>> import numpy as np
 >>> jac = np.array([[0.0, 0.02], [0.0, -0.02], [-0.02, 0.0]])   # straight tip, r = 20 mm
->>> least_effort_tensions(jac, [-0.0115, 0.0], f_max=5.92, pretension=0.1)
-array([0.   , 0.   , 0.575])
+>>> least_effort_tensions(jac, [-0.0115, 0.0], f_max=5.92, pretension=0.1, f_min=0.05)
+array([0.05 , 0.05 , 0.575])
 """
 
 from __future__ import annotations
@@ -25,13 +27,14 @@ from vineplan.tolerances import tol
 
 
 def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
-                          pretension: float) -> np.ndarray | None:
+                          pretension: float, f_min: float = 0.0) -> np.ndarray | None:
     """Least-effort tendon tensions (3,) N that exert ``torque`` at fixed joint angles.
 
     ``jacobian`` : (3, 2) tendon moment arms (m/rad), ``torque`` : (2,) N*m/rad wanted
     from the tendons (``J^T F = torque``), ``f_max`` : tension limit (N), ``pretension``
-    : the antagonist rule ``F0 F1 <= pretension^2``. Returns None when no tensions in
-    ``[0, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
+    : the antagonist rule ``(F0 - f_min)(F1 - f_min) <= (pretension - f_min)^2``, ``f_min``
+    : the holding tension
+    every tendon keeps (N). Returns None when no tensions in ``[f_min, f_max]`` satisfy it. Closed form: ``F(t) = F_p + t n`` with ``F_p`` the
     minimum-norm solution and ``n`` the unit null direction of ``J^T``; ``|F|^2`` is
     ``|F_p|^2 + t^2``, so the answer is the feasible ``t`` nearest 0, which is 0 or an
     end of one of the feasible intervals (see :func:`tension_candidates`). The same code
@@ -39,20 +42,20 @@ def least_effort_tensions(jacobian: np.ndarray, torque: np.ndarray, f_max: float
     """
     jac = np.asarray(jacobian, dtype=float).tolist()
     ok, f = least_of(tension_ends(jac, np.asarray(torque, float).tolist(), f_max, pretension,
-                                    FLOAT_OPS), FLOAT_OPS)
+                                    FLOAT_OPS, f_min), FLOAT_OPS)
     return np.array(f) if ok else None
 
 
 def tension_candidates(jacobian: np.ndarray, torque: np.ndarray, f_max: float,
-                       pretension: float) -> list[tuple[float, np.ndarray]]:
+                       pretension: float, f_min: float = 0.0) -> list[tuple[float, np.ndarray]]:
     """Feasible ``(t, F)`` at 0 and at the ends of the feasible intervals of ``F_p + t n``.
 
-    The set of tensions that hold a pose is a segment cut by ``[0, f_max]^3`` and by
-    ``F0 F1 <= P^2``; the product can split it in two intervals, so it has at most a
+    The set of tensions that hold a pose is a segment cut by ``[f_min, f_max]^3`` and by
+    the antagonist rule; the product can split it in two intervals, so it has at most a
     few ends, and each interval has one here.
     """
     jac = np.asarray(jacobian, dtype=float).tolist()
-    ends = tension_ends(jac, np.asarray(torque, float).tolist(), f_max, pretension, FLOAT_OPS)
+    ends = tension_ends(jac, np.asarray(torque, float).tolist(), f_max, pretension, FLOAT_OPS, f_min)
     return [(t, np.array(f)) for valid, t, f in ends if valid]
 
 
@@ -84,11 +87,12 @@ BIG = 1e30
 
 
 def tension_ends(jac: Any, torque: Any, f_max: float, pretension: float,
-                  o: Any) -> list[tuple[Any, Any, tuple]]:
+                  o: Any, f_min: float = 0.0) -> list[tuple[Any, Any, tuple]]:
     """``(valid, t, F)`` at the candidate ends of the feasible tension intervals.
 
     Branch-free (every denominator guarded), so the same code runs on floats and on
-    CasADi expressions. ``jac`` : 3 rows of 2 moment arms, ``torque`` : 2 values.
+    CasADi expressions. ``jac`` : 3 rows of 2 moment arms, ``torque`` : 2 values,
+    tensions within ``[f_min, f_max]`` (N).
     """
     (a0, b0), (a1, b1), (a2, b2) = jac
     t0, t1 = torque
@@ -107,14 +111,16 @@ def tension_ends(jac: Any, torque: Any, f_max: float, pretension: float,
     for fi, ni in zip(fp, n, strict=True):
         flat = o.fabs(ni) < 1e-14  # this tension does not change along n: check it once
         ns = o.where(flat, 1.0, ni)
-        e1, e2 = (0.0 - fi) / ns, (f_max - fi) / ns
+        e1, e2 = (f_min - fi) / ns, (f_max - fi) / ns
         lo = o.where(flat, lo, o.fmax(lo, o.fmin(e1, e2)))
         hi = o.where(flat, hi, o.fmin(hi, o.fmax(e1, e2)))
-        ok = o.and_(ok, o.where(flat, o.and_(fi >= -slack, fi <= f_max + slack), 1))
+        ok = o.and_(ok, o.where(flat, o.and_(fi >= f_min - slack, fi <= f_max + slack), 1))
     ok = o.and_(ok, lo <= hi + 1e-12)
-    # (fp0 + t n0)(fp1 + t n1) - P^2 = qa t^2 + qb t + qc: ends of its sublevel set
-    qa, qb = n[0] * n[1], fp[0] * n[1] + fp[1] * n[0]
-    qc = fp[0] * fp[1] - pretension**2
+    # (fp0 - m + t n0)(fp1 - m + t n1) - (P - m)^2 = qa t^2 + qb t + qc, m = f_min:
+    # ends of its sublevel set
+    e0, e1, cap = fp[0] - f_min, fp[1] - f_min, (pretension - f_min) ** 2
+    qa, qb = n[0] * n[1], e0 * n[1] + e1 * n[0]
+    qc = e0 * e1 - cap
     quad = o.fabs(qa) > 1e-14
     disc = qb * qb - 4 * qa * qc
     real = o.and_(quad, disc >= 0)
@@ -124,12 +130,12 @@ def tension_ends(jac: Any, torque: Any, f_max: float, pretension: float,
     qbs = o.where(linear, qb, 1.0)
     ends = [(1, o.fmin(o.fmax(0.0, lo), hi)), (1, lo), (1, hi), (real, (-qb - r) / qa2),
             (real, (-qb + r) / qa2), (linear, -qc / qbs)]
-    limit = pretension**2 + 1e-9 * max(pretension**2, tol.force)
+    limit = cap + 1e-9 * max(cap, tol.force)
     out = []
     for flag, t in ends:
-        f = tuple(o.fmin(o.fmax(0.0, fi + t * ni), f_max) for fi, ni in zip(fp, n, strict=True))
+        f = tuple(o.fmin(o.fmax(f_min, fi + t * ni), f_max) for fi, ni in zip(fp, n, strict=True))
         valid = o.and_(ok, flag, t >= lo - 1e-12, t <= hi + 1e-12, o.fabs(t) < BIG / 2,
-                       f[0] * f[1] <= limit)
+                       (f[0] - f_min) * (f[1] - f_min) <= limit)
         out.append((valid, t, f))
     return out
 

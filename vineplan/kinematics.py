@@ -271,11 +271,41 @@ def in_joint_cone(robot: Robot, theta: Any, beta: Any, atol: float = tol.angle, 
     return bool(inside) if np.ndim(inside) == 0 else np.asarray(inside)
 
 
+def clip_to_joint_cone(robot: Robot, theta: Any, beta: Any) -> tuple[Any, Any]:
+    """The pose nearest (theta, beta) that the joint cone admits (either side), in rad.
+
+    A pose inside the cone (:func:`in_joint_cone` with ``passive=True``, no tolerance)
+    is returned unchanged; one outside moves to the cone's edge at the same azimuth
+    about the device axis, which is the direction on the cone nearest the original
+    (great circle through the axis). Straight back (no azimuth) goes to the right edge.
+    ``theta``, ``beta`` : floats or arrays of one shape; returns the same.
+    """
+    t, b = np.asarray(theta, dtype=float), np.asarray(beta, dtype=float)
+    d = tip_direction(t, b)
+    rho = np.hypot(d[0], d[1])
+    has_azimuth = rho > 1e-300
+    rho = np.where(has_azimuth, rho, 1.0)
+    ux, uy = np.where(has_azimuth, d[0] / rho, 1.0), np.where(has_azimuth, d[1] / rho, 0.0)
+    q = robot.joint_limit
+    edge = _stack(np, math.sin(q) * ux, math.sin(q) * uy, math.cos(q) + 0.0 * ux)
+    t_edge, b_edge = unit_joint_angles(edge)
+    over = ~np.asarray(in_joint_cone(robot, t, b, atol=0.0, passive=True))
+    tc, bc = np.where(over, t_edge, t), np.where(over, b_edge, b)
+    if np.ndim(tc) == 0:
+        return float(tc), float(bc)
+    return tc, bc
+
+
 # ----------------------------------------------------------------------------- tendon paths
-#: a length (m) added in quadrature to each tendon's free length, so that its
-#: derivatives stay finite where a tendon's guide hole meets its anchor (the three
-#: contact points on the cone's edge); it moves a length by at most this much
-_LENGTH_FLOOR = 1e-12
+#: TENDON_PINCH (m) is added in quadrature to each tendon's hole-to-anchor distance:
+#: ``L = sqrt(|D|^2 + TENDON_PINCH^2)``. Where the rims touch at a tendon's own guide
+#: hole (the three contact points on the cone's edge: right, left, up) |D| vanishes and
+#: the straight-line path has a cone point (its direction, so its moment arms, jump);
+#: a real line has thickness and is pinched between the rims there. 0.1 mm, half a
+#: 0.2 mm braided line (estimate), rounds that point off: lengths move by at most
+#: 0.1 mm next to a contact point and by under 1 um where |D| > 5 mm, and the IK's
+#: answers stay smooth (docs/robot_model.md)
+TENDON_PINCH = 1e-4
 
 
 def _tendon_offsets(robot: Robot, theta: Any, beta: Any, xp: Any) -> list[tuple[Any, Any]]:
@@ -303,17 +333,17 @@ def tendon_lengths(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     ``g_j = (r u_j, -h)`` (frame {2}, on the proximal container's face) and is anchored
     on the tip container at ``p_j = (r u_j, h)`` before the bend, ``R_y(beta) R_x(theta)
     p_j`` after it (``u_j`` from :data:`TENDON_DIRECTIONS`); between them it runs
-    straight, so ``L_j = |R p_j - g_j|``, ``2 h`` when straight.
+    straight, so its length is ``|R p_j - g_j|`` (``2 h`` when straight), taken with
+    :data:`TENDON_PINCH` in quadrature: ``L_j = sqrt(|R p_j - g_j|^2 + TENDON_PINCH^2)``.
 
-    In a single-axis bend by q the pulling tendon has ``L = 2 (h cos(q/2) - r sin(q/2))``,
+    In a single-axis bend by q the pulling tendon spans ``2 (h cos(q/2) - r sin(q/2))``,
     which is 0 at ``q_max = 2 atan(h/r)`` (the rims touch at its hole), and the opposing
-    one ``2 (h cos(q/2) + r sin(q/2))``. Inside the joint cone every length is positive;
-    on its edge a length is zero only at the tendon's own contact point. The paper's
-    map measures the axial projection of the pulling tendon, ``L cos(q/2)`` (see
-    docs/robot_model.md). ``theta``, ``beta`` : float or array (rad); returns (3,) or
+    one ``2 (h cos(q/2) + r sin(q/2))``. Every length is positive (at least
+    TENDON_PINCH). The paper's map measures the axial projection of the pulling
+    tendon's span, ``span cos(q/2)`` (see docs/robot_model.md). ``theta``, ``beta`` : float or array (rad); returns (3,) or
     (3, ...) (numpy) or a 3x1 expression (CasADi).
     """
-    lengths = [xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + _LENGTH_FLOOR**2)
+    lengths = [xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + TENDON_PINCH**2)
                for d, _ in _tendon_offsets(robot, theta, beta, xp)]
     return _stack(xp, *lengths)
 
@@ -321,10 +351,16 @@ def tendon_lengths(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
 def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     """Length (m) each tendon has been wound in since the straight pose, (3,). Symbolic-safe.
 
-    ``2 h - L_j`` with ``L_j`` from :func:`tendon_lengths`; negative means paid out
-    (the opposing tendon of a turn, or the up tendon while the tip droops).
+    ``L_straight - L_j`` with ``L_j`` from :func:`tendon_lengths` and ``L_straight`` its
+    value at (0, 0); negative means paid out (the opposing tendon of a turn, or the up
+    tendon while the tip droops).
     """
-    return 2.0 * robot.h - tendon_lengths(robot, theta, beta, xp)
+    return straight_tendon_length(robot) - tendon_lengths(robot, theta, beta, xp)
+
+
+def straight_tendon_length(robot: Robot) -> float:
+    """Free length (m) of every tendon at the straight pose: ``sqrt((2h)^2 + TENDON_PINCH^2)``."""
+    return math.hypot(2.0 * robot.h, TENDON_PINCH)
 
 
 def tendon_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
@@ -336,7 +372,7 @@ def tendon_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     """
     rows = []
     for d, derivs in _tendon_offsets(robot, theta, beta, xp):
-        length = xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + _LENGTH_FLOOR**2)
+        length = xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + TENDON_PINCH**2)
         rows.append(tuple(-(d[0] * dd[0] + d[1] * dd[1] + d[2] * dd[2]) / length for dd in derivs))
     if xp is np:
         flat = np.broadcast_arrays(*[np.asarray(e, dtype=float) for row in rows for e in row])

@@ -59,6 +59,7 @@ _SCHEMA: tuple[tuple[str, str, str, tuple[str, Any]], ...] = (
     ("actuation", "gear_ratio", "ratio", _POSITIVE),
     ("actuation", "torque_derating", "ratio", _FRACTION),
     ("actuation", "antagonist_pretension", "force", _NONNEG),
+    ("actuation", "min_tension", "force", _NONNEG),
     ("tip", "mass", "mass", _POSITIVE),
     ("tip", "com_distance", "length", _NONNEG),
     ("tip", "joint_stiffness", "stiffness", _NONNEG),
@@ -83,7 +84,8 @@ class Robot:
     joint, rad) and ``proximal_joint_limit`` (passive joint, rad).
     Actuation: ``spool_radius`` r_m (m), ``stall_torque`` (N*m at the spool),
     ``blocked_force`` (N), ``gear_ratio``, ``torque_derating`` (fraction of stall torque
-    usable for holding), ``antagonist_pretension`` (N).
+    usable for holding), ``antagonist_pretension`` (N, cap on the right/left product
+    ``F0 F1 <= P^2``), ``min_tension`` (N, the holding tension every tendon keeps).
     Tip section: ``tip_mass`` (kg), ``com_distance`` (m from the distal joint centre),
     ``joint_stiffness`` (N*m/rad). Brace: ``brace_diameter`` (m, extended).
     Growth: ``body_diameter`` (m), ``operating_pressure``, ``max_pressure``,
@@ -105,6 +107,7 @@ class Robot:
     gear_ratio: float
     torque_derating: float
     antagonist_pretension: float
+    min_tension: float
     tip_mass: float
     com_distance: float
     joint_stiffness: float
@@ -232,6 +235,7 @@ def robot_from_dict(data: Any, path: str | Path | None = None) -> Robot:
         **values,
     )
     _check_consistency(robot, path)
+    _check_tendon_tensions(robot, path)
     return robot
 
 
@@ -249,6 +253,21 @@ def _check_consistency(robot: Robot, path: str | Path | None) -> None:
         raise ModelFileError(path, "geometry.joint_radius",
                              f"tendon radius {robot.joint_radius * 1e3:g} mm does not fit inside the "
                              f"{robot.outer_diameter * 1e3:g} mm shell (expected 2 r < outer_diameter)")
+
+
+def _check_tendon_tensions(robot: Robot, path: str | Path | None) -> None:
+    """Every tendon keeps min_tension: both of the antagonist pair must fit under the
+    product cap (min^2 <= P^2), and it must be below the motors' holding limit."""
+    if robot.min_tension > robot.antagonist_pretension:
+        raise ModelFileError(path, "actuation.min_tension",
+                             f"{robot.min_tension:g} N exceeds antagonist_pretension "
+                             f"{robot.antagonist_pretension:g} N (expected min_tension <= "
+                             f"antagonist_pretension: both tendons of the pair hold it at once)")
+    holding = robot.stall_torque * robot.torque_derating / robot.spool_radius
+    if robot.min_tension >= holding:
+        raise ModelFileError(path, "actuation.min_tension",
+                             f"{robot.min_tension:g} N is not below the holding limit {holding:.4g} N "
+                             f"(stall_torque * torque_derating / spool_radius)")
 
 
 def robot_summary(robot: Robot) -> list[tuple[str, str, str]]:

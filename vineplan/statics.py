@@ -34,15 +34,17 @@ HORIZONTAL_GRAVITY = np.array([0.0, -STANDARD_GRAVITY, 0.0])
 
 
 def tendon_moment_arm(robot: Robot, q: Any) -> Any:
-    """Moment arm (m) of the pulling tendon in a single-axis bend by ``q`` (rad), ``dl/dq``.
+    """Moment arm (m) of the pulling tendon in a single-axis bend by ``q`` (rad), ``ds/dq``.
 
-    From the tendon's geometric path (:func:`~vineplan.kinematics.tendon_lengths`):
-    the wound-in length is ``s(q) = 2h - 2 (h cos(q/2) - r sin(q/2))``, so
+    From the tendon's geometric path (:func:`~vineplan.kinematics.tendon_lengths`): it
+    spans ``S(q) = 2 (h cos(q/2) - r sin(q/2))``, so for a rigid straight path
     ``ds/dq = h sin(q/2) + r cos(q/2)`` (``r`` when straight, ``sqrt(h^2 + r^2)`` at the
-    joint limit) and the joint torque is ``tau = F ds/dq``. Float or array in, same out.
-    It is the right tendon's entry of :func:`~vineplan.kinematics.tendon_jacobian`
-    at ``(0, q)``. (The paper's map ``h (1 - cos q) + r sin q`` would give
-    ``h sin q + r cos q``: it takes the tendon's axial projection, docs/robot_model.md.)
+    joint limit), times ``S / L``, the pinch's share (1 except within a few tenths of a
+    millimetre of the contact at the limit); the joint torque is ``tau = F ds/dq``.
+    Float or array in, same out. It is the right tendon's entry of
+    :func:`~vineplan.kinematics.tendon_jacobian` at ``(0, q)``. (The paper's map
+    ``h (1 - cos q) + r sin q`` would give ``h sin q + r cos q``: it takes the tendon's
+    axial projection, docs/robot_model.md.)
     """
     arm = tendon_jacobian(robot, 0.0, np.asarray(q, dtype=float))[0, 1]
     return float(arm) if np.ndim(arm) == 0 else arm

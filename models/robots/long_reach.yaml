@@ -61,10 +61,14 @@ actuation:
     value: 0.8
     unit: "1"
     source: "estimate: the paper saw the blocked force decay over repeated trials (plastic gearbox wear, Sec. VI-B); keep 20 % margin"
-  antagonist_pretension: # largest tension both tendons of the left/right pair may hold at once
+  antagonist_pretension: # cap on co-contraction of the right/left pair: F0 F1 <= P^2
     value: 0.1
     unit: N
-    source: "estimate: enough to keep the slack tendon on its spool, small against the 7.4 N capacity"
+    source: "estimate: still needed next to min_tension: pulling both side tendons tilts a drooped tip further down (their wound-in length grows with |theta| either way), so without a cap the IK would hold down poses by the pair fighting, which the paper's design leaves to gravity (Sec. V-A); 0.1 N is small against the 7.4 N capacity"
+  min_tension:           # holding tension every tendon keeps in every IK solution
+    value: 0.02
+    unit: N
+    source: "estimate: position-controlled spools need every tendon taut (a slack line can jump its 1.76 mm spool or its guide hole, and its spool angle then no longer sets the pose); 0.02 N (the weight of 2 g) is well under the antagonist cap (0.1 N, both of a pair hold it at once) and 0.3 % of the 5.9 N holding limit; kept this small because the up tendon's holding tension, which no down tendon balances, tilts a weightless tip up by min_tension r / k (1.9 deg with the estimated stiffness); the paper gives no value"
 
 tip:
   mass:                  # distal rigid section with camera, IMU, wiring

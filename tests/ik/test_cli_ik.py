@@ -7,6 +7,7 @@ import math
 
 import pytest
 
+import vineplan
 from vineplan.cli import main
 
 
@@ -27,12 +28,15 @@ def test_text_output_names_motors_and_limits(capsys):
 
 
 def test_options_reach_the_solver(capsys):
-    args = ["ik", "0", "0", "1", "--gravity", "0", "0", "0", "--payload", "0.05",
+    # (without gravity the straight tip is out of reach since issue 9: the up tendon's
+    # holding tension tilts it up; device pointing down, 11 deg up is held)
+    args = ["ik", "0", "0.2", "1", "--gravity", "0", "0", "9.81", "--payload", "0.05",
             "--backend", "fast", "--json"]
     assert main(args) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["backend"] == "fast" and data["reachable"] is True
-    assert data["tendon_tensions"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    # every tendon keeps its holding tension (min_tension)
+    assert min(data["tendon_tensions"]) >= vineplan.load_robot().min_tension - 1e-12
 
 
 def test_payload_limit_is_reported(capsys):

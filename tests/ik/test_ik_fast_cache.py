@@ -8,7 +8,7 @@ import sys
 import pytest
 
 import vineplan
-from vineplan import ik
+from vineplan import ik, ik_backends
 from vineplan.errors import SolverError
 
 
@@ -17,7 +17,7 @@ def test_library_is_cached_by_hash_and_reused(robot):
     libs = sorted(ik.cache_dir().glob("vineplan_ik_fast_*.so"))
     assert len(libs) == 1
     before = libs[0].stat().st_mtime_ns
-    ik._fast_solver(ik.ik_problem(robot))  # a second build loads, does not recompile
+    ik_backends.compiled_sqp(ik.ik_problem(robot))  # a second build loads, does not recompile
     assert libs[0].stat().st_mtime_ns == before
 
 
@@ -31,7 +31,7 @@ def test_missing_compiler_is_a_clear_error(robot, tmp_path, monkeypatch):
     monkeypatch.setenv("VINEPLAN_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", "no-such-compiler-vineplan")
     with pytest.raises(SolverError, match="no-such-compiler-vineplan"):
-        ik._fast_solver(ik.ik_problem(robot.with_(tip_mass=0.07)))
+        ik_backends.compiled_sqp(ik.ik_problem(robot.with_(tip_mass=0.07)))
 
 
 def test_import_builds_nothing(tmp_path):

@@ -8,17 +8,22 @@ from dataclasses import FrozenInstanceError
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import vineplan
 from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError
 from vineplan.ik import BACKENDS, IKSolution, solve_ik
+from vineplan.ik_backends import PRIMAL_TOL
 from vineplan.kinematics import (
+    clip_to_joint_cone,
+    in_joint_cone,
     joint_angles_from_direction,
     spool_angles,
     tendon_jacobian,
+    tendon_lengths,
+    tilt_angle,
     tip_direction,
 )
 from vineplan.statics import (
@@ -32,6 +37,7 @@ from vineplan.statics import (
 ROBOT = vineplan.load_robot()
 LIM = ROBOT.joint_limit
 F_MAX = tension_limit(ROBOT)
+F_MIN = ROBOT.min_tension
 ANGLE_TOL = 1e-6
 #: the solver stops within ~1e-9 rad of a bound; a sampled pose may sit on it exactly
 NEAREST_SLACK = 1e-7
@@ -41,6 +47,10 @@ POSE_TOL_OUTSIDE = 1e-4
 #: ... and the tensions with it: near a joint corner an error 1e-10 rad smaller can cost
 #: a few mN more effort (seen: 8 mN), so outside they agree to 0.5 % of the limit
 TENSION_TOL_OUTSIDE = 5e-3 * F_MAX
+#: outside, two mirrored local optima (e.g. next to the right and the left tendon's contact
+#: points, on a plateau of nearly equal error: straight down with gravity sideways) are
+#: found with errors that agree to ~3e-7 rad, not to the solver's tolerance
+ERROR_TOL_OUTSIDE = 1e-6
 angles = st.floats(-LIM, LIM, allow_nan=False)
 unit_vectors = st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3).filter(
     lambda v: np.linalg.norm(v) > 1e-3)
@@ -57,18 +67,20 @@ def feasible_tensions(robot, theta, beta, gravity=None, payload=0.0):
     """Least-effort tensions holding (theta, beta) in equilibrium, or None: the oracle."""
     needed = -(gravity_torque(robot, theta, beta, gravity, payload) + stiffness_torque(robot, theta, beta))
     return least_effort_tensions(tendon_jacobian(robot, theta, beta), needed,
-                                 tension_limit(robot), robot.antagonist_pretension)
+                                 tension_limit(robot), robot.antagonist_pretension,
+                                 robot.min_tension)
 
 
 class ReachableSample:
-    """Joint angles on a dense grid of the joint box where a tendon equilibrium exists."""
+    """Joint angles on a dense grid of the joint cone where a tendon equilibrium exists."""
 
     def __init__(self, robot, n: int = 241, gravity=None):
         lim = robot.joint_limit
         grid = np.linspace(-lim, lim, n)
         self.spacing = float(grid[1] - grid[0])
         keep = [(t, b) for t in grid for b in grid
-                if feasible_tensions(robot, t, b, gravity) is not None]
+                if in_joint_cone(robot, t, b, 0.0, passive=True)
+                and feasible_tensions(robot, t, b, gravity) is not None]
         self.angles = np.array(keep)
         self.directions = tip_direction(self.angles[:, 0], self.angles[:, 1]).T
 
@@ -92,27 +104,30 @@ def inside(theta: float, beta: float, margin: float = 2e-3) -> bool:
     """(theta, beta) holds with tendons and so do its neighbours: clear of the boundary."""
     return all(feasible_tensions(ROBOT, theta + dt, beta + db) is not None
                for dt in (-margin, 0.0, margin) for db in (-margin, 0.0, margin)
-               if abs(theta + dt) <= LIM and abs(beta + db) <= LIM) \
-        and abs(theta) < LIM - margin and abs(beta) < LIM - margin
+               if in_joint_cone(ROBOT, theta + dt, beta + db, 0.0, passive=True)) \
+        and tilt_angle(theta, beta) < LIM - margin
 
 
 def assert_physical(sol: IKSolution, gravity=None, payload=0.0) -> None:
-    """Joint limits, tension bounds, motor torques, antagonist rule, and (when converged)
-    the torque balance and the taut-tendon spool angles."""
-    assert abs(sol.theta) <= LIM + 1e-12 and abs(sol.beta) <= LIM + 1e-12
-    assert np.all(sol.tendon_tensions >= 0.0)
+    """Joint cone, positive tendon lengths, tension bounds [min_tension, F_max], motor
+    torques, antagonist rule, and (when converged) the torque balance and the taut-tendon
+    spool angles."""
+    assert tilt_angle(sol.theta, sol.beta) <= LIM + 1e-12
+    assert np.all(tendon_lengths(ROBOT, sol.theta, sol.beta) > 0.0)
+    assert np.all(sol.tendon_tensions >= F_MIN * (1 - 1e-12))
     assert np.all(sol.tendon_tensions <= F_MAX * (1 + 1e-12))
     assert np.all(sol.motor_torques <= ROBOT.stall_torque * ROBOT.torque_derating * (1 + 1e-12))
     np.testing.assert_allclose(sol.motor_torques, ROBOT.spool_radius * sol.tendon_tensions)
-    f0, f1 = sol.tendon_tensions[:2]
-    assert f0 * f1 <= ROBOT.antagonist_pretension**2 * (1 + 1e-6) + 1e-12
+    f0, f1 = sol.tendon_tensions[:2] - F_MIN
+    # within the solvers' constraint tolerance (PRIMAL_TOL on the scaled product)
+    assert f0 * f1 <= (ROBOT.antagonist_pretension - F_MIN) ** 2 + PRIMAL_TOL * F_MAX**2
     np.testing.assert_allclose(sol.direction, tip_direction(sol.theta, sol.beta), atol=1e-15)
     np.testing.assert_allclose(sol.spool_angles, spool_angles(ROBOT, sol.theta, sol.beta), atol=1e-12)
     if sol.reachable:
         assert sol.converged and sol.error <= ANGLE_TOL
     if sol.converged:
         res = equilibrium_residual(ROBOT, sol.theta, sol.beta, sol.tendon_tensions, gravity, payload)
-        assert np.max(np.abs(res)) <= 1e-8 * F_MAX * ROBOT.r
+        assert np.max(np.abs(res)) <= PRIMAL_TOL * F_MAX * ROBOT.r
 
 
 # ----------------------------------------------------------------------------- analytic cases
@@ -121,28 +136,49 @@ def test_straight_ahead_is_held_by_the_up_tendon_alone(backend):
     assert sol.reachable and sol.limiting == ()
     assert sol.theta == pytest.approx(0.0, abs=1e-9) and sol.beta == pytest.approx(0.0, abs=1e-9)
     # straight tip: gravity's torque M g is carried by the up tendon on its arm r
-    expected = horizontal_gravity_moment(ROBOT) / ROBOT.r
-    np.testing.assert_allclose(sol.tendon_tensions, [0.0, 0.0, expected], atol=1e-9)
+    # (the side pair holds min_tension each, which cancels; the arm is r less the pinch's share)
+    expected = horizontal_gravity_moment(ROBOT) / -tendon_jacobian(ROBOT, 0.0, 0.0)[2, 0]
+    np.testing.assert_allclose(sol.tendon_tensions, [F_MIN, F_MIN, expected], atol=1e-9)
     np.testing.assert_allclose(sol.spool_angles, 0.0, atol=1e-9)
     assert_physical(sol)
 
 
-def test_without_gravity_straight_needs_no_tension(backend):
+def test_without_gravity_the_up_tendons_holding_tension_tilts_the_tip_up(backend):
+    """Weightless tip: every tendon at min_tension, and the up tendon's (no down tendon
+    balances it) bends the joint until its stiffness holds: about -M r / k, a few deg up."""
     sol = solve_ik(ROBOT, [0, 0, 1], gravity=[0, 0, 0], backend=backend)
-    assert sol.reachable
-    np.testing.assert_allclose(sol.tendon_tensions, 0.0, atol=1e-9)
+    assert sol.converged and not sol.reachable and "gravity" in sol.limiting
+    np.testing.assert_allclose(sol.tendon_tensions, F_MIN, atol=1e-9)
+    # (the side tendons' arms about theta grow with the bend: a little more than M r / k)
+    assert -1.1 < sol.theta / (F_MIN * ROBOT.r / ROBOT.joint_stiffness) < -1.0
+    assert sol.error == pytest.approx(abs(sol.theta), abs=1e-9)
+    assert_physical(sol, gravity=[0, 0, 0])
 
 
-def test_joint_limit_right_is_reached_exactly(backend):
-    d = tip_direction(0.0, LIM)
-    sol = solve_ik(ROBOT, d, backend=backend)
+def test_joint_cone_edge_is_reached_exactly(backend):
+    """Up and right on the cone's edge (azimuth 45 deg): reached, on the limit."""
+    theta, beta = clip_to_joint_cone(ROBOT, -LIM, LIM)
+    sol = solve_ik(ROBOT, tip_direction(theta, beta), backend=backend)
     assert sol.reachable and "joint" in sol.limiting
-    assert sol.beta == pytest.approx(LIM, abs=1e-9)
+    assert (sol.theta, sol.beta) == pytest.approx((theta, beta), abs=1e-9)
+    assert_physical(sol)
+
+
+def test_next_to_a_tendons_contact_point_the_tip_stops_a_little_short(backend):
+    """Straight right at the limit the rims touch at the right tendon's hole: its span
+    vanishes and its arm with it (the pinch), so the right tendon, near its limit against
+    the left one's holding tension, stops the tip a little short: within 0.02 deg."""
+    sol = solve_ik(ROBOT, tip_direction(0.0, LIM), backend=backend)
+    assert sol.converged and not sol.reachable and sol.limiting
+    assert 0.0 < sol.error < math.radians(0.02)
+    assert sol.tendon_tensions[0] > 0.99 * F_MAX and sol.tendon_tensions[1] == pytest.approx(F_MIN)
+    assert_physical(sol)
 
 
 @pytest.mark.parametrize("d, why", [
-    ([1.0, 0.0, 0.0], "joint"),        # 90 deg right: beyond the 52.5 deg limit
-    ([0.0, 1.0, 0.0], "joint"),        # straight up
+    ([1.0, 0.0, 0.0], "torque"),       # 90 deg right: beyond the 52.5 deg limit (next to
+    ([0.0, 1.0, 0.0], "torque"),       # straight up   the contact point, see above)
+    ([1.0, 1.0, 0.2], "joint"),        # up and right, beyond the cone
     (tip_direction(math.radians(50), 0.0), "gravity"),  # below the droop: no down tendon
 ])
 def test_unreachable_targets_say_why(backend, d, why):
@@ -158,16 +194,17 @@ def test_down_is_passive_and_needs_the_up_tendon_slack(backend):
     sol = solve_ik(ROBOT, d, backend=backend)
     assert sol.reachable and sol.theta == pytest.approx(math.radians(20.0), abs=ANGLE_TOL)
     assert 0.0 < sol.tendon_tensions[2] < F_MAX
-    # the passive droop limit: with the up tendon slack, gravity holds the tip lower still
-    # only as far as co-contraction within the pretension allows
+    # the passive droop limit: with the up tendon at its holding tension, gravity holds
+    # the tip lower still only as far as co-contraction within the antagonist cap allows
     lowest = solve_ik(ROBOT, tip_direction(math.radians(60.0), 0.0), backend=backend)
     assert "gravity" in lowest.limiting
-    assert lowest.tendon_tensions[2] == pytest.approx(0.0, abs=1e-6)
+    assert lowest.tendon_tensions[2] == pytest.approx(F_MIN, abs=1e-6)
     assert math.radians(40.0) < lowest.theta < math.radians(50.0)
-    # straight down is nearest at the joint limit, where a side tendon pulls the bent tip
-    # further down (its moment arm about theta is h sin(theta) cos(beta) > 0)
+    # straight down: the side pair pulls the bent tip a little further down (the wound-in
+    # length of a side tendon grows with |theta|), within the cap: still the droop's limit
     down = solve_ik(ROBOT, [0.0, -1.0, 0.0], backend=backend)
-    assert down.theta == pytest.approx(LIM, abs=1e-6) and down.limiting
+    assert "gravity" in down.limiting and math.radians(40.0) < down.theta < LIM
+    assert_physical(down)
 
 
 def test_device_pointing_down_hangs_straight_and_cannot_go_down(backend):
@@ -181,11 +218,16 @@ def test_device_pointing_down_hangs_straight_and_cannot_go_down(backend):
 
 
 def test_device_pointing_up_lets_the_tip_fall_over(backend):
-    """Gravity along -z: an inverted pendulum that helps the tip away from the axis."""
-    g = [0.0, 0.0, -9.80665]
-    sol = solve_ik(ROBOT, tip_direction(0.3, 0.0), gravity=g, backend=backend)
-    assert sol.reachable
-    assert_physical(sol, gravity=g)
+    """Gravity along -z: an inverted pendulum that helps the tip away from the axis, so a
+    sideways turn needs less pull than with the device pointing down (gravity along +z)."""
+    up, down = [0.0, 0.0, -9.80665], [0.0, 0.0, 9.80665]
+    d = tip_direction(-0.3, 0.5)
+    a = solve_ik(ROBOT, d, gravity=up, backend=backend)
+    b = solve_ik(ROBOT, d, gravity=down, backend=backend)
+    assert a.reachable and b.reachable
+    assert a.tendon_tensions[0] < b.tendon_tensions[0] - 0.1
+    assert_physical(a, gravity=up)
+    assert_physical(b, gravity=down)
 
 
 def test_heavy_payload_that_the_up_tendon_cannot_lift_is_reported(backend):
@@ -235,30 +277,41 @@ def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
 
 @fixture_ok(80)
 @given(v=unit_vectors, g=st.tuples(*[st.floats(-9.81, 9.81)] * 3))
+@example(v=(0.265625, 0.0, -1.0), g=(5.0, -1.0, 0.0))  # issue 8: two mirrored nearest poses
 def test_left_right_mirror_symmetry(backend, v, g):
+    """Mirroring target and gravity left-right mirrors the problem, so the nearest error
+    is the same. The pose mirrors too where it is unique: inside the workspace (the
+    closed form). Outside, a target can have several nearest poses of equal error
+    (behind the tip, almost opposite the workspace, the mirrored ones), so there only
+    the errors are compared."""
     x, y, z = v
     a = solve_ik(ROBOT, [x, y, z], gravity=list(g), backend=backend)
     b = solve_ik(ROBOT, [-x, y, z], gravity=[-g[0], g[1], g[2]], backend=backend)
     assert a.converged == b.converged
     assume(a.converged)
-    assert b.error == pytest.approx(a.error, abs=1e-7)
-    if abs(x) > 0.05 and math.hypot(x, z) > 1e-3:  # off the symmetry plane: one nearest pose
-        tol_pose = ANGLE_TOL if a.reachable else POSE_TOL_OUTSIDE
-        assert b.theta == pytest.approx(a.theta, abs=tol_pose)
-        assert b.beta == pytest.approx(-a.beta, abs=tol_pose)
-        tol_f = 1e-4 * F_MAX if a.reachable else TENSION_TOL_OUTSIDE
-        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=tol_f)
+    assert a.reachable == b.reachable
+    assert b.error == pytest.approx(a.error, abs=1e-7 if a.reachable else ERROR_TOL_OUTSIDE)
+    if a.reachable:
+        assert b.theta == pytest.approx(a.theta, abs=ANGLE_TOL)
+        assert b.beta == pytest.approx(-a.beta, abs=ANGLE_TOL)
+        np.testing.assert_allclose(b.tendon_tensions, a.tendon_tensions[[1, 0, 2]], atol=1e-4 * F_MAX)
         assert a.limiting == b.limiting
 
 
 def test_reachable_target_is_reached_where_ipopt_once_stopped_at_a_local_optimum(backend):
-    """47 deg down, 45 deg right: IPOPT settled 0.10 rad away on the torque limit."""
+    """47 deg down, 45 deg right: IPOPT settled 0.10 rad away on the torque limit. The
+    joint box admitted it; its tilt is 61 deg, beyond the cone (issue 9), so it is now
+    unreachable on the cone's edge; the same target brought into the cone is reached."""
     sol = solve_ik(ROBOT, [0.25, -0.375, 0.25], payload=0.0078125, backend=backend)
+    assert sol.converged and not sol.reachable and "joint" in sol.limiting
+    assert tilt_angle(sol.theta, sol.beta) == pytest.approx(LIM, abs=1e-9)
+    assert_physical(sol, payload=0.0078125)
+    inner = [0.25, -0.375, 0.5]  # 44 deg tilt
+    sol = solve_ik(ROBOT, inner, payload=0.0078125, backend=backend)
     assert sol.reachable and sol.error <= 1e-6
-    theta, beta = joint_angles_from_direction([0.25, -0.375, 0.25])
+    theta, beta = joint_angles_from_direction(inner)
     assert sol.theta == pytest.approx(theta, abs=1e-9) and sol.beta == pytest.approx(beta, abs=1e-9)
-    assert np.all(sol.tendon_tensions <= F_MAX + 1e-9) and np.all(sol.tendon_tensions >= 0)
-    again = solve_ik(ROBOT, [0.25, -0.37, 0.25], payload=0.0078125, backend=backend, warm_start=sol)
+    again = solve_ik(ROBOT, [0.25, -0.37, 0.5], payload=0.0078125, backend=backend, warm_start=sol)
     assert again.reachable
 
 
@@ -335,9 +388,12 @@ def test_warm_started_sweep_matches_cold_solves(backend):
         sol = solve_ik(ROBOT, d, backend=backend, warm_start=sol)
         cold = solve_ik(ROBOT, d, backend=backend)
         assert sol.converged
-        assert sol.error == pytest.approx(cold.error, abs=1e-7)
         assert sol.reachable == cold.reachable
-        np.testing.assert_allclose(sol.tendon_tensions, cold.tendon_tensions, atol=1e-5)
+        # outside, next to the cone's edge, warm and cold can stop at neighbouring KKT
+        # points whose errors agree to ERROR_TOL_OUTSIDE (seen: 2e-7 rad)
+        assert sol.error == pytest.approx(cold.error, abs=1e-7 if cold.reachable else ERROR_TOL_OUTSIDE)
+        np.testing.assert_allclose(sol.tendon_tensions, cold.tendon_tensions,
+                                   atol=1e-5 if cold.reachable else TENSION_TOL_OUTSIDE)
 
 
 def test_warm_start_from_the_other_backend_is_accepted():
@@ -357,7 +413,7 @@ def test_result_is_frozen_and_read_only():
             arr[0] = 1.0
     assert sol.solve_time > 0.0
     assert sol.backend == "ipopt"
-    assert sol.status == "Solve_Succeeded"
+    assert sol.status == "Solve_Succeeded"  # the closed form: an exact answer
 
 
 def test_to_dict_is_plain_json_in_si_units():
@@ -398,7 +454,7 @@ def test_bad_direction_arrays_raise_too(direction):
 
 @given(st.tuples(*[st.floats(-1e6, 1e6, allow_nan=False)] * 3))
 def test_fast_path_normalises_like_as_direction(v):
-    from vineplan.ik import _unit
+    from vineplan.ik import normalised_target
     from vineplan.kinematics import as_direction
 
     arr = np.array(v, dtype=float)
@@ -406,9 +462,9 @@ def test_fast_path_normalises_like_as_direction(v):
         expected = as_direction(arr)
     except InvalidInputError:
         with pytest.raises(InvalidInputError):
-            _unit(arr)
+            normalised_target(arr)
         return
-    np.testing.assert_allclose(_unit(arr), expected, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(normalised_target(arr), expected, rtol=1e-15, atol=1e-15)
 
 
 @pytest.mark.parametrize("payload", [-0.1, math.nan, math.inf, "1", True])

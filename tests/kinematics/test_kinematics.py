@@ -184,17 +184,19 @@ def test_pulling_tendon_reduces_to_the_papers_map(j, ts, bs, q):
     """The paper's r_m phi = h (1 - cos q) + r sin q is the pulling tendon's axial projection.
 
     The tendon runs straight from its guide hole to its anchor, inclined by q/2 to the
-    axis, so its length is L = 2 (h cos(q/2) - r sin(q/2)) and the paper's map is exactly
-    2h - L cos(q/2) (to rounding, 1e-15 m). The two shortenings therefore differ by
-    (1 - cos(q/2)) L: zero when straight and at the joint limit (L = 0), equal in slope
-    (r) at q = 0, and at most 0.314 mm (at q = 35 deg: 0.18 rad of spool, 1.6 % of the
-    2h travel) in between; 0.32 mm is the tolerance against the paper's map.
+    axis, so it spans S = 2 (h cos(q/2) - r sin(q/2)) and the paper's map is exactly
+    2h - S cos(q/2) (to rounding). Its length is L = sqrt(S^2 + TENDON_PINCH^2). The
+    two shortenings therefore differ by (1 - cos(q/2)) S (zero when straight and at the
+    joint limit, equal in slope r at q = 0, at most 0.314 mm at q = 35 deg: 0.18 rad of
+    spool, 1.6 % of the 2h travel) plus the pinch (at most 0.1 mm, next to the joint
+    limit only, where S is small); 0.32 mm is the tolerance against the paper's map.
     """
     h, r = ROBOT.h, ROBOT.r
+    span = 2 * (h * math.cos(q / 2) - r * math.sin(q / 2))
     length = k.tendon_lengths(ROBOT, ts * q, bs * q)[j]
-    assert length == pytest.approx(2 * (h * math.cos(q / 2) - r * math.sin(q / 2)), abs=1e-11)
+    assert length == pytest.approx(math.hypot(span, k.TENDON_PINCH), abs=1e-11)
     paper = k.spool_from_joint_angle(ROBOT, q) * ROBOT.r_m
-    assert paper == pytest.approx(2 * h - length * math.cos(q / 2), abs=1e-11)
+    assert paper == pytest.approx(2 * h - span * math.cos(q / 2), abs=1e-11)
     assert abs(k.tendon_shortening(ROBOT, ts * q, bs * q)[j] - paper) <= 0.32e-3
 
 
@@ -236,7 +238,7 @@ def test_on_the_cone_edge_a_tendon_vanishes_only_at_its_own_contact_point():
     # own contact points: right at azimuth 0, left at pi, up at pi/2
     for j, a0 in enumerate((0.0, math.pi, math.pi / 2)):
         near = np.abs(np.angle(np.exp(1j * (azimuth - a0)))) < math.radians(2)
-        assert lengths[j].min() < 1e-6 and np.all(lengths[j][~near] > 0.2e-3)
+        assert lengths[j].min() < 1.01 * k.TENDON_PINCH and np.all(lengths[j][~near] > 0.2e-3)
 
 
 @given(st.floats(0.0, 1.0), st.floats(-math.pi, math.pi))
@@ -250,14 +252,20 @@ def test_tendon_jacobian_matches_finite_differences(fraction, azimuth):
 
 
 def test_spool_angles_are_shortening_over_spool_radius():
+    straight = k.straight_tendon_length(ROBOT)
     np.testing.assert_allclose(k.spool_angles(ROBOT, -0.2, 0.3),
-                               (2 * ROBOT.h - k.tendon_lengths(ROBOT, -0.2, 0.3)) / ROBOT.r_m)
-    np.testing.assert_allclose(k.tendon_lengths(ROBOT, 0.0, 0.0), 2 * ROBOT.h, atol=1e-15)
+                               (straight - k.tendon_lengths(ROBOT, -0.2, 0.3)) / ROBOT.r_m)
+    np.testing.assert_allclose(k.tendon_lengths(ROBOT, 0.0, 0.0), straight, atol=1e-15)
+    assert straight == pytest.approx(2 * ROBOT.h, abs=1e-6)  # the pinch adds 0.5 um
+    np.testing.assert_allclose(k.spool_angles(ROBOT, 0.0, 0.0), 0.0, atol=1e-14)
 
 
 def test_moment_arm_at_straight_pose_is_the_tendon_radius():
+    """r, reduced by the pinch's share of the length, 2h / sqrt(4h^2 + pinch^2) (1.3e-5)."""
     jac = k.tendon_jacobian(ROBOT, 0.0, 0.0)
-    np.testing.assert_allclose(jac, [[0, ROBOT.r], [0, -ROBOT.r], [-ROBOT.r, 0]], atol=1e-15)
+    r = ROBOT.r * 2 * ROBOT.h / k.straight_tendon_length(ROBOT)
+    np.testing.assert_allclose(jac, [[0, r], [0, -r], [-r, 0]], atol=1e-15)
+    assert r == pytest.approx(ROBOT.r, rel=2e-5)
 
 
 def test_symbolic_and_numeric_paths_agree():

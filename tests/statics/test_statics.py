@@ -30,9 +30,10 @@ def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
           - kinematics.tendon_shortening(ROBOT, 0.0, q - eps)[0]) / (2 * eps)
     arm = statics.tendon_moment_arm(ROBOT, q)
     assert arm == pytest.approx(fd, abs=1e-8)
-    # 1e-11: at the joint limit the pulling tendon is 0.16 um long and its direction
-    # carries the rounding of the hole-to-anchor vector (about 1e-17 m)
-    assert arm == pytest.approx(ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2), abs=1e-11)
+    # the rigid-path arm h sin(q/2) + r cos(q/2), times span / length (the pinch's share)
+    span = 2 * (ROBOT.h * math.cos(q / 2) - ROBOT.r * math.sin(q / 2))
+    rigid = ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2)
+    assert arm == pytest.approx(rigid * span / math.hypot(span, kinematics.TENDON_PINCH), abs=1e-12)
     assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
     assert -kinematics.tendon_jacobian(ROBOT, 0.0, -q)[1, 1] == pytest.approx(arm, abs=1e-15)
 
@@ -104,8 +105,8 @@ def test_passive_droop_equilibrium_without_tendons():
 
 
 def test_lifting_needs_the_up_tendon():
-    # holding the tip straight against gravity: F2 * r = m c g
-    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / ROBOT.r
+    # holding the tip straight against gravity: F2 * r = m c g (r less the pinch's share)
+    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / -kinematics.tendon_jacobian(ROBOT, 0.0, 0.0)[2, 0]
     res = statics.equilibrium_residual(ROBOT, 0.0, 0.0, [0.0, 0.0, f2])
     np.testing.assert_allclose(res, [0, 0], atol=1e-15)
 
