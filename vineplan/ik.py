@@ -26,9 +26,17 @@ import numpy as np
 from vineplan.errors import InvalidInputError, SolverError
 from vineplan.ik_backends import PRIMAL_TOL, Run, cache_dir, engine, search
 from vineplan.ik_problem import EFFORT_WEIGHT, IKProblem, ik_problem
-from vineplan.kinematics import as_direction, in_joint_cone
+from vineplan.allocation import least_effort_tensions
+from vineplan.kinematics import as_direction, in_joint_cone, joint_angles_from_direction, tendon_jacobian
 from vineplan.robot import Robot
-from vineplan.statics import gravity_moment, motor_torques, tension_limit, validate_gravity
+from vineplan.statics import (
+    gravity_moment,
+    gravity_torque,
+    motor_torques,
+    stiffness_torque,
+    tension_limit,
+    validate_gravity,
+)
 from vineplan.tolerances import tol
 
 #: the solver backends of :func:`solve_ik`
@@ -49,8 +57,10 @@ class IKSolution:
     (3,) N, ``motor_torques`` : (3,) N*m holding torque at each spool. ``direction`` :
     (3,) achieved unit tip direction, ``target`` : (3,) the normalised request, ``error``
     : angle between them (rad). ``reachable`` : converged and ``error <= tol.angle``.
-    ``limiting`` : active limits among ``"joint"``, ``"torque"``, ``"gravity"`` (the up
-    tendon is slack and the tip cannot droop further). ``status`` :
+    ``limiting`` : active limits among ``"joint"``, ``"torque"``, ``"antagonist"``,
+    ``"gravity"`` (:func:`active_limits`); an unreachable answer with none active names
+    why the target itself cannot be held (:func:`target_limits`), so it is never empty
+    when ``reachable`` is False. ``status`` :
     the solver's status text, ``converged`` whether the KKT conditions hold,
     ``solve_time`` : wall time of the call (s).
     """
@@ -135,10 +145,11 @@ def solve_ik(
             second = None
     warm = None if warm_start is None else warm_start.solver_state
     best = search(solver, target, p, warm, second_opinion=second)
-    return _result(robot, backend, best, target, start)
+    return _result(robot, backend, best, target, g, float(payload), start)
 
 
-def _result(robot: Robot, backend: str, best: Run, target: np.ndarray, start: float) -> IKSolution:
+def _result(robot: Robot, backend: str, best: Run, target: np.ndarray, gravity: np.ndarray,
+            payload: float, start: float) -> IKSolution:
     """The :class:`IKSolution` of the search's best run."""
     f_max, m, cap = tension_limit(robot), robot.min_tension, robot.antagonist_pretension
     x, pose = best.state[0], best.pose
@@ -158,6 +169,9 @@ def _result(robot: Robot, backend: str, best: Run, target: np.ndarray, start: fl
     reachable = (best.converged and best.error <= tol.angle
                  and bool(in_joint_cone(robot, theta, beta, passive=True)))
     limiting = active_limits(robot, theta, beta, tensions, direction, target, reached=reachable)
+    if not reachable and not limiting:  # no bound is active where it stopped: say why the
+        # target itself cannot be held (an unreachable answer always names its limit)
+        limiting = target_limits(robot, target, gravity, payload)
     torques = motor_torques(robot, tensions)
     for a in (spool, tensions, direction, torques, target):
         a.setflags(write=False)
@@ -195,9 +209,7 @@ def active_limits(robot: Robot, theta: float, beta: float, tensions: np.ndarray,
     floor balanced). ``"gravity"`` : the target was not reached, it
     lies lower (-y in frame {2}) than the achieved direction and the up tendon is at its
     holding tension ``min_tension``: the tip already hangs as far as gravity and the
-    joint's stiffness let it (there is no down tendon). ``"balance"`` : none of these,
-    yet the target was not reached: the torque balance itself (gravity, stiffness and
-    tendons that only pull, each at least ``min_tension``) bounds the reach there.
+    joint's stiffness let it (there is no down tendon).
     """
     f_max = tension_limit(robot)
     out = []
@@ -211,9 +223,38 @@ def active_limits(robot: Robot, theta: float, beta: float, tensions: np.ndarray,
     if (not reached and tensions[2] <= m + f_max * TENSION_ACTIVE
             and target[1] < direction[1]):
         out.append("gravity")
-    if not reached and not out:
-        out.append("balance")
     return tuple(out)
+
+
+def target_limits(robot: Robot, target: np.ndarray, gravity: np.ndarray,
+                  payload: float = 0.0) -> tuple[str, ...]:
+    """Why the pose pointing exactly at ``target`` cannot be held, for an unreachable
+    answer that stopped where no bound is active (:func:`active_limits` found none).
+
+    ``target`` : (3,) unit direction in frame {2}; ``gravity`` : (3,) m/s^2 in frame {2};
+    ``payload`` : kg. At the target's closed-form joint angles: ``"joint"`` outside the
+    joint cone; ``"torque"`` held only by tensions above the motors' holding limit;
+    ``"antagonist"`` only by co-contracting the right/left pair beyond the antagonist
+    rule; ``"gravity"`` by no tendons within ``[min_tension, F_max]`` at all (gravity,
+    the joint's stiffness and the tendons' holding tensions would need a push: there is
+    no down tendon); ``"solver"`` the target can be held and the solver stopped short.
+    """
+    theta, beta = joint_angles_from_direction(np.asarray(target, dtype=float))
+    if not in_joint_cone(robot, theta, beta, passive=True):
+        return ("joint",)
+    needed = -(gravity_torque(robot, theta, beta, gravity, payload)
+               + stiffness_torque(robot, theta, beta))
+    jac = tendon_jacobian(robot, theta, beta)
+    f_max, pre, m, unlimited = tension_limit(robot), robot.antagonist_pretension, robot.min_tension, 1e12
+    if least_effort_tensions(jac, needed, f_max, pre, m) is not None:
+        return ("solver",)
+    if least_effort_tensions(jac, needed, unlimited, pre, m) is not None:
+        return ("torque",)
+    if least_effort_tensions(jac, needed, f_max, unlimited, m) is not None:
+        return ("antagonist",)
+    if least_effort_tensions(jac, needed, unlimited, unlimited, m) is not None:
+        return ("torque", "antagonist")
+    return ("gravity",)
 
 
 __all__ = [
@@ -226,4 +267,5 @@ __all__ = [
     "ik_problem",
     "normalised_target",
     "solve_ik",
+    "target_limits",
 ]

@@ -16,6 +16,7 @@ has no other mutable state, so any number of threads may search at once.
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import os
 import shutil
@@ -57,6 +58,8 @@ FORMULATION_VERSION = "ik-4"
 #: a target this close (sin of the angle) to straight back has no azimuth: every pose on
 #: the cone's edge is equally near, so the closed form does not decide it
 NO_AZIMUTH = 1e-9
+
+_log = logging.getLogger("vineplan.ik")  # the IK's logger: the CLI shows its progress lines
 
 #: one lock for every IPOPT call in the process: its linear solver (MUMPS) is not reentrant
 _IPOPT_LOCK = threading.Lock()
@@ -376,6 +379,8 @@ def compiled_sqp(problem: IKProblem) -> tuple[Any, Any]:
     name = "vineplan_ik_fast"
     library = cache_dir() / f"{name}_{key}.so"
     if not library.is_file():
+        _log.info("compiling the fast IK solver for robot %r (first use of this model; "
+                  "cached in %s)", problem.robot.name, library.parent)
         solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
         _compile([solver, problem.evaluate], name, library)
     return ca.external(name, str(library)), ca.external(EVALUATE_NAME, str(library))

@@ -1,15 +1,19 @@
 """Reachable workspace of the steering device (paper Sec. VI-A, Fig. 6).
 
-The paper characterised the workspace with the device vertical (gravity along the
-device axis, so nothing droops): the tip reaches the directions with
-``|beta| <= q_max`` (left/right, motors 0 and 1) and ``-q_max <= theta <= 0`` (up,
-motor 2), a patch of the sphere of radius ``r_eff`` that the paper calls a truncated
-quarter sphere. Down directions (theta > 0) have no tendon and are reached only
-passively; they depend on gravity and are the IK solver's business.
+The joint's limit is a cone (:func:`vineplan.kinematics.in_joint_cone`): the round
+rigid sections touch when the tip axis tilts ``q_max`` from the device axis, in any
+direction. The tendons pull right, left and up, so the *active* workspace is the up
+half of that cone (``theta <= 0``), a half spherical cap of radius ``r_eff``. Down
+directions (theta > 0) have no tendon and are reached only passively; they depend on
+gravity and are the IK solver's business.
 
-Analytic figures: the surface element of ``d(theta, beta)`` is ``cos(theta)``, so the
-patch's solid angle is ``Omega = 2 q_max sin(q_max)`` and its area ``r_eff^2 Omega``;
-the largest angle off the device axis is at a corner, ``acos(cos^2 q_max)``.
+Analytic figures: a cap of half-angle ``q_max`` has solid angle ``2 pi (1 - cos q_max)``,
+so the active half has ``Omega = pi (1 - cos q_max)`` (1.2291 sr for 52.5 deg) and area
+``r_eff^2 Omega``; the largest angle off the device axis is ``q_max`` itself, in every
+direction. The sampled figure asks the IK (:func:`vineplan.solve_ik`, device vertical as
+in the paper's test) which sampled directions it reaches, so it measures what the model
+delivers (tendon floors, torque limits, the contact points) rather than restating the
+cone.
 """
 
 from __future__ import annotations
@@ -21,15 +25,20 @@ from pathlib import Path
 import numpy as np
 
 from vineplan.errors import InvalidInputError
-from vineplan.kinematics import in_joint_cone, joint_angles_from_direction, tip_direction
+from vineplan.kinematics import in_joint_cone, joint_angles_from_direction
 from vineplan.robot import Robot
+from vineplan.statics import STANDARD_GRAVITY
 from vineplan.tolerances import tol
 
-
-def active_joint_bounds(robot: Robot) -> tuple[tuple[float, float], tuple[float, float]]:
-    """``((theta_lo, theta_hi), (beta_lo, beta_hi))`` (rad) reachable with the tendons alone."""
-    q = robot.joint_limit
-    return (-q, 0.0), (-q, q)
+#: gravity in frame {2} for the paper's workspace test: device vertical, pointing down,
+#: so the tip hangs along its axis and nothing droops sideways (m/s^2)
+VERTICAL_GRAVITY = np.array([0.0, 0.0, STANDARD_GRAVITY])
+#: the sampled solid angle's directions: how many, and the seed of their generator
+WORKSPACE_SAMPLES = 4000
+WORKSPACE_SEED = 20261214
+#: the sampled directions fill a cap this much wider than the cone (rad), so the IK also
+#: sees the directions just beyond its edge
+SAMPLE_MARGIN = math.radians(5.0)
 
 
 def in_active_workspace(robot: Robot, direction: np.ndarray, atol: float = tol.angle) -> bool:
@@ -41,23 +50,32 @@ def in_active_workspace(robot: Robot, direction: np.ndarray, atol: float = tol.a
     return bool(in_joint_cone(robot, theta, beta, atol))
 
 
+def cone_directions(tilt: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    """Unit directions (..., 3) in frame {2} at ``tilt`` off the axis (rad) toward
+    ``azimuth`` (rad about z from +x, right, through +y, up); arrays of one shape."""
+    st = np.sin(tilt)
+    return np.stack([st * np.cos(azimuth), st * np.sin(azimuth), np.cos(tilt)], axis=-1)
+
+
 def sample_workspace(robot: Robot, n: int = 41) -> np.ndarray:
-    """Tip positions (n, n, 3) m in frame {2} on a grid of the active joint ranges."""
+    """Tip positions (n, n, 3) m in frame {2} on a polar grid of the active half cone
+    (tilt 0..q_max, azimuth 0..pi: right, up, left)."""
     if n < 2:
         raise InvalidInputError("n", n, "an integer >= 2")
-    (t_lo, t_hi), (b_lo, b_hi) = active_joint_bounds(robot)
-    theta, beta = np.meshgrid(np.linspace(t_lo, t_hi, n), np.linspace(b_lo, b_hi, n), indexing="ij")
-    return np.moveaxis(tip_direction(theta, beta), 0, -1) * robot.r_eff
+    tilt, azimuth = np.meshgrid(np.linspace(0.0, robot.joint_limit, n), np.linspace(0.0, math.pi, n),
+                                indexing="ij")
+    return cone_directions(tilt, azimuth) * robot.r_eff
 
 
 def workspace_boundary(robot: Robot, n: int = 50) -> np.ndarray:
-    """Closed boundary curve of the active workspace, (4 n + 1, 3) tip positions (m)."""
-    (t_lo, t_hi), (b_lo, b_hi) = active_joint_bounds(robot)
+    """Closed boundary curve of the active workspace, (2 n + 1, 3) tip positions (m): the
+    cone's edge from right over up to left, then back along the level plane."""
+    q = robot.joint_limit
     s = np.linspace(0.0, 1.0, n, endpoint=False)
-    theta = np.concatenate([np.full(n, t_hi), t_hi + (t_lo - t_hi) * s, np.full(n, t_lo), t_lo + (t_hi - t_lo) * s])
-    beta = np.concatenate([b_lo + (b_hi - b_lo) * s, np.full(n, b_hi), b_hi + (b_lo - b_hi) * s, np.full(n, b_lo)])
-    theta, beta = np.append(theta, theta[0]), np.append(beta, beta[0])
-    return tip_direction(theta, beta).T * robot.r_eff
+    edge = cone_directions(np.full(n, q), math.pi * s)
+    level = cone_directions(q * np.abs(1.0 - 2.0 * s), np.where(s < 0.5, math.pi, 0.0))
+    curve = np.concatenate([edge, level, edge[:1]])
+    return curve * robot.r_eff
 
 
 def fibonacci_sphere(n: int) -> np.ndarray:
@@ -69,9 +87,22 @@ def fibonacci_sphere(n: int) -> np.ndarray:
     return np.column_stack([rho * np.cos(phi), rho * np.sin(phi), z])
 
 
+def sample_cap(half_angle: float, n: int, seed: int) -> np.ndarray:
+    """``n`` uniformly random unit vectors (n, 3) in the cap within ``half_angle`` (rad) of
+    +z, from a generator seeded with ``seed`` (uniform in cos(tilt) and azimuth)."""
+    rng = np.random.default_rng(seed)
+    cos_tilt = 1.0 - rng.random(n) * (1.0 - math.cos(half_angle))
+    azimuth = rng.random(n) * 2.0 * math.pi
+    return cone_directions(np.arccos(cos_tilt), azimuth)
+
+
 @dataclass(frozen=True)
 class WorkspaceSummary:
-    """Figures of the active workspace. Angles in rad, lengths in m, solid angles in sr."""
+    """Figures of the active workspace. Angles in rad, lengths in m, solid angles in sr.
+
+    ``solid_angle_sampled`` is what the IK reaches of ``samples`` random directions with
+    the device vertical (:data:`VERTICAL_GRAVITY`), ``backend`` the IK backend used.
+    """
 
     max_steer_right: float
     max_steer_left: float
@@ -82,6 +113,7 @@ class WorkspaceSummary:
     solid_angle_sampled: float
     area_analytic: float
     samples: int
+    backend: str = "fast"
 
     def to_dict(self) -> dict[str, float]:
         out = asdict(self)
@@ -90,24 +122,36 @@ class WorkspaceSummary:
         return out
 
 
-def workspace_summary(robot: Robot, samples: int = 200_000) -> WorkspaceSummary:
-    """Analytic workspace figures, and the solid angle re-measured by sampling the sphere."""
+def workspace_summary(robot: Robot, samples: int = WORKSPACE_SAMPLES, *, backend: str = "fast",
+                      seed: int = WORKSPACE_SEED) -> WorkspaceSummary:
+    """Analytic workspace figures, and the solid angle re-measured through the IK.
+
+    ``samples`` random directions (fixed ``seed``) in a cap :data:`SAMPLE_MARGIN` wider
+    than the cone are solved by :func:`vineplan.solve_ik` (``backend``, device vertical);
+    the reached fraction times the cap's solid angle, counting only the active side
+    (up or level, y >= 0), is the sampled solid angle.
+    """
+    from vineplan.ik import solve_ik
+
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise InvalidInputError("samples", samples, "an integer >= 1")
     q = robot.joint_limit
-    dirs = fibonacci_sphere(samples)
-    theta = -np.arcsin(np.clip(dirs[:, 1], -1, 1))
-    beta = np.arctan2(dirs[:, 0], dirs[:, 2])
-    inside = (theta >= -q) & (theta <= 0.0) & (np.abs(beta) <= q)
-    omega = 2.0 * q * math.sin(q)
+    omega = math.pi * (1.0 - math.cos(q))
+    cap = min(q + SAMPLE_MARGIN, math.pi)
+    dirs = sample_cap(cap, samples, seed)
+    reached = sum(solve_ik(robot, d, gravity=VERTICAL_GRAVITY, backend=backend).reachable
+                  for d in dirs if d[1] >= 0.0)
     return WorkspaceSummary(
         max_steer_right=q,
         max_steer_left=q,
         max_steer_up=q,
-        max_off_axis=math.acos(math.cos(q) ** 2),
+        max_off_axis=q,
         sphere_radius=robot.r_eff,
         solid_angle_analytic=omega,
-        solid_angle_sampled=4.0 * math.pi * float(np.mean(inside)),
+        solid_angle_sampled=2.0 * math.pi * (1.0 - math.cos(cap)) * reached / samples,
         area_analytic=omega * robot.r_eff**2,
         samples=samples,
+        backend=backend,
     )
 
 
@@ -125,15 +169,21 @@ def plot_workspace(robot: Robot, path: str | Path, n: int = 41) -> Path:
     ax.plot_surface(pts[..., 0], pts[..., 2], pts[..., 1], color="tab:red", alpha=0.35, linewidth=0)
     ax.plot(edge[:, 0], edge[:, 2], edge[:, 1], color="tab:red", lw=2, label="boundary")
     ax.plot([0, 0], [0, robot.r_eff * 1e3], [0, 0], color="k", lw=1, ls="--", label="device axis (z)")
+    # the joint cone: its whole edge (the down half is reached only passively) and a few
+    # of its generating lines from the joint centre
+    ring = cone_directions(np.full(121, robot.joint_limit), np.linspace(0, 2 * math.pi, 121)) * robot.r_eff * 1e3
+    ax.plot(ring[:, 0], ring[:, 2], ring[:, 1], color="tab:gray", lw=1, ls=":",
+            label=f"joint cone, tilt {math.degrees(robot.joint_limit):.1f} deg (down half passive)")
+    for a in np.linspace(0, 2 * math.pi, 8, endpoint=False):
+        tip = cone_directions(robot.joint_limit, a) * robot.r_eff * 1e3
+        ax.plot([0, tip[0]], [0, tip[2]], [0, tip[1]], color="tab:gray", lw=0.6, alpha=0.6)
     ax.scatter([0], [0], [0], color="k", s=20)
     ax.set_xlabel("x, right (mm)")
     ax.set_ylabel("z, forward (mm)")
     ax.set_zlabel("y, up (mm)")
-    summary = workspace_summary(robot, samples=20_000)
     ax.set_title(
-        f"Active workspace in frame {{2}}: r_eff = {robot.r_eff * 1e3:.1f} mm, "
-        f"+/-{math.degrees(summary.max_steer_right):.1f} deg L/R, "
-        f"{math.degrees(summary.max_steer_up):.1f} deg up"
+        f"Active workspace in frame {{2}}: the up half of the joint cone, r_eff = "
+        f"{robot.r_eff * 1e3:.1f} mm, tilt <= {math.degrees(robot.joint_limit):.1f} deg"
     )
     ax.set_box_aspect((1, 1, 0.6))
     ax.view_init(elev=20, azim=-60)
@@ -145,10 +195,12 @@ def plot_workspace(robot: Robot, path: str | Path, n: int = 41) -> Path:
 
 
 __all__ = [
+    "VERTICAL_GRAVITY",
     "WorkspaceSummary",
-    "active_joint_bounds",
+    "cone_directions",
     "fibonacci_sphere",
     "in_active_workspace",
+    "sample_cap",
     "plot_workspace",
     "sample_workspace",
     "workspace_boundary",

@@ -133,7 +133,6 @@ def test_active_limits(theta, beta, tensions, target, expected):
     d = tip_direction(theta, beta)
     t = np.asarray(target) / np.linalg.norm(target)
     got = active_limits(ROBOT, theta, beta, np.asarray(tensions), d, t, reached=False)
-    expected = expected or ("balance",)  # unreached, no other limit: the balance itself
     assert got == expected
 
 

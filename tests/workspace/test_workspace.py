@@ -10,21 +10,55 @@ import pytest
 
 from vineplan import kinematics, workspace
 from vineplan.cli import main
+from vineplan.errors import InvalidInputError
 from vineplan.robot import load_robot
 
 ROBOT = load_robot()
 
 
-def test_summary_matches_the_paper_and_the_analytic_solid_angle():
-    s = workspace.workspace_summary(ROBOT)
+def test_summary_is_the_cone_and_the_analytic_solid_angle():
+    s = workspace.workspace_summary(ROBOT, samples=1000)
     assert math.degrees(s.max_steer_right) == pytest.approx(52.5)
     assert math.degrees(s.max_steer_up) == pytest.approx(52.5)
     # the paper measured 51.7 deg, 1.54 % below the model's 52.5 deg
     assert abs(51.7 - math.degrees(s.max_steer_right)) / 52.5 == pytest.approx(0.0154, abs=5e-4)
     assert s.sphere_radius == pytest.approx(0.0883)
-    assert s.solid_angle_analytic == pytest.approx(2 * ROBOT.joint_limit * math.sin(ROBOT.joint_limit))
-    assert s.solid_angle_sampled == pytest.approx(s.solid_angle_analytic, rel=5e-3)
-    assert math.degrees(s.max_off_axis) == pytest.approx(math.degrees(math.acos(math.cos(ROBOT.joint_limit) ** 2)))
+    # issue 9: the up half of the cone, pi (1 - cos q_max) = 1.2291 sr; the largest tilt
+    # is the cone's 52.5 deg (the box's corner had 68.2 deg)
+    assert s.solid_angle_analytic == pytest.approx(1.2291, abs=1e-4)
+    assert s.solid_angle_analytic == pytest.approx(math.pi * (1 - math.cos(ROBOT.joint_limit)))
+    assert math.degrees(s.max_off_axis) == pytest.approx(52.5)
+
+
+@pytest.fixture(scope="module")
+def sampled():
+    return workspace.workspace_summary(ROBOT, samples=2000)
+
+
+def test_sampled_solid_angle_is_what_the_ik_reaches(sampled):
+    """The IK reaches nearly all of the half cone, device vertical: a little less, since
+    the up tendon's holding tension lifts the tip off the level plane and the tip stops
+    short of the contact points. (2000 samples: about 2.6 % binomial spread.)"""
+    s = sampled
+    assert s.samples == 2000 and s.backend == "fast"
+    assert 0.90 * s.solid_angle_analytic < s.solid_angle_sampled < 1.03 * s.solid_angle_analytic
+    # deterministic: a fixed seed, the same figure every run
+    again = workspace.workspace_summary(ROBOT, samples=2000)
+    assert again.solid_angle_sampled == s.solid_angle_sampled
+
+
+def test_sampled_solid_angle_shrinks_with_weak_motors(sampled):
+    """The sampled figure comes from the IK, not the cone: with a tenth of the stall
+    torque the tendons reach less, while the analytic figure is the geometry's."""
+    weak = ROBOT.with_(stall_torque=ROBOT.stall_torque / 10)
+    s = workspace.workspace_summary(weak, samples=500)
+    assert s.solid_angle_analytic == pytest.approx(sampled.solid_angle_analytic)
+    assert s.solid_angle_sampled < 0.8 * sampled.solid_angle_sampled
+
+
+def test_sample_count_is_checked():
+    with pytest.raises(InvalidInputError, match="samples"):
+        workspace.workspace_summary(ROBOT, samples=0)
 
 
 def test_sampled_points_lie_on_the_sphere_of_radius_r_eff():
@@ -56,14 +90,21 @@ def test_membership_at_the_edges():
     assert not workspace.in_active_workspace(ROBOT, [0, 0, -1])
 
 
-def test_boundary_is_closed_and_on_the_limits():
+def test_boundary_is_closed_and_on_the_cone_or_level():
     edge = workspace.workspace_boundary(ROBOT, 20)
     np.testing.assert_allclose(edge[0], edge[-1])
-    angles = [kinematics.joint_angles_from_direction(p) for p in edge]
+    np.testing.assert_allclose(np.linalg.norm(edge, axis=1), ROBOT.r_eff)
     q = ROBOT.joint_limit
-    for theta, beta in angles:
-        on_edge = min(abs(theta), abs(theta + q), abs(abs(beta) - q))
+    for p in edge:
+        theta, beta = kinematics.joint_angles_from_direction(p)
+        on_edge = min(abs(kinematics.tilt_angle(theta, beta) - q), abs(theta))
         assert on_edge < 1e-9
+        assert kinematics.in_joint_cone(ROBOT, theta, beta)
+
+
+def test_sampled_workspace_is_inside_the_active_cone():
+    pts = workspace.sample_workspace(ROBOT, 15).reshape(-1, 3)
+    assert all(workspace.in_active_workspace(ROBOT, p) for p in pts)
 
 
 def test_cli_prints_figures_and_draws(tmp_path, capsys):

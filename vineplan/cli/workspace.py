@@ -24,10 +24,11 @@ def format_summary(summary) -> str:
         (f"  max steerable angle right/left : {deg(summary.max_steer_right):.1f} / "
          f"{deg(summary.max_steer_left):.1f} deg  (paper: 52.5 deg model, 51.7 deg measured)"),
         f"  max steerable angle up         : {deg(summary.max_steer_up):.1f} deg (down: passive only)",
-        f"  max angle off the device axis  : {deg(summary.max_off_axis):.1f} deg (corner of the patch)",
+        f"  max angle off the device axis  : {deg(summary.max_off_axis):.1f} deg (the joint cone, any direction)",
         f"  sphere radius r_eff            : {summary.sphere_radius * 1e3:.1f} mm (paper: 88.3)",
         (f"  solid angle analytic / sampled : {summary.solid_angle_analytic:.4f} / "
-         f"{summary.solid_angle_sampled:.4f} sr ({summary.samples} samples)"),
+         f"{summary.solid_angle_sampled:.4f} sr (half cone pi (1 - cos q) / reached by the "
+         f"{summary.backend} IK, device vertical, {summary.samples} samples)"),
         f"  surface area                   : {summary.area_analytic * 1e6:.0f} mm^2",
     ])
 
