@@ -10,8 +10,9 @@ and along a route, from the robot model's limits alone (docs/planner.md):
   junction the tip follows the wall passively if the turn is within the passive
   conformance. Every other way on at a junction needs an *active steer*: the target tip
   direction ``d`` in frame {2} of the incoming heading must lie in the steerable
-  workspace (left/right and up within ``joint_limit``; down only passively, as far as
-  gravity against the joint stiffness lets the tip droop). A sharper turn (T-branch)
+  workspace (left/right and up within the joint cone, tilt <= ``joint_limit``; down
+  only passively, as far as gravity against the joint stiffness lets the tip droop).
+  A sharper turn (T-branch)
   is possible when the tip steered to its workspace edge leaves a residual turn within
   ``proximal_joint_limit`` (the passive proximal joint conforms) and the geometry check
   passes.
@@ -38,7 +39,13 @@ import numpy as np
 
 from vineplan.errors import NetworkValidationError
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
-from vineplan.kinematics import device_frames, joint_angles_from_directions, tip_direction
+from vineplan.kinematics import (
+    clip_to_joint_cone,
+    device_frames,
+    in_joint_cone,
+    joint_angles_from_directions,
+    tip_direction,
+)
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
 from vineplan.tolerances import tol
@@ -225,18 +232,17 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
 
     ``direction`` (T, 3) unit, frame {2}; ``gravity`` (T, 3) m/s^2 in frame {2}.
     Returns ``(theta, beta, reached, residual)``: the commanded joint angles (rad) —
-    the target's own where it is in the workspace, else clipped to the workspace edge —,
+    the target's own where it is in the workspace, else clipped to the joint cone's edge
+    (:func:`vineplan.kinematics.clip_to_joint_cone`) and to the passive droop —,
     whether the target itself is reached, and the residual angle (rad) between the
     commanded tip direction and the target (what the passive proximal joint must take).
     """
     theta, beta = joint_angles_from_directions(direction)
-    q = robot.joint_limit
     g = gravity.T
-    # down is passive: as far as the droop allows (and the joint's limit)
-    down_ok = (theta <= q + tol.angle) & droop_ok(robot, theta, beta, g)
-    reached = (np.abs(beta) <= q + tol.angle) & (theta >= -q - tol.angle) & ((theta <= 0) | down_ok)
-    tc = np.clip(theta, -q, q)
-    bc = np.clip(beta, -q, q)
+    # the joint cone bounds every side; down is passive: as far as the droop allows
+    in_cone = in_joint_cone(robot, theta, beta, passive=True)
+    reached = in_cone & ((theta <= 0) | droop_ok(robot, theta, beta, g))
+    tc, bc = clip_to_joint_cone(robot, theta, beta)
     # a down steer beyond the droop: hold the droop itself (found by bisection on theta)
     over = (tc > 0) & ~droop_ok(robot, tc, bc, g)
     if over.any():
