@@ -4,6 +4,9 @@ Per call median and p99 for each backend, for scipy's SLSQP on the same problem 
 user would write instead: the same objective and constraints in numpy, finite-difference
 gradients, warm-started from the previous answer) and for the numpy closed form of the
 direction formula (the floor: no statics, no limits). Run: ``python benchmarks/bench_ik.py``.
+Since issue 9 solve_ik answers by the closed form clipped onto the joint cone wherever
+that pose holds in equilibrium; the figures say how many targets needed the NLP and
+what those cost.
 The first call of each backend (building, and for "fast" compiling or loading the cached
 library) is excluded from the figures. Targets: ipopt median <= 1.5 ms, fast median
 <= 100 us, fast >= 10x quicker than SLSQP.
@@ -19,7 +22,7 @@ from scipy.optimize import minimize
 
 import vineplan
 from vineplan.ik import EFFORT_WEIGHT, solve_ik
-from vineplan.kinematics import joint_angles_from_direction, spool_angles, tip_direction
+from vineplan.kinematics import joint_angles_from_direction, joint_cone_margin, spool_angles, tip_direction
 from vineplan.statics import equilibrium_residual, tension_limit
 
 N = 1000
@@ -52,14 +55,16 @@ def bench_backend(robot, targets, backend: str) -> tuple[list[float], list]:
 def bench_slsqp(robot, targets) -> tuple[list[float], np.ndarray]:
     f_max = tension_limit(robot)
     scale = f_max * robot.r
-    pre = (robot.antagonist_pretension / f_max) ** 2
+    lo = robot.min_tension / f_max
+    pre = ((robot.antagonist_pretension - robot.min_tension) / f_max) ** 2
     lim = robot.joint_limit
-    bounds = [(-lim, lim), (-lim, lim), (0, 1), (0, 1), (0, 1)]
+    bounds = [(-lim, lim), (-lim, lim), (lo, 1), (lo, 1), (lo, 1)]
     cons = [
         {"type": "eq", "fun": lambda x: equilibrium_residual(robot, x[0], x[1], f_max * x[2:5]) / scale},
-        {"type": "ineq", "fun": lambda x: pre - x[2] * x[3]},
+        {"type": "ineq", "fun": lambda x: pre - (x[2] - lo) * (x[3] - lo)},
+        {"type": "ineq", "fun": lambda x: joint_cone_margin(robot, x[0], x[1])},
     ]
-    x = np.array([0.0, 0.0, 0.0, 0.0, 0.1])
+    x = np.array([0.0, 0.0, lo, lo, 0.1])
     times, out = [], []
     for d in targets:
         def objective(x, d=d):
@@ -95,11 +100,20 @@ def main() -> None:
         rows[name] = stats(t)
     agree = max(float(np.max(np.abs(a.direction - b.direction))) for a, b in zip(ipopt_s, fast_s, strict=True))
     reached = sum(s.reachable for s in ipopt_s)
+    # the closed form (clipped onto the cone) decides where it holds in equilibrium; the
+    # solvers run on the rest (statics-limited targets: droop, torque, contact points)
+    solved = sum(s.solver_state is not None and bool(np.any(s.solver_state[1])) for s in ipopt_s)
     slsqp_worse = sum(
         float(np.dot(dd, s.target)) < float(np.dot(s.direction, s.target)) - 1e-6
         for dd, s in zip(slsqp_d, ipopt_s, strict=True))
-    print(f"IK benchmark: {N} warm-started targets on a smooth sweep ({reached} reachable), "
-          f"robot {robot.name}")
+    print(f"IK benchmark: {N} warm-started targets on a smooth sweep ({reached} reachable, "
+          f"{solved} needed the NLP, the rest the closed form on the cone), robot {robot.name}")
+    for name, sols in (("ipopt", ipopt_s), ("fast", fast_s)):
+        ts = np.array(ipopt_t if name == "ipopt" else fast_t) * 1e6
+        nlp = np.array([bool(np.any(s.solver_state[1])) for s in sols])
+        if nlp.any():
+            print(f"  {name}: median {np.median(ts[nlp]):.0f} us where the NLP ran, "
+                  f"{np.median(ts[~nlp]):.0f} us for the closed form")
     print(f"{'solver':<14}{'median_us':>12}{'p99_us':>12}")
     for name, (med, p99) in rows.items():
         print(f"{name:<14}{med:>12.1f}{p99:>12.1f}")

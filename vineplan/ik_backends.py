@@ -148,10 +148,12 @@ class Engine:
         over the whole cone, so over the feasible poses too: the first level's global
         optimum; its least-effort tensions are the second level's. None otherwise (the
         statics bind: droop, payload, torque), or for a target straight back."""
-        if math.hypot(target[0], target[1]) < NO_AZIMUTH and target[2] < 0:
+        tx, ty, tz = target.tolist()
+        if math.hypot(tx, ty) < NO_AZIMUTH and tz < 0:
             return None
         x = np.zeros(NX)
-        x[0:2] = clip_to_joint_cone(self.robot, *joint_angles_from_direction(target))
+        # the closed-form inverse of the direction formula (unit target), in plain floats
+        x[0:2] = clip_to_joint_cone(self.robot, -math.atan2(ty, math.hypot(tx, tz)), math.atan2(tx, tz))
         pose = self.pose(x, p)
         if not pose.holds:
             return None

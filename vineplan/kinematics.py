@@ -233,9 +233,16 @@ def tilt_angle(theta: Any, beta: Any, xp: Any = np) -> Any:
     is well conditioned next to 0 and pi where ``acos`` is not. Not differentiable at
     zero tilt (the sqrt): a solver uses :func:`joint_cone_margin` instead.
     """
+    if xp is np and isinstance(theta, float) and isinstance(beta, float):
+        return _tilt(theta, beta)  # plain floats: the IK's per-call path
     ct = xp.cos(theta)
     dx, dy = xp.sin(beta) * ct, xp.sin(theta)
     return xp.arctan2(xp.sqrt(dx * dx + dy * dy), xp.cos(beta) * ct)
+
+
+def _tilt(theta: float, beta: float) -> float:
+    ct = math.cos(theta)
+    return math.atan2(math.hypot(math.sin(beta) * ct, math.sin(theta)), math.cos(beta) * ct)
 
 
 def joint_cone_margin(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
@@ -265,6 +272,8 @@ def in_joint_cone(robot: Robot, theta: Any, beta: Any, atol: float = tol.angle, 
     allows the pose (``tilt <= joint_limit + atol``, any side), which is what bounds a
     tip that gravity pulls down.
     """
+    if isinstance(theta, float) and isinstance(beta, float):
+        return _tilt(theta, beta) <= robot.joint_limit + atol and (passive or theta <= atol)
     inside = tilt_angle(theta, beta) <= robot.joint_limit + atol
     if not passive:
         inside = inside & (np.asarray(theta) <= atol)
@@ -280,13 +289,22 @@ def clip_to_joint_cone(robot: Robot, theta: Any, beta: Any) -> tuple[Any, Any]:
     (great circle through the axis). Straight back (no azimuth) goes to the right edge.
     ``theta``, ``beta`` : floats or arrays of one shape; returns the same.
     """
+    q = robot.joint_limit
+    if isinstance(theta, float) and isinstance(beta, float):  # plain floats: the IK's path
+        if _tilt(theta, beta) <= q:
+            return theta, beta
+        ct = math.cos(theta)
+        dx, dy = math.sin(beta) * ct, -math.sin(theta)
+        rho = math.hypot(dx, dy)
+        ux, uy = (dx / rho, dy / rho) if rho > 1e-300 else (1.0, 0.0)
+        sx, sy, cz = math.sin(q) * ux, math.sin(q) * uy, math.cos(q)
+        return -math.atan2(sy, math.hypot(sx, cz)), math.atan2(sx, cz)
     t, b = np.asarray(theta, dtype=float), np.asarray(beta, dtype=float)
     d = tip_direction(t, b)
     rho = np.hypot(d[0], d[1])
     has_azimuth = rho > 1e-300
     rho = np.where(has_azimuth, rho, 1.0)
     ux, uy = np.where(has_azimuth, d[0] / rho, 1.0), np.where(has_azimuth, d[1] / rho, 0.0)
-    q = robot.joint_limit
     edge = _stack(np, math.sin(q) * ux, math.sin(q) * uy, math.cos(q) + 0.0 * ux)
     t_edge, b_edge = unit_joint_angles(edge)
     over = ~np.asarray(in_joint_cone(robot, t, b, atol=0.0, passive=True))
