@@ -22,7 +22,12 @@ from scipy.optimize import minimize
 
 import vineplan
 from vineplan.ik import EFFORT_WEIGHT, solve_ik
-from vineplan.kinematics import joint_angles_from_direction, joint_cone_margin, spool_angles, tip_direction
+from vineplan.kinematics import (
+    joint_angles_from_direction,
+    joint_cone_margin,
+    spool_angles,
+    tip_direction,
+)
 from vineplan.statics import equilibrium_residual, tension_limit
 
 N = 1000

@@ -23,11 +23,16 @@ from typing import Any
 
 import numpy as np
 
+from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError, SolverError
 from vineplan.ik_backends import PRIMAL_TOL, Run, cache_dir, engine, search
 from vineplan.ik_problem import EFFORT_WEIGHT, IKProblem, ik_problem
-from vineplan.allocation import least_effort_tensions
-from vineplan.kinematics import as_direction, in_joint_cone, joint_angles_from_direction, tendon_jacobian
+from vineplan.kinematics import (
+    as_direction,
+    in_joint_cone,
+    joint_angles_from_direction,
+    tendon_jacobian,
+)
 from vineplan.robot import Robot
 from vineplan.statics import (
     gravity_moment,

@@ -32,7 +32,7 @@ import numpy as np
 
 from vineplan.allocation import tension_candidates
 from vineplan.errors import SolverError
-from vineplan.ik_problem import NG, NX, IKProblem, Pose, ik_problem
+from vineplan.ik_problem import EVALUATE_NAME, NG, NX, IKProblem, Pose, ik_problem
 from vineplan.kinematics import (
     angle_between,
     clip_to_joint_cone,
@@ -367,7 +367,6 @@ def compiled_sqp(problem: IKProblem) -> tuple[Any, Any]:
 
     Returns the solver and the problem's ``evaluate`` function, both from the library."""
     import casadi as ca
-    from vineplan.ik_problem import EVALUATE_NAME
 
     # the key covers the robot's parameters and the problem itself (its expressions and
     # bounds), so a changed model or formulation never loads a stale library

@@ -136,4 +136,4 @@ def ik_problem(robot: Robot) -> IKProblem:
                      torque_scale, evaluate)
 
 
-__all__ = ["EFFORT_WEIGHT", "IKProblem", "NG", "NP", "NX", "POSE_SIZE", "Pose", "ik_problem"]
+__all__ = ["EFFORT_WEIGHT", "NG", "NP", "NX", "POSE_SIZE", "IKProblem", "Pose", "ik_problem"]

@@ -43,7 +43,7 @@ def test_concurrent_warm_started_sweeps_equal_serial_ones(backend):
         try:
             start.wait(timeout=60)
             results[i] = solve_sweep(work[i], backends[i])
-        except Exception as exc:  # reported below, with the thread's index
+        except Exception as exc:  # noqa: BLE001 -- any failure in a thread is reported below
             errors.append((i, exc))
 
     threads = [threading.Thread(target=worker, args=(i,)) for i in range(n_threads)]
