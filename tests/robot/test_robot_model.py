@@ -40,7 +40,7 @@ def test_paper_constants(robot):
 
 def test_every_parameter_has_provenance(robot):
     rows = robot_summary(robot)
-    assert len(rows) == 24
+    assert len(rows) == 25
     for name, _value, source in rows:
         assert source.split(":")[0].split()[0] in {"paper", "derived", "estimate"}, name
 
@@ -81,6 +81,12 @@ def _default_data():
         (lambda d: d["actuation"]["torque_derating"].update(value=1.5), "actuation.torque_derating", "(0, 1]"),
         (lambda d: d["growth"]["max_pressure"].update(value=1.0), "growth.max_pressure", "operating_pressure"),
         (lambda d: d["brace"]["extended_diameter"].update(value=40.0), "brace.extended_diameter", "brace"),
+        (lambda d: d["actuation"]["min_tension"].update(value=0.2), "actuation.min_tension",
+         "antagonist_pretension"),
+        (lambda d: d["actuation"]["min_tension"].update(value=-0.01), "actuation.min_tension", "out of range"),
+        (lambda d: (d["actuation"]["min_tension"].update(value=7.0),
+                    d["actuation"]["antagonist_pretension"].update(value=8.0)),
+         "actuation.min_tension", "holding limit"),
     ],
 )
 def test_bad_file_names_file_key_and_expectation(tmp_path, mutate, where, expected):
