@@ -61,10 +61,14 @@ actuation:
     value: 0.8
     unit: "1"
     source: "estimate: the paper saw the blocked force decay over repeated trials (plastic gearbox wear, Sec. VI-B); keep 20 % margin"
-  antagonist_pretension: # largest tension both tendons of the left/right pair may hold at once
+  antagonist_pretension: # cap on co-contraction of the right/left pair: F0 F1 <= P^2
     value: 0.1
     unit: N
-    source: "estimate: enough to keep the slack tendon on its spool, small against the 7.4 N capacity"
+    source: "estimate: still needed next to min_tension: pulling both side tendons tilts a drooped tip further down (their wound-in length grows with |theta| either way), so without a cap the IK would hold down poses by the pair fighting, which the paper's design leaves to gravity (Sec. V-A); 0.1 N is small against the 7.4 N capacity"
+  min_tension:           # holding tension every tendon keeps in every IK solution
+    value: 0.02
+    unit: N
+    source: "estimate: position-controlled spools need every tendon taut (a slack line can jump its 1.76 mm spool or its guide hole, and its spool angle then no longer sets the pose); 0.02 N (the weight of 2 g) is well under the antagonist cap (0.1 N, both of a pair hold it at once) and 0.3 % of the 5.9 N holding limit; kept this small because the up tendon's holding tension, which no down tendon balances, tilts a weightless tip up by min_tension r / k (0.8 deg with the estimated 0.03 N*m/rad stiffness); the paper gives no value"
 
 tip:
   mass:                  # distal rigid section with camera, IMU, wiring
@@ -76,9 +80,9 @@ tip:
     unit: mm
     source: "estimate: mid-length of the tip container, h + L2/2"
   joint_stiffness:       # rotational stiffness k_theta = k_beta of the silicone joint
-    value: 0.05
+    value: 0.03
     unit: N*m/rad
-    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~12 mm and bore ~9 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (12^4 - 9^4) / 4 mm^4 = 1.11e-8 m^4 -> 0.051 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.19 N*m/rad, else the stall tension (moment arm sqrt(h^2 + r^2) = 22.3 mm at the limit) could not reach the 52.5 deg limit. 0.05 sits near the geometric mean of the bounds (0.047)"
+    source: "estimate: Ecoflex 00-50 (Sec. V-A), small-strain Young's modulus E ~ 0.09 MPa (Smooth-On: 100 % modulus 83 kPa); the spherical joint sits inside the three tendons (r = 20 mm) and carries the wiring channels (Sec. V-A), so a hollow silicone core of outer radius ~10.5 mm and bore ~8 mm bending over the joint height 2h = 19.7 mm: k = E I / (2h), I = pi (10.5^4 - 8^4) / 4 mm^4 = 6.3e-9 m^4 -> 0.029 N*m/rad. Bounds from the paper's tests (docs/robot_model.md): above m g c = 0.0115 N*m/rad, else the vertical tip of Sec. VI-A could not be held on its up sweep (no down tendon); below 0.068 N*m/rad, else the stall tension could not hold the cone's edge between two tendons (azimuth 45 deg) on the boundary sweep of Sec. VI-A. 0.03 sits at the geometric mean of the bounds (0.028)"
 
 brace:
   extended_diameter:

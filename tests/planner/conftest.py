@@ -17,7 +17,7 @@ def long_reach() -> Robot:
 def soft_joint(robot) -> Robot:
     """The default robot with the former joint-stiffness estimate, 0.012 N*m/rad: a joint
     soft enough that the horizontal tip droops 41 deg, for the tests of what a large
-    passive droop does (the re-estimated 0.05 N*m/rad droops 12.8 deg)."""
+    passive droop does (the re-estimated 0.03 N*m/rad droops 20.6 deg)."""
     return robot.with_(joint_stiffness=0.012)
 
 

@@ -30,9 +30,10 @@ def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
           - kinematics.tendon_shortening(ROBOT, 0.0, q - eps)[0]) / (2 * eps)
     arm = statics.tendon_moment_arm(ROBOT, q)
     assert arm == pytest.approx(fd, abs=1e-8)
-    # 1e-11: at the joint limit the pulling tendon is 0.16 um long and its direction
-    # carries the rounding of the hole-to-anchor vector (about 1e-17 m)
-    assert arm == pytest.approx(ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2), abs=1e-11)
+    # the rigid-path arm h sin(q/2) + r cos(q/2), times span / length (the pinch's share)
+    span = 2 * (ROBOT.h * math.cos(q / 2) - ROBOT.r * math.sin(q / 2))
+    rigid = ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2)
+    assert arm == pytest.approx(rigid * span / math.hypot(span, kinematics.TENDON_PINCH), abs=1e-12)
     assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
     assert -kinematics.tendon_jacobian(ROBOT, 0.0, -q)[1, 1] == pytest.approx(arm, abs=1e-15)
 
@@ -100,21 +101,21 @@ def test_passive_droop_equilibrium_without_tendons():
 
     theta = brentq(lambda t: statics.equilibrium_residual(ROBOT, t, 0.0, np.zeros(3))[0], 0.0, math.pi / 2)
     assert 0 < theta < Q  # the default robot droops, but not to the joint limit
-    # k theta = m c g cos(theta): 0.05 theta = 0.0115 cos(theta) -> 12.8 deg
+    # k theta = m c g cos(theta): 0.03 theta = 0.0115 cos(theta) -> 20.6 deg
     m_g = ROBOT.tip_mass * ROBOT.com_distance * statics.STANDARD_GRAVITY
     assert ROBOT.joint_stiffness * theta == pytest.approx(m_g * math.cos(theta), rel=1e-9)
-    assert math.degrees(theta) == pytest.approx(12.8, abs=0.1)
+    assert math.degrees(theta) == pytest.approx(20.6, abs=0.1)
 
 
 def test_lifting_needs_the_up_tendon():
-    # holding the tip straight against gravity: F2 * r = m c g
-    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / ROBOT.r
+    # holding the tip straight against gravity: F2 * r = m c g (r less the pinch's share)
+    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / -kinematics.tendon_jacobian(ROBOT, 0.0, 0.0)[2, 0]
     res = statics.equilibrium_residual(ROBOT, 0.0, 0.0, [0.0, 0.0, f2])
     np.testing.assert_allclose(res, [0, 0], atol=1e-15)
 
 
 def test_stiffness_torque_restores():
-    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.05 * 0.2, 0.05 * 0.1])
+    np.testing.assert_allclose(statics.stiffness_torque(ROBOT, 0.2, -0.1), [-0.03 * 0.2, 0.03 * 0.1])
 
 
 @pytest.mark.parametrize("bad", [[0, 0], [np.nan, 0, 0], "down"])
