@@ -95,3 +95,19 @@ def test_payload_limit_holds_on_the_whole_up_axis():
     assert worst == pytest.approx(0.0, abs=1e-5)
     heavier = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=1.05 * m)[0] for t in poses)
     assert heavier > 0
+
+
+@pytest.mark.parametrize(("k", "held"), [(0.03, True), (0.06, True), (0.08, False)])
+def test_stiffness_upper_bound_from_the_boundary_sweep(k, held):
+    """The paper swept the workspace edge with the device vertical, at stall. The hardest
+    point lies between two tendons (azimuth 45 deg, tilt 52.5 deg): the tendons hold it
+    only for k below about 0.068 N*m/rad (docs/robot_model.md)."""
+    from vineplan.ik import solve_ik
+    from vineplan.kinematics import clip_to_joint_cone, tip_direction
+
+    theta, beta = clip_to_joint_cone(ROBOT, -ROBOT.joint_limit, ROBOT.joint_limit)
+    robot = ROBOT.with_(joint_stiffness=k, torque_derating=1.0)
+    sol = solve_ik(robot, tip_direction(theta, beta), gravity=statics.VERTICAL_GRAVITY)
+    assert sol.reachable == held
+    if not held:
+        assert "torque" in sol.limiting
