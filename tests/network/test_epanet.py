@@ -7,6 +7,7 @@ import pytest
 
 from tests.network.conftest import EPANET, epanet_path
 from vineplan.errors import NetworkFileError, NetworkValidationError
+from vineplan.network.io import InvalidNetworkFileError
 from vineplan.network.io import load_network, save_network
 
 
@@ -14,7 +15,9 @@ from vineplan.network.io import load_network, save_network
 def loaded():
     import wntr
 
-    return {name: (load_network(epanet_path(name)), wntr.network.WaterNetworkModel(str(epanet_path(name))))
+    # ky10 and Net6 hold pipes shorter than their ends' elevation difference (data errors)
+    return {name: (load_network(epanet_path(name), check_lengths=name not in ("ky10", "Net6")),
+                   wntr.network.WaterNetworkModel(str(epanet_path(name))))
             for name in EPANET}
 
 
@@ -42,7 +45,9 @@ def test_ids_lengths_and_diameters_as_wntr_reads_them(loaded, name):
         assert (pipe.start, pipe.end) == (link.start_node_name, link.end_node_name)
     for nid in wn.junction_name_list:
         node = wn.get_node(nid)
-        np.testing.assert_array_equal(net.nodes[nid].position, [*node.coordinates, node.elevation])
+        x, y = node.coordinates
+        np.testing.assert_allclose(net.nodes[nid].position,
+                                   [x * net.xy_scale, y * net.xy_scale, node.elevation], rtol=1e-12)
 
 
 def test_net1_units_are_si(loaded):
@@ -87,6 +92,57 @@ def test_bad_xy_scale():
         load_network(epanet_path("Net1"), xy_scale=-2.0)
 
 
+def test_the_default_scale_matches_drawn_to_real_lengths(loaded):
+    net, _ = loaded["Net1"]
+    assert net.xy_scale == pytest.approx(load_network(epanet_path("Net1"), xy_scale="auto").xy_scale)
+    assert net.xy_scale > 50        # Net1 is drawn in units of ~67 m
+    assert load_network(epanet_path("Net1"), xy_scale=1.0).xy_scale == 1.0
+
+
+def test_a_reservoir_sits_at_the_elevation_of_the_node_it_feeds(loaded):
+    net, wn = loaded["Net1"]
+    (pump,) = [p for p in net.pipes.values() if p.start == "9" or p.end == "9"]
+    other = pump.end if pump.start == "9" else pump.start
+    assert net.nodes["9"].position[2] == net.nodes[other].position[2]
+    assert wn.get_node("9").base_head != net.nodes["9"].position[2]   # not its head
+
+
+def test_a_pipe_shorter_than_its_drop_is_refused(net1_text, tmp_path):
+    bad = tmp_path / "drop.inp"
+    # pipe 12 joins 12 (700 ft) and 13 (695 ft): 1 ft of pipe cannot drop 5 ft
+    old = " 12              \t12              \t13              \t5280 "
+    assert old in net1_text
+    bad.write_text(net1_text.replace(old, " 12              \t12              \t13              \t1 "))
+    with pytest.raises(InvalidNetworkFileError, match="pipe '12': length 0.3048 m is shorter than"):
+        load_network(bad)
+    assert load_network(bad, check_lengths=False).pipes["12"].length == pytest.approx(0.3048)
+
+
+@pytest.mark.parametrize(("content", "expected"), [
+    (b"", "no network in it (expected an EPANET input file with [JUNCTIONS] and [PIPES]"),
+    (b"[OPTIONS]\n Units GPM\n[END]\n", "no network in it"),
+    (b"[JUNCTIONS]\n J1 10 0\n J2 10 0\n[PIPES]\n P1 J1 J2 100 12 100 0 Open\n[END]\n",
+     "no [OPTIONS] section"),
+    (b"[OPTIONS]\n Units GPM\n[JUNCTIONS]\n J1 10 0\n[PIPES]\n[FOO]\n x\n[END]\n",
+     "line 6: unknown section '[FOO]' (expected one of the EPANET sections: TITLE"),
+    (bytes(range(256)), "not a text file (expected an EPANET .inp text file)"),
+])
+def test_malformed_inp_files_get_one_clear_line(tmp_path, content, expected):
+    bad = tmp_path / "bad.inp"
+    bad.write_bytes(content)
+    with pytest.raises(NetworkFileError) as err:
+        load_network(bad)
+    assert expected in str(err.value) and str(bad) in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_a_directory_is_not_a_network_file(tmp_path):
+    folder = tmp_path / "net.inp"
+    folder.mkdir()
+    with pytest.raises(NetworkFileError, match="is a directory"):
+        load_network(folder)
+
+
 def test_round_trip_through_save(loaded, tmp_path):
     net, _ = loaded["ky10"]
     for suffix in (".yaml", ".json"):
@@ -122,6 +178,6 @@ def test_non_numeric_field(net1_text, tmp_path, old, new, token):
 
 def test_not_an_epanet_file(tmp_path):
     bad = tmp_path / "junk.inp"
-    bad.write_text("[PIPES]\n this is not a pipe line\n")
+    bad.write_text("[OPTIONS]\n Units GPM\n[JUNCTIONS]\n J1 10 0\n[PIPES]\n this is not a pipe line\n")
     with pytest.raises(NetworkFileError, match="expected a valid EPANET input file|expected a number"):
         load_network(bad)

@@ -20,6 +20,18 @@ EPANET = ("Net1", "Net2", "Net3", "ky4", "ky10", "Net6")
 BUNDLED = ("lab3d", "maze2d", "antigravity", "burrow")
 
 
+#: wntr's networks holding pipes shorter than their ends' elevation difference (data
+#: errors): loaded with check_lengths=False
+UNCHECKED_LENGTHS = ("ky10", "Net6")
+
+
+def load_epanet_network(name: str):
+    """One of wntr's networks, as the planner tests and the benchmark load it."""
+    from vineplan.network.io import load_network
+
+    return load_network(epanet_path(name), check_lengths=name not in UNCHECKED_LENGTHS)
+
+
 def epanet_path(name: str) -> Path:
     """A network shipped inside the installed wntr package (never downloaded)."""
     import wntr
@@ -92,6 +104,14 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
 
     if within(path):
         return total(path, "cost")
+    # exact lower bounds: if even the shortest (or least-bending) route breaks a limit,
+    # no route keeps it and no simple path needs enumerating
+    for what in ("length", "capstan"):
+        least = nx.dijkstra_path(graph, g.start_state, g.goal_state,
+                                 weight=lambda u, v, d, w=what: d[w] if fits(d) else None)
+        if not within_limits(limits, *((total(least, what), 0.0) if what == "length"
+                                       else (0.0, total(least, what)))):
+            return None
     usable = graph.edge_subgraph([(u, v) for u, v, d in graph.edges(data=True) if fits(d)])
     for n, path in enumerate(nx.shortest_simple_paths(usable, g.start_state, g.goal_state, "cost")):
         if within(path):

@@ -15,6 +15,7 @@ from tests.planner.planner_helpers import (
     BUNDLED,
     EPANET,
     epanet_path,
+    load_epanet_network,
     reachable_goals,
     reference_optimum,
 )
@@ -65,7 +66,7 @@ def test_bundled_every_pair(robot, name, cost):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", EPANET)
 def test_epanet_sampled_pairs_long_reach(long_reach, name):
-    net = load_network(epanet_path(name))
+    net = load_epanet_network(name)
     rng = np.random.default_rng(5)
     ids = list(net.nodes)
     feasible = 0
@@ -81,7 +82,7 @@ def test_epanet_sampled_pairs_long_reach(long_reach, name):
 @pytest.mark.parametrize("name", ["Net1", "Net3"])
 def test_epanet_default_robot_agrees_with_the_reference(robot, name):
     # the paper's device has a 5 m tail: on water mains the reference finds no route either
-    net = load_network(epanet_path(name))
+    net = load_epanet_network(name)
     ids = list(net.nodes)
     for start, goal in [(ids[0], ids[-1]), (ids[1], ids[len(ids) // 2])]:
         assert assert_same_optimum(net, robot, start, goal) is None

@@ -23,7 +23,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object (SI units)")
     p.add_argument("--ids", action="store_true", help="label node and pipe ids in the picture")
     p.add_argument("--xy-scale", metavar="S", default=None,
-                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto' (default 1)")
+                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto' "
+                   "(default: drawn lengths match real ones)")
+    p.add_argument("--no-check-lengths", action="store_true",
+                   help="EPANET only: accept pipes shorter than their ends' elevation difference")
     p.set_defaults(func=run)
 
 
@@ -53,6 +56,8 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
         options: dict[str, Any] = {}
         if args.xy_scale is not None:
             options["xy_scale"] = parse_xy_scale(args.xy_scale)
+        if getattr(args, "no_check_lengths", False):
+            options["check_lengths"] = False
         network = load_network(args.network, **options)
     summary = network.summary()
     picture = None
@@ -64,6 +69,8 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
         print(json.dumps({**summary, **({"plot": picture} if picture else {})}))
     else:
         print(format_summary(summary))
+        if getattr(network, "xy_scale", None) is not None:
+            print(f"  xy scale       : {network.xy_scale:.6g} m per drawing unit of [COORDINATES]")
         if picture:
             print(f"  picture        : {picture}")
     return 0

@@ -36,7 +36,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="if no route exists, list each candidate branch's blocking reason at the "
                    "junctions nearest the goal")
     p.add_argument("--xy-scale", metavar="S", default=None,
-                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto'")
+                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto' "
+                   "(default: drawn lengths match real ones)")
+    p.add_argument("--no-check-lengths", action="store_true",
+                   help="EPANET only: accept pipes shorter than their ends' elevation difference")
     p.set_defaults(func=run)
 
 
@@ -83,6 +86,8 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
         options: dict[str, Any] = {}
         if getattr(args, "xy_scale", None) is not None:
             options["xy_scale"] = parse_xy_scale(args.xy_scale)
+        if getattr(args, "no_check_lengths", False):
+            options["check_lengths"] = False
         network = load_network(args.network, **options)
     try:
         plan = plan_route(network, robot, args.start, args.goal, cost=args.cost)
@@ -109,6 +114,8 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None) -> int
         print(json.dumps({**plan.to_dict(), **extra}))
     else:
         print(format_plan(plan))
+        if getattr(network, "xy_scale", None) is not None:
+            print(f"  xy scale: {network.xy_scale:.6g} m per drawing unit of [COORDINATES]")
         if picture:
             print(f"  picture : {picture}")
         if written:

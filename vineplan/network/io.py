@@ -58,7 +58,8 @@ def load_network(path: str | Path, **options: Any) -> PipeNetwork:
     ``path``: a ``.yaml``/``.yml``/``.json`` file in the project's format, an EPANET
     ``.inp`` file, or the name of a bundled network (``"maze2d"``).
     ``options`` go to the reader: for EPANET ``xy_scale`` (float, metres per drawing
-    unit, or ``"auto"``) and ``name``; for the own format ``name``.
+    unit, or ``"auto"``, the default), ``check_lengths`` and ``name``; for the own format
+    ``name``.
     """
     path = Path(path)
     if not path.exists() and not path.suffix and path.name in bundled_networks():
@@ -74,11 +75,13 @@ def load_network(path: str | Path, **options: Any) -> PipeNetwork:
         raise NetworkFileError(path, None, f"unknown file type {path.suffix or '(no extension)'!r} "
                                f"(expected one of: {', '.join(OWN_EXTENSIONS + EPANET_EXTENSIONS)}, "
                                f"or a bundled network name: {', '.join(bundled_networks())})")
-    allowed = ("xy_scale", "name") if suffix in EPANET_EXTENSIONS else ("name",)
+    allowed = ("xy_scale", "name", "check_lengths") if suffix in EPANET_EXTENSIONS else ("name",)
     for key, value in options.items():
         if key not in allowed:
             raise InvalidInputError(key, value, f"an option of the {suffix} reader: "
                                     f"{', '.join(allowed)}")
+    if path.is_dir():
+        raise NetworkFileError(path, None, "is a directory (expected a pipe-network file)")
     if not path.is_file():
         raise NetworkFileError(path, None, "file not found (expected a pipe-network file)")
     if suffix in EPANET_EXTENSIONS:
@@ -343,22 +346,67 @@ def _locate_id(data: dict, text: str | None, section: str, ident: str) -> tuple[
 
 
 # --- EPANET ---------------------------------------------------------------------------
-def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
-                name: str | None = None) -> PipeNetwork:
+#: the sections of an EPANET input file (EPANET 2.2 manual, "Input File Format")
+EPANET_SECTIONS = (
+    "TITLE", "JUNCTIONS", "RESERVOIRS", "TANKS", "PIPES", "PUMPS", "VALVES", "EMITTERS",
+    "CURVES", "PATTERNS", "ENERGY", "STATUS", "CONTROLS", "RULES", "DEMANDS", "QUALITY",
+    "REACTIONS", "SOURCES", "MIXING", "OPTIONS", "TIMES", "REPORT", "COORDINATES",
+    "VERTICES", "LABELS", "BACKDROP", "TAGS", "END", "LEAKAGE")
+#: a pipe's real length may fall short of its ends' elevation difference by this (m, plus
+#: 1 %) before it is physically impossible
+LENGTH_TOLERANCE = 0.01
+
+
+def _check_inp_text(path: Path) -> None:
+    """The checks wntr does not word: a text file with known sections and [OPTIONS]."""
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None
+    if text is None or "\x00" in text:
+        raise NetworkFileError(path, None, "not a text file (expected an EPANET .inp text file)")
+    seen = set()
+    for n, line in enumerate(text.splitlines(), 1):
+        head = line.split(";", 1)[0].strip()
+        if head.startswith("["):
+            section = head.strip("[] ").upper()
+            if section not in EPANET_SECTIONS:
+                raise NetworkFileError(path, f"line {n}", f"unknown section {head!r} (expected "
+                                       f"one of the EPANET sections: {', '.join(EPANET_SECTIONS)})")
+            seen.add(section)
+    if not seen & {"JUNCTIONS", "RESERVOIRS", "TANKS"} or not seen & {"PIPES", "PUMPS", "VALVES"}:
+        raise NetworkFileError(path, None, "no network in it (expected an EPANET input file with "
+                               "[JUNCTIONS] and [PIPES] sections)")
+    if "OPTIONS" not in seen:
+        raise NetworkFileError(path, None, "no [OPTIONS] section (expected one, e.g. "
+                               "'[OPTIONS]' with 'Units LPS': wntr reads units from it)")
+
+
+def load_epanet(path: str | Path, *, xy_scale: float | str = "auto",
+                name: str | None = None, check_lengths: bool = True) -> PipeNetwork:
     """Read an EPANET ``.inp`` file through wntr.
 
     wntr converts EPANET's units to SI (elevations, lengths, diameters in m). Node
     positions are (x, y) from [COORDINATES] times ``xy_scale`` and z from the elevation
-    (a reservoir's head); [VERTICES] get z interpolated along the drawn polyline.
-    Pipe ``length`` is EPANET's Length column. Pumps and valves become pipes of kind
+    ([VERTICES] get z interpolated along the drawn polyline). A reservoir has no elevation
+    in EPANET (its head is hydraulic): it sits at the elevation of the first node a link
+    connects it to; a tank at its own elevation (its bottom, which the file gives).
+    Pipe ``length`` is EPANET's Length column; a pipe shorter than the elevation
+    difference of its ends (beyond 1 % + :data:`LENGTH_TOLERANCE`) is physically
+    impossible and refused, naming it, unless ``check_lengths=False`` (wntr's ky10 and
+    Net6 hold such pipes: a junction with a missing elevation of 0 m, a 36.6 m pipe
+    dropping 65.6 m). Pumps and valves become pipes of kind
     ``"pump"``/``"valve"``: a valve keeps its diameter, a pump takes the largest diameter
     of the pipes at its ends; their length is the drawn one, or one diameter where
-    EPANET draws them as a point. ``xy_scale="auto"`` scales the drawing so the median
-    pipe's drawn plan length equals its real length.
+    EPANET draws them as a point. ``xy_scale="auto"`` (the default) scales the drawing so
+    the median pipe's drawn plan length equals its real length (EPANET's coordinates are
+    drawing units, its elevations metres); the scale used is the network's ``xy_scale``.
     """
     import wntr
 
     path = Path(path)
+    _check_inp_text(path)
     try:
         wn = wntr.network.WaterNetworkModel(str(path))
     except Exception as exc:  # noqa: BLE001 - wntr raises many types; all mean a bad file
@@ -368,7 +416,7 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
         node_ids.append(nid)
         xy.append(node.coordinates if node.coordinates is not None else (0.0, 0.0))
         kind = node.node_type.lower()
-        z.append(node.base_head if kind == "reservoir" else node.elevation)
+        z.append(math.nan if kind == "reservoir" else node.elevation)
         node_kinds.append(kind)
     xy_arr = np.array(xy, dtype=float).reshape(-1, 2)
     z_arr = np.array(z, dtype=float)
@@ -386,6 +434,9 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
     diameter_arr = np.array(diameter, dtype=float)
     length_arr = np.array(length, dtype=float)
     si, ei = np.array([index[s] for s in start]), np.array([index[e] for e in end])
+    _place_reservoirs(z_arr, si, ei, wn)
+    if check_lengths:
+        _check_lengths(path, ids, kinds, length_arr, z_arr, si, ei)
     scale = _auto_xy_scale(xy_arr, si, ei, verts, length_arr, kinds) if xy_scale == "auto" \
         else float(xy_scale)
     if not (math.isfinite(scale) and scale > 0):
@@ -396,10 +447,12 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
                 for v, a, b in zip(verts, si, ei)]
     _fill_fittings(diameter_arr, length_arr, kinds, si, ei, positions, vertices)
     try:
-        return PipeNetwork.from_arrays(
+        network = PipeNetwork.from_arrays(
             name if name is not None else path.stem, node_ids, positions, ids, start, end,
             diameter_arr, length=length_arr, vertices=vertices, node_kinds=node_kinds,
             pipe_kinds=kinds, description=" ".join(wn.title[:1]).strip())
+        network.xy_scale = scale
+        return network
     except NetworkValidationError as exc:
         line = _inp_line(path, exc.element)
         where = f"line {line}, element {exc.element!r}" if line else f"element {exc.element!r}"
@@ -407,6 +460,35 @@ def load_epanet(path: str | Path, *, xy_scale: float | str = 1.0,
         if problem.startswith("zero length"):  # wntr puts nodes missing from [COORDINATES] at 0, 0
             problem += "; is each of its nodes in [COORDINATES]?"
         raise InvalidNetworkFileError(path, where, exc.element, problem) from None
+
+
+def _place_reservoirs(z: np.ndarray, si: np.ndarray, ei: np.ndarray, wn: Any) -> None:
+    """A reservoir (z NaN) takes the elevation of the first node a link connects it to
+    (its own head is hydraulic, not geometric); one connected to nothing, its head."""
+    for i in np.flatnonzero(np.isnan(z)):
+        other = [int(b) for a, b in zip(si, ei) if a == i] + [int(a) for a, b in zip(si, ei) if b == i]
+        known = [k for k in other if not np.isnan(z[k])]
+        if known:
+            z[i] = z[known[0]]
+    for i in np.flatnonzero(np.isnan(z)):
+        z[i] = list(wn.nodes())[i][1].base_head
+
+
+def _check_lengths(path: Path, ids: list, kinds: list, length: np.ndarray, z: np.ndarray,
+                   si: np.ndarray, ei: np.ndarray) -> None:
+    """Refuse a pipe shorter than the elevation difference of its ends: no drawing scale
+    explains that (the plan distance depends on the scale, the elevations do not)."""
+    rise = np.abs(z[ei] - z[si])
+    bad = np.flatnonzero(np.array([k == "pipe" for k in kinds], dtype=bool)
+                         & (length * 1.01 + LENGTH_TOLERANCE < rise))
+    if len(bad):
+        k = int(bad[0])
+        line = _inp_line(path, ids[k])
+        where = f"line {line}, pipe {ids[k]!r}" if line else f"pipe {ids[k]!r}"
+        raise InvalidNetworkFileError(path, where, ids[k], (
+            f"length {length[k]:.6g} m is shorter than the {rise[k]:.6g} m elevation difference "
+            "of its ends (physically impossible; expected length >= |z_end - z_start|; "
+            "load with check_lengths=False, --no-check-lengths, to accept the file as drawn)"))
 
 
 def _epanet_error(path: Path, exc: BaseException) -> NetworkFileError:
@@ -492,6 +574,8 @@ def _fill_fittings(diameter: np.ndarray, length: np.ndarray, kinds: list, si: np
 
 __all__ = [
     "EPANET_EXTENSIONS",
+    "EPANET_SECTIONS",
+    "LENGTH_TOLERANCE",
     "LENGTH_UNITS",
     "OWN_EXTENSIONS",
     "InvalidNetworkFileError",

@@ -287,6 +287,9 @@ class PipeNetwork:
         n, m = len(node_ids), len(pipe_ids)
         self.name = str(name)
         self.description = str(description)
+        #: metres per drawing unit an EPANET reader applied to [COORDINATES] (None: the
+        #: file's positions are metres already); not part of the model's equality
+        self.xy_scale: float | None = None
         self._node_index = _index_of(node_ids, "node")
         self._pipe_index = _index_of(pipe_ids, "pipe")
         self._node_ids = tuple(node_ids)
