@@ -25,13 +25,17 @@ def test_blocked_force_from_stall_torque_is_the_papers():
 
 @given(st.floats(0.0, Q))
 def test_planar_moment_arm_is_dl_dq_and_matches_the_3d_jacobian(q):
-    eps = 1e-6
-    fd = (kinematics.spool_from_joint_angle(ROBOT, q + eps)
-          - kinematics.spool_from_joint_angle(ROBOT, q - eps)) * ROBOT.r_m / (2 * eps)
+    eps = 1e-7
+    fd = (kinematics.tendon_shortening(ROBOT, 0.0, q + eps)[0]
+          - kinematics.tendon_shortening(ROBOT, 0.0, q - eps)[0]) / (2 * eps)
     arm = statics.tendon_moment_arm(ROBOT, q)
-    assert arm == pytest.approx(fd, abs=1e-9)
-    assert kinematics.tendon_jacobian(ROBOT, 0.0, q)[0, 1] == pytest.approx(arm, abs=1e-15)
+    assert arm == pytest.approx(fd, abs=1e-8)
+    # the rigid-path arm h sin(q/2) + r cos(q/2), times span / length (the pinch's share)
+    span = 2 * (ROBOT.h * math.cos(q / 2) - ROBOT.r * math.sin(q / 2))
+    rigid = ROBOT.h * math.sin(q / 2) + ROBOT.r * math.cos(q / 2)
+    assert arm == pytest.approx(rigid * span / math.hypot(span, kinematics.TENDON_PINCH), abs=1e-12)
     assert -kinematics.tendon_jacobian(ROBOT, -q, 0.0)[2, 0] == pytest.approx(arm, abs=1e-15)
+    assert -kinematics.tendon_jacobian(ROBOT, 0.0, -q)[1, 1] == pytest.approx(arm, abs=1e-15)
 
 
 def test_tension_limit_applies_the_derating():
@@ -101,8 +105,8 @@ def test_passive_droop_equilibrium_without_tendons():
 
 
 def test_lifting_needs_the_up_tendon():
-    # holding the tip straight against gravity: F2 * r = m c g
-    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / ROBOT.r
+    # holding the tip straight against gravity: F2 * r = m c g (r less the pinch's share)
+    f2 = statics.gravity_torque(ROBOT, 0.0, 0.0)[0] / -kinematics.tendon_jacobian(ROBOT, 0.0, 0.0)[2, 0]
     res = statics.equilibrium_residual(ROBOT, 0.0, 0.0, [0.0, 0.0, f2])
     np.testing.assert_allclose(res, [0, 0], atol=1e-15)
 
