@@ -40,7 +40,13 @@ import numpy as np
 
 from vineplan.errors import NetworkValidationError
 from vineplan.growth import growth_pressure, max_total_turn, tail_tension
-from vineplan.kinematics import device_frames, joint_angles_from_directions, tip_direction
+from vineplan.kinematics import (
+    clip_to_joint_cone,
+    device_frames,
+    in_joint_cone,
+    joint_angles_from_directions,
+    tip_direction,
+)
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
 from vineplan.tolerances import tol
@@ -232,13 +238,14 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     commanded tip direction and the target (what the passive proximal joint must take).
     """
     theta, beta = joint_angles_from_directions(direction)
-    q = robot.joint_limit
     g = gravity.T
-    # down is passive: as far as the droop allows (and the joint's limit)
-    down_ok = (theta <= q + tol.angle) & droop_ok(robot, theta, beta, g)
-    reached = (np.abs(beta) <= q + tol.angle) & (theta >= -q - tol.angle) & ((theta <= 0) | down_ok)
-    tc = np.clip(theta, -q, q)
-    bc = np.clip(beta, -q, q)
+    # the joint's workspace is a cone (kinematics.in_joint_cone, the one test); down is
+    # passive: as far as the droop allows, inside the same cone
+    in_cone = in_joint_cone(robot, theta, beta, passive=True)
+    down_ok = droop_ok(robot, theta, beta, g)
+    reached = in_cone & ((theta <= tol.angle) | down_ok)
+    tc, bc = clip_to_joint_cone(robot, theta, beta)
+    tc, bc = np.array(tc, dtype=float), np.array(bc, dtype=float)
     # a down steer beyond the droop: hold the droop itself (found by bisection on theta)
     over = (tc > 0) & ~droop_ok(robot, tc, bc, g)
     if over.any():

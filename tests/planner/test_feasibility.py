@@ -191,3 +191,15 @@ def test_in_a_vertical_riser_nothing_steers_toward_world_minus_y(robot):
     assert table.blocked[rows["PM"]] == fz.R_SELECT
     assert "toward PM (45 deg turn from F) would not clearly enter it" in fz.transition_reason(robot, table, pipes, rows["PM"])
     assert table.blocked[rows["PP"]] == fz.OK and table.brace[rows["PP"]]
+
+
+def test_the_workspace_is_the_joint_cone_not_a_box(robot):
+    # 40 deg up and 40 deg right: inside the old box (|theta|, |beta| <= 52.5) but tilted
+    # acos(cos 40 cos 40) = 54.1 deg, beyond the cone: steered to the cone's edge
+    t, b = math.radians(-40.0), math.radians(40.0)
+    target = np.array([[math.sin(b) * math.cos(t), -math.sin(t), math.cos(b) * math.cos(t)]])
+    theta, beta, reached, residual = fz.steer_command(robot, target, np.array([[0.0, -9.80665, 0.0]]))
+    assert not reached[0]
+    tilt = math.acos(math.cos(theta[0]) * math.cos(beta[0]))
+    assert tilt == pytest.approx(robot.joint_limit)
+    assert math.degrees(residual[0]) == pytest.approx(54.06 - 52.5, abs=0.05)
