@@ -17,7 +17,8 @@ cannot turn 90 deg, so no corner of a grid could be reached).
 Each case is planned *cold* (a fresh process's state: no junction-fit thresholds in
 memory, read again from disk: the table the package ships for the bundled robots' tip
 device, and the user cache) and then *warm* (a replan: same network, thresholds in
-memory). The fast IK's compiled solver is on disk in both (its first compilation is not
+memory, the feasibility tables and the IK answers of the steers remembered). The fast IK's
+compiled solver is on disk in both (its first compilation is not
 timed here: benchmarks/bench_ik.py). Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
 warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
 reference planner's agreement is printed for every case. The last lines are
@@ -124,7 +125,7 @@ def main() -> int:
     from vineplan.manoeuvre import clear_memory_cache
     from vineplan.network.generators import grid_network_with_pipes
     from vineplan.network.io import load_network
-    from vineplan.planner import plan_route
+    from vineplan.planner import clear_caches, plan_route
     from vineplan.robot import bundled_robot_path, load_robot
 
     default = load_robot()
@@ -149,7 +150,8 @@ def main() -> int:
             robot = long_reach
             why = "; ".join(f"{el}: {r}" for el, r in exc.blocked[:2])
             note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
-        clear_memory_cache()  # cold: a fresh process's state (the user cache dir is empty)
+        clear_memory_cache()  # cold: a fresh process's state (thresholds read from disk again,
+        clear_caches()        # no tables, droops or IK answers remembered)
         runs = []
         plan, cost = None, None
         for _ in range(2):  # cold, then warm (a replan)

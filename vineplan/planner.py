@@ -20,6 +20,7 @@ The route problem in OMPL's terms (:class:`OmplRouteProblem`):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import weakref
@@ -300,9 +301,39 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
         raise InvalidInputError("goal", goal, "a node other than the start")
-    graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
+    pipes, table = feasibility_tables(network, robot)
+    graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
     search = RouteSearch(graph, robot, fit_budget)
     return graph, search, OmplRouteProblem(graph, search, network)
+
+
+#: the feasibility tables of the last few (network, robot) pairs: a replan on the same
+#: network (a PipeNetwork is immutable) reuses them
+_TABLES: list[tuple[Any, Robot, Any, Any]] = []
+_TABLES_KEPT = 4
+
+
+def clear_caches() -> None:
+    """Forget the remembered feasibility tables, droops and IK answers (the state of a
+    fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
+    _TABLES.clear()
+    _droop.cache_clear()
+    _ik_answer.cache_clear()
+
+
+def feasibility_tables(network: Any, robot: Robot) -> tuple[Any, Any]:
+    """``(PipeTable, TransitionTable)`` of ``network`` for ``robot``, computed once per
+    pair and kept for the last few pairs (held weakly: a dropped network is forgotten)."""
+    from vineplan.feasibility import pipe_table, transition_table
+
+    for ref, rob, pipes, table in _TABLES:
+        if ref() is network and rob == robot:
+            return pipes, table
+    pipes = pipe_table(network, robot)
+    table = transition_table(network, robot, pipes)
+    _TABLES.insert(0, (weakref.ref(network), robot, pipes, table))
+    del _TABLES[_TABLES_KEPT:]
+    return pipes, table
 
 
 def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str = "default",
@@ -496,7 +527,7 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
               distance: float, pressure: float, positions: np.ndarray) -> Decision:
     """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
     from vineplan.kinematics import device_frame
-    from vineplan.transitions import passive_droop, tip_tilt
+    from vineplan.transitions import tip_tilt
 
     i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
     p_in, p_out = pipes.ids[i_in], pipes.ids[i_out]
@@ -507,7 +538,7 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
     # what the unsteered tip does here: the passive way on from the same incoming state
     same = np.flatnonzero((table.src == table.src[t]) & (table.kind == PASSIVE))
     ways = int(np.count_nonzero(table.src == table.src[t]))
-    droop = passive_droop(robot, h_in, diameter=d_in if ways == 1 else None)
+    droop = _droop(robot, tuple(float(v) for v in h_in), d_in if ways == 1 else None)
     if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
     else:
@@ -535,14 +566,36 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
         roll_reference=tuple(float(v) for v in frame[:, 1]))
 
 
+@functools.lru_cache(maxsize=4096)
+def _droop(robot: Robot, heading: tuple[float, float, float], diameter: float | None) -> float:
+    """:func:`vineplan.transitions.passive_droop`, remembered (a replan asks again)."""
+    from vineplan.transitions import passive_droop
+
+    return passive_droop(robot, np.array(heading), diameter=diameter)
+
+
+@functools.lru_cache(maxsize=4096)
+def _ik_answer(robot: Robot, target: tuple[float, float, float],
+               gravity: tuple[float, float, float]) -> tuple[bool, str, tuple | None, str]:
+    """``(reachable, status, spool angles, error)`` of the fast IK for one steer, remembered
+    across plans (a replan asks the same targets; the solver is deterministic)."""
+    from vineplan.errors import VineplanError
+    from vineplan.ik import solve_ik
+
+    try:
+        sol = solve_ik(robot, np.array(target), gravity=np.array(gravity), backend="fast")
+    except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
+        return False, "", None, str(exc)
+    spools = tuple(float(a) for a in sol.spool_angles)
+    return bool(sol.reachable), str(sol.status), spools, ""
+
+
 def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
     """Ask the IK solver about each steer's target (only the final plan's few), with its
     compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
     spool angles become the decision's command, an unreachable one's never do."""
     from dataclasses import replace
 
-    from vineplan.errors import VineplanError
-    from vineplan.ik import solve_ik
     from vineplan.kinematics import world_to_device
     from vineplan.statics import STANDARD_GRAVITY
 
@@ -552,15 +605,14 @@ def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
             out.append(d)
             continue
         gravity = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
-        try:
-            sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity, backend="fast")
-        except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
-            out.append(replace(d, ik_status=f"ik failed: {exc}", ik_reachable=False))
+        reachable, status, spools, error = _ik_answer(robot, tuple(d.tip_direction),
+                                                      tuple(float(v) for v in gravity))
+        if error:
+            out.append(replace(d, ik_status=f"ik failed: {error}", ik_reachable=False))
             continue
-        status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
-        spools = tuple(float(a) for a in sol.spool_angles) if sol.reachable else None
-        out.append(replace(d, ik_status=status, spool_angles=spools,
-                           ik_reachable=bool(sol.reachable)))
+        text = f"{'reachable' if reachable else 'unreachable'} ({status})"
+        out.append(replace(d, ik_status=text, spool_angles=spools if reachable else None,
+                           ik_reachable=reachable))
     return out
 
 
@@ -644,6 +696,8 @@ __all__ = [
     "blocked_reasons",
     "build_graph",
     "check_options",
+    "clear_caches",
+    "feasibility_tables",
     "compare_with_ompl",
     "explain_route",
     "plan_route",
