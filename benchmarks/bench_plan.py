@@ -53,7 +53,10 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
     from vineplan.manoeuvre import junction_fits
     from vineplan.route_search import COSTS, build_graph
 
+    from vineplan.bends import split_at_vertices
+
     t0 = time.perf_counter()
+    network = split_at_vertices(network).network  # bends inside pipes are vertex nodes too
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS["default"])
     if (g.key < 0).all():

@@ -60,8 +60,8 @@ class Decision:
     within the workspace) or "compliant" (the passive proximal joint conforms to the
     rest). ``passive_behaviour``: what the unsteered tip would do here (text).
     ``position`` (3,) m; ``diameter_in_m``/``diameter_out_m``: the pipes' inner
-    diameters. ``site``: "node" or "vertex" (a bend inside pipe ``from_pipe``, then
-    ``junction`` names it ``PIPE@k``, the k-th vertex). ``visit``: 1 for the first pass
+    diameters. ``site``: "node" or "vertex" (a bend inside pipe ``from_pipe`` =
+    ``to_pipe``, then ``junction`` names it ``PIPE@k``, its k-th interior vertex). ``visit``: 1 for the first pass
     of this node, 2 for the second... ``ik_status``: what the IK solver said ("" if not
     run); ``ik_reachable``: its verdict (None if not run); ``spool_angles``: the IK's
     spool angles (rad, motors right/left/up, from the straight calibrated pose), the

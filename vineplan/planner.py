@@ -301,10 +301,30 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
         raise InvalidInputError("goal", goal, "a node other than the start")
-    pipes, table = feasibility_tables(network, robot)
-    graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
+    split = split_network(network)          # bends inside pipes become vertex nodes
+    pipes, table = feasibility_tables(split.network, robot)
+    graph = build_graph(split.network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
     search = RouteSearch(graph, robot, fit_budget)
-    return graph, search, OmplRouteProblem(graph, search, network)
+    problem = OmplRouteProblem(graph, search, split.network)
+    problem.split = split
+    return graph, search, problem
+
+
+_SPLITS: list[tuple[Any, Any]] = []
+
+
+def split_network(network: Any):
+    """:func:`vineplan.bends.split_at_vertices` of ``network``, remembered for the last
+    few networks (held weakly)."""
+    from vineplan.bends import split_at_vertices
+
+    for ref, split in _SPLITS:
+        if ref() is network:
+            return split
+    split = split_at_vertices(network)
+    _SPLITS.insert(0, (weakref.ref(network), split))
+    del _SPLITS[_TABLES_KEPT:]
+    return split
 
 
 #: the feasibility tables of the last few (network, robot) pairs: a replan on the same
@@ -317,6 +337,7 @@ def clear_caches() -> None:
     """Forget the remembered feasibility tables, droops and IK answers (the state of a
     fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
     _TABLES.clear()
+    _SPLITS.clear()
     _droop.cache_clear()
     _ik_answer.cache_clear()
 
@@ -363,9 +384,9 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
         raise SolverError(f"route search from {start!r} to {goal!r} stopped at OMPL's time limit "
                           f"({SOLVE_TIME_LIMIT:g} s)")
     if planner.edges is None or status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
-        raise InfeasibleRouteError(start, goal, blocked_reasons(network, robot, graph, search,
+        raise InfeasibleRouteError(start, goal, blocked_reasons(problem.split, robot, graph, search,
                                                                 planner.constrained))
-    plan = _branch_plan(network, robot, graph, search, planner.edges, start, goal, cost,
+    plan = _branch_plan(problem.split, robot, graph, search, planner.edges, start, goal, cost,
                         t2 - t1, check_ik)
     plan.stats.update({"setup_s": t1 - t0, "junction_fit_checks": search.fit_checks,
                        "constrained_search": planner.constrained,
@@ -373,9 +394,11 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     return plan
 
 
-def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch,
+def blocked_reasons(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearch,
                     constrained: bool, limit: int = 12) -> list[tuple[str, str]]:
-    """(element, reason) for what blocked the routes the search reached."""
+    """(element, reason) for what blocked the routes the search reached; ``split`` the
+    :class:`~vineplan.bends.SplitNetwork` the graph was built on."""
+    network = split.network
     edges, dist, _ = search.dijkstra()
     reached = np.array([d < math.inf for d in dist[: graph.start_state]] + [True, False])
     out: list[tuple[str, str]] = []
@@ -403,9 +426,10 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
     for i in np.flatnonzero(pipes.blocked != 0):
         if int(start_node[i]) in reached_nodes or int(end_node[i]) in reached_nodes:
             why = pipe_reason(robot, pipes, int(i))
-            if why and pipes.ids[i] not in seen:
-                seen.add(pipes.ids[i])
-                out.append((f"pipe {pipes.ids[i]}", why))
+            name = split.pipe_of(pipes.ids[i])
+            if why and name not in seen:
+                seen.add(name)
+                out.append((f"pipe {name}", why))
     # transitions out of reached states that were blocked
     rows = np.flatnonzero(reached[table.src] & ((table.blocked != 0) | (table.geometry_key >= 0)))
     for t in rows.tolist():
@@ -420,7 +444,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
             code = int(table.blocked[t])
         why = transition_reason(robot, table, pipes, t, detail, code)
         if why:
-            out.append((f"node {node_ids[int(table.node[t])]}", why))
+            out.append((split.label(node_ids[int(table.node[t])]), why))
         if len(out) >= limit:
             break
     if not out:
@@ -440,7 +464,9 @@ def explain_route(network: Any, robot: Robot, start: str, goal: str, *, cost: st
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import shortest_path
 
-    graph, search, _ = route_problem(network, robot, start, goal, cost)
+    graph, search, problem = route_problem(network, robot, start, goal, cost)
+    split = problem.split
+    network = split.network
     _, dist, _ = search.dijkstra()
     table, pipes = graph.table, graph.pipes
     reached = np.array([d < math.inf for d in dist[: graph.start_state]], dtype=bool)
@@ -464,7 +490,8 @@ def explain_route(network: Any, robot: Robot, start: str, goal: str, *, cost: st
                     why = transition_reason(robot, table, pipes, t, search.key_detail[k], R_GEOMETRY)
                 else:
                     why = transition_reason(robot, table, pipes, t)
-            rows.append((f"node {node_ids[node]}", f"{p_in}->{p_out}", why or "open"))
+            rows.append((split.label(node_ids[node]), f"{split.pipe_of(p_in)}->{split.pipe_of(p_out)}",
+                         why or "open"))
     return rows
 
 
@@ -480,16 +507,20 @@ def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
     return None
 
 
-def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
+def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
                  start: str, goal: str, cost_name: str, solve_time: float,
                  check_ik: bool) -> BranchPlan:
     """The plan of the route ``edges`` (the planner's own edge list: the pipes are those
-    edges' states, never looked up from positions)."""
+    edges' states, never looked up from positions), named in the original network's ids
+    (``split``: the :class:`~vineplan.bends.SplitNetwork` the graph was built on)."""
+    network = split.network
     table, pipes = graph.table, graph.pipes
     node_ids = list(network.nodes)
     route_states = [int(graph.dst[e]) for e in edges[:-1]]       # the last edge enters the goal
-    pipe_ids = tuple(pipes.ids[s // 2] for s in route_states)
-    nodes = [start] + [node_ids[int(graph.exit_node[s])] for s in route_states]
+    pipe_ids = tuple(p for k, p in enumerate(split.pipe_of(pipes.ids[s // 2]) for s in route_states)
+                     if k == 0 or split.pipe_of(pipes.ids[route_states[k - 1] // 2]) != p)
+    nodes = [start] + [n for n in (node_ids[int(graph.exit_node[s])] for s in route_states)
+                       if split.vertex_of(n) is None]
     positions = network.arrays.positions
     decisions = []
     segment_pressures = []
@@ -508,7 +539,7 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
                 segment_pressures.append(before)
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-                decisions.append(_decision(network, robot, table, pipes, t, node, visits[node],
+                decisions.append(_decision(split, robot, table, pipes, t, node, visits[node],
                                            distance, pressure, positions))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
@@ -523,9 +554,10 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
                       robot.name, {}, tuple(segment_pressures), network.name)
 
 
-def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
+def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
               distance: float, pressure: float, positions: np.ndarray) -> Decision:
     """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
+    network = split.network
     from vineplan.kinematics import device_frame
     from vineplan.transitions import tip_tilt
 
@@ -544,19 +576,19 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
     else:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg"
     if len(same):
-        taken = pipes.ids[int(table.dst[same[0]]) // 2]
+        taken = split.pipe_of(pipes.ids[int(table.dst[same[0]]) // 2])
         behaviour = f"{lead} and enters {taken} by itself"
-        if taken == p_out:
+        if taken == split.pipe_of(p_out) and same[0] == t:
             behaviour += "; no steer"
     else:
         behaviour = f"{lead} and is not clearly guided into any way on (wedged or ambiguous)"
     frame = device_frame(h_in)
     r_eff, spacing = robot.r_eff, robot.joint_spacing
     return Decision(
-        node, p_in, p_out, round(distance, 9), float(table.turn[t]),
+        node, split.pipe_of(p_in), split.pipe_of(p_out), round(distance, 9), float(table.turn[t]),
         tuple(round(float(v), 12) for v in table.direction[t]), bool(table.brace[t]),
         round(pressure, 6), kind, float(table.theta[t]), float(table.beta[t]), "", None,
-        visit=visit, site="node",
+        visit=visit, site="node" if split.vertex_of(node) is None else "vertex",
         steer_start_m=round(max(distance - d_in / 2.0, 0.0), 9),
         release_m=round(distance + r_eff + spacing + d_out / 2.0, 9),
         passive_behaviour=behaviour,

@@ -11,6 +11,7 @@ import networkx as nx
 import numpy as np
 
 from vineplan.feasibility import route_limits, within_limits
+from vineplan.bends import split_at_vertices
 from vineplan.manoeuvre import junction_fits
 from vineplan.network import Node, Pipe, PipeNetwork
 from vineplan.robot import Robot
@@ -71,6 +72,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
     breaks the tail or pressure limit or passes a tight node twice, Yen's simple paths in
     cost order until one keeps both limits and passes every tight node at most once.
     """
+    # the same transition graph: bends inside pipes are vertex nodes (vineplan.bends)
+    network = split_at_vertices(network).network
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS[cost])
     keys = g.table.keys
@@ -124,6 +127,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
 def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int = 3) -> list[str]:
     """Up to ``count`` goal nodes reachable from ``start`` in the transition graph, the
     farthest by reference cost first (networkx), for choosing test cases."""
+    original = list(network.nodes)
+    network = split_at_vertices(network).network
     s = network.nodes.index(start)
     other = next(i for i in range(len(network.nodes)) if i != s)
     g = build_graph(network, robot, s, other, COSTS["default"])
@@ -138,6 +143,6 @@ def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int =
         if state >= g.start_state:
             continue
         node = int(g.exit_node[state])
-        if node != s:
+        if node != s and node < len(original):
             best[ids[node]] = max(best.get(ids[node], 0.0), d)
     return [n for n, _ in sorted(best.items(), key=lambda kv: -kv[1])[:count]]
