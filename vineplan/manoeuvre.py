@@ -258,18 +258,23 @@ def _raw_threshold(geometry: tuple, m: int, budget: int, floor: int, known: int)
     return grid[lo] if lo >= 0 else max(floor, known)
 
 
-def _search(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int, budget: int
-            ) -> tuple[bool, tuple]:
-    """One deterministic RRTConnect search; in this process when OMPL's seed generator is
-    ours, else in a fresh interpreter (see the module docstring)."""
+def seed_is_ours() -> bool:
+    """Whether OMPL's seed generator starts at :data:`FIT_SEED` in this process (then a
+    search here is reproducible; else it runs in a fresh interpreter)."""
     import ompl.util as ou
 
     from vineplan.ompl_log import ompl_log_level
 
     with ompl_log_level("none"):
         ou.RNG.setSeed(FIT_SEED)
-        ours = ou.RNG.getSeed() == FIT_SEED
-    if ours:
+        return ou.RNG.getSeed() == FIT_SEED
+
+
+def _search(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int, budget: int
+            ) -> tuple[bool, tuple]:
+    """One deterministic RRTConnect search; in this process when OMPL's seed generator is
+    ours, else in a fresh interpreter (see the module docstring)."""
+    if seed_is_ours():
         return _rrt_connect(geometry, turn_deg, d_in_mm, d_out_mm, budget)
     code = ("import json,sys; from vineplan.manoeuvre import _rrt_connect; "
             "a=json.loads(sys.argv[1]); ok,p=_rrt_connect(tuple(a[0]),*a[1:]); "
@@ -418,5 +423,5 @@ def _rrt_connect(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
 
 
 __all__ = ["DIAMETER_STEP_MM", "FIT_SEED", "STATE_BUDGET", "TURN_STEP_DEG", "FitResult",
-           "clear_memory_cache", "fit_cache_dir", "fit_threshold", "junction_fits", "robot_geometry",
+           "clear_memory_cache", "fit_cache_dir", "seed_is_ours", "fit_threshold", "junction_fits", "robot_geometry",
            "trivial_fit_diameter"]

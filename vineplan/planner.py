@@ -74,6 +74,9 @@ def _ompl():
     import ompl.base as ob
     import ompl.geometric as og
 
+    from vineplan.manoeuvre import seed_is_ours
+
+    seed_is_ours()  # OMPL's seed generator starts at the fit seed before any object draws
     return ob, og
 
 
