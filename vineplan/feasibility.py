@@ -12,8 +12,9 @@ and along a route, from the robot model's limits alone (docs/planner.md):
   passive pass. Every other way on needs a *steer*, whose commanded tip direction must
   clearly select that way by the same rule: the target tip
   direction ``d`` in frame {2} of the incoming heading must lie in the steerable
-  workspace (left/right and up within ``joint_limit``; down only passively, as far as
-  gravity against the joint stiffness lets the tip droop). A sharper turn (T-branch)
+  workspace (left/right and up within the joint cone, tilt <= ``joint_limit``; down
+  only passively, as far as gravity against the joint stiffness lets the tip droop).
+  A sharper turn (T-branch)
   is possible when the tip steered to its workspace edge leaves a residual turn within
   ``proximal_joint_limit`` (the passive proximal joint conforms) and the geometry check
   passes.
@@ -233,19 +234,17 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
 
     ``direction`` (T, 3) unit, frame {2}; ``gravity`` (T, 3) m/s^2 in frame {2}.
     Returns ``(theta, beta, reached, residual)``: the commanded joint angles (rad) —
-    the target's own where it is in the workspace, else clipped to the workspace edge —,
+    the target's own where it is in the workspace, else clipped to the joint cone's edge
+    (:func:`vineplan.kinematics.clip_to_joint_cone`) and to the passive droop —,
     whether the target itself is reached, and the residual angle (rad) between the
     commanded tip direction and the target (what the passive proximal joint must take).
     """
     theta, beta = joint_angles_from_directions(direction)
     g = gravity.T
-    # the joint's workspace is a cone (kinematics.in_joint_cone, the one test); down is
-    # passive: as far as the droop allows, inside the same cone
+    # the joint cone bounds every side; down is passive: as far as the droop allows
     in_cone = in_joint_cone(robot, theta, beta, passive=True)
-    down_ok = droop_ok(robot, theta, beta, g)
-    reached = in_cone & ((theta <= tol.angle) | down_ok)
+    reached = in_cone & ((theta <= 0) | droop_ok(robot, theta, beta, g))
     tc, bc = clip_to_joint_cone(robot, theta, beta)
-    tc, bc = np.array(tc, dtype=float), np.array(bc, dtype=float)
     # a down steer beyond the droop: hold the droop itself (found by bisection on theta)
     over = (tc > 0) & ~droop_ok(robot, tc, bc, g)
     if over.any():

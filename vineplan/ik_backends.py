@@ -16,6 +16,7 @@ has no other mutable state, so any number of threads may search at once.
 from __future__ import annotations
 
 import hashlib
+import logging
 import math
 import os
 import shutil
@@ -31,7 +32,7 @@ import numpy as np
 
 from vineplan.allocation import tension_candidates
 from vineplan.errors import SolverError
-from vineplan.ik_problem import NG, NX, IKProblem, Pose, ik_problem
+from vineplan.ik_problem import EVALUATE_NAME, NG, NX, IKProblem, Pose, ik_problem
 from vineplan.kinematics import (
     angle_between,
     clip_to_joint_cone,
@@ -57,6 +58,8 @@ FORMULATION_VERSION = "ik-4"
 #: a target this close (sin of the angle) to straight back has no azimuth: every pose on
 #: the cone's edge is equally near, so the closed form does not decide it
 NO_AZIMUTH = 1e-9
+
+_log = logging.getLogger("vineplan.ik")  # the IK's logger: the CLI shows its progress lines
 
 #: one lock for every IPOPT call in the process: its linear solver (MUMPS) is not reentrant
 _IPOPT_LOCK = threading.Lock()
@@ -145,10 +148,12 @@ class Engine:
         over the whole cone, so over the feasible poses too: the first level's global
         optimum; its least-effort tensions are the second level's. None otherwise (the
         statics bind: droop, payload, torque), or for a target straight back."""
-        if math.hypot(target[0], target[1]) < NO_AZIMUTH and target[2] < 0:
+        tx, ty, tz = target.tolist()
+        if math.hypot(tx, ty) < NO_AZIMUTH and tz < 0:
             return None
         x = np.zeros(NX)
-        x[0:2] = clip_to_joint_cone(self.robot, *joint_angles_from_direction(target))
+        # the closed-form inverse of the direction formula (unit target), in plain floats
+        x[0:2] = clip_to_joint_cone(self.robot, -math.atan2(ty, math.hypot(tx, tz)), math.atan2(tx, tz))
         pose = self.pose(x, p)
         if not pose.holds:
             return None
@@ -362,7 +367,6 @@ def compiled_sqp(problem: IKProblem) -> tuple[Any, Any]:
 
     Returns the solver and the problem's ``evaluate`` function, both from the library."""
     import casadi as ca
-    from vineplan.ik_problem import EVALUATE_NAME
 
     # the key covers the robot's parameters and the problem itself (its expressions and
     # bounds), so a changed model or formulation never loads a stale library
@@ -376,6 +380,8 @@ def compiled_sqp(problem: IKProblem) -> tuple[Any, Any]:
     name = "vineplan_ik_fast"
     library = cache_dir() / f"{name}_{key}.so"
     if not library.is_file():
+        _log.info("compiling the fast IK solver for robot %r (first use of this model; "
+                  "cached in %s)", problem.robot.name, library.parent)
         solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
         _compile([solver, problem.evaluate], name, library)
     return ca.external(name, str(library)), ca.external(EVALUATE_NAME, str(library))
