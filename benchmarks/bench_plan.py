@@ -134,9 +134,14 @@ def main() -> int:
     default = load_robot()
     long_reach = load_robot(bundled_robot_path("long_reach"))
     library = Path(wntr.__file__).parent / "library" / "networks"
-    cases = [(n, lambda n=n: load_network(library / f"{n}.inp")) for n in ("Net3", "ky4", "ky10", "Net6")]
+    # ky10 and Net6 hold pipes shorter than their ends' elevation difference (data errors,
+    # docs/networks.md): loaded as drawn, and the output says so
+    unchecked = ("ky10", "Net6")
+    cases = [(n, lambda n=n: load_network(library / f"{n}.inp", check_lengths=n not in unchecked))
+             for n in ("Net3", "ky4", "ky10", "Net6")]
     cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
     times: dict[str, tuple[float, float]] = {}
+    iks: dict[str, float] = {}
     all_equal = True
     for name, load in cases:
         t0 = time.perf_counter()
@@ -157,11 +162,14 @@ def main() -> int:
         clear_caches()        # no tables, droops or IK answers remembered)
         runs = []
         plan, cost = None, None
+        ik_cold = 0.0
         for _ in range(2):  # cold, then warm (a replan)
             t0 = time.perf_counter()
             try:
                 plan = plan_route(net, robot, start, goal)
                 cost = plan.cost
+                if not runs:
+                    ik_cold = plan.stats["ik_s"]
             except vineplan.InfeasibleRouteError as exc:
                 plan, cost = None, None
                 if not runs:
@@ -172,11 +180,16 @@ def main() -> int:
             cost is not None and ref is not None and math.isclose(cost, ref, rel_tol=1e-9, abs_tol=1e-9))
         all_equal &= equal
         times[name] = (runs[0], runs[1])
+        iks[name] = ik_cold
         print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
         print(f"  robot            : {note}")
-        print(f"  load             : {load_s:.3f} s")
+        print(f"  load             : {load_s:.3f} s"
+              + (" (check_lengths=False: the file holds pipes shorter than their drop)"
+                 if name in unchecked else "")
+              + (f", xy scale {net.xy_scale:.4g} m per drawing unit" if net.xy_scale else ""))
         if plan is not None:
-            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (search {plan.time_s:.3f} s, "
+            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (cold: IK confirmation of the "
+                  f"steers {ik_cold:.3f} s, the rest {runs[0] - ik_cold:.3f} s; search {plan.time_s:.3f} s, "
                   f"{len(plan.pipes)} pipes, {plan.length_m:.1f} m, {len(plan.steers)} steers of "
                   f"{len(plan.decisions)} decisions, {plan.braces} braces, "
                   f"{plan.stats['junction_fit_checks']} junction-fit keys checked)")
@@ -189,6 +202,8 @@ def main() -> int:
     print("targets:")
     for name, (cold_t, warm_t) in TARGETS.items():
         cold, warm = times[name]
+        if iks[name]:
+            print(f"  {name} cold without the IK confirmation: {cold - iks[name]:.3f} s")
         for label, got, want in (("cold", cold, cold_t), ("warm", warm, warm_t)):
             if want is None:
                 continue

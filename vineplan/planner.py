@@ -547,14 +547,16 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
+    t_ik = time.perf_counter()
     if check_ik:
         decisions = _confirm_with_ik(robot, decisions)
+    t_ik = time.perf_counter() - t_ik
     tension, pressure = route_tension(robot, capstan)
     segment_pressures.append(pressure)
     return BranchPlan(start, goal, cost_name, float(graph.cost[edges].sum()),
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
-                      robot.name, {}, tuple(segment_pressures), network.name)
+                      robot.name, {"ik_s": t_ik}, tuple(segment_pressures), network.name)
 
 
 def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
@@ -571,8 +573,10 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     d_in, d_out = float(pipes.diameter[i_in]), float(pipes.diameter[i_out])
     kind = KIND_NAMES[int(table.kind[t])]
     # what the unsteered tip does here: the passive way on from the same incoming state
-    same = np.flatnonzero((table.src == table.src[t]) & (table.kind == PASSIVE))
-    ways = int(np.count_nonzero(table.src == table.src[t]))
+    lo = int(np.searchsorted(table.src, table.src[t], side="left"))   # rows sorted by src
+    hi = int(np.searchsorted(table.src, table.src[t], side="right"))
+    same = lo + np.flatnonzero(table.kind[lo:hi] == PASSIVE)
+    ways = hi - lo
     droop = _droop(robot, tuple(float(v) for v in h_in), d_in if ways == 1 else None)
     if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
