@@ -38,3 +38,18 @@ def test_plan_errors_are_one_line(capsys):
     assert "Unknown cost 'lenght'. Available: default, length." in capsys.readouterr().err
     assert main(["--robot", str(bundled_robot_path("default")), "plan", "maze2d", "--start", "IN",
                  "--goal", "X1"]) in (0, 2)
+
+
+def test_epanet_drawings_are_scaled_to_real_lengths_by_default(capsys):
+    # Net3 read with its coordinates as metres exaggerates every slope ~200 times: 15 -> 3
+    # had no route; scaled so drawn lengths match real ones (the default) it has one
+    from tests.planner.planner_helpers import epanet_path
+
+    robot = str(bundled_robot_path("long_reach"))
+    net3 = str(epanet_path("Net3"))
+    assert main(["--robot", robot, "plan", net3, "--start", "15", "--goal", "3"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("Route 15 -> 3") and "xy scale: 224.564 m per drawing unit" in out
+    assert main(["--robot", robot, "plan", net3, "--start", "15", "--goal", "3",
+                 "--xy-scale", "1"]) == 2
+    assert "no feasible route from '15' to '3'" in capsys.readouterr().err
