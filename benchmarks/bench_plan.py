@@ -17,7 +17,8 @@ cannot turn 90 deg, so no corner of a grid could be reached).
 Each case is planned *cold* (a fresh process's state: no junction-fit thresholds in
 memory, read again from disk: the table the package ships for the bundled robots' tip
 device, and the user cache) and then *warm* (a replan: same network, thresholds in
-memory). The fast IK's compiled solver is on disk in both (its first compilation is not
+memory, the feasibility tables and the IK answers of the steers remembered). The fast IK's
+compiled solver is on disk in both (its first compilation is not
 timed here: benchmarks/bench_ik.py). Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
 warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
 reference planner's agreement is printed for every case. The last lines are
@@ -52,7 +53,10 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
     from vineplan.manoeuvre import junction_fits
     from vineplan.route_search import COSTS, build_graph
 
+    from vineplan.bends import split_at_vertices
+
     t0 = time.perf_counter()
+    network = split_at_vertices(network).network  # bends inside pipes are vertex nodes too
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS["default"])
     if (g.key < 0).all():
@@ -124,15 +128,20 @@ def main() -> int:
     from vineplan.manoeuvre import clear_memory_cache
     from vineplan.network.generators import grid_network_with_pipes
     from vineplan.network.io import load_network
-    from vineplan.planner import plan_route
+    from vineplan.planner import clear_caches, plan_route
     from vineplan.robot import bundled_robot_path, load_robot
 
     default = load_robot()
     long_reach = load_robot(bundled_robot_path("long_reach"))
     library = Path(wntr.__file__).parent / "library" / "networks"
-    cases = [(n, lambda n=n: load_network(library / f"{n}.inp")) for n in ("Net3", "ky4", "ky10", "Net6")]
+    # ky10 and Net6 hold pipes shorter than their ends' elevation difference (data errors,
+    # docs/networks.md): loaded as drawn, and the output says so
+    unchecked = ("ky10", "Net6")
+    cases = [(n, lambda n=n: load_network(library / f"{n}.inp", check_lengths=n not in unchecked))
+             for n in ("Net3", "ky4", "ky10", "Net6")]
     cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
     times: dict[str, tuple[float, float]] = {}
+    iks: dict[str, float] = {}
     all_equal = True
     for name, load in cases:
         t0 = time.perf_counter()
@@ -149,14 +158,18 @@ def main() -> int:
             robot = long_reach
             why = "; ".join(f"{el}: {r}" for el, r in exc.blocked[:2])
             note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
-        clear_memory_cache()  # cold: a fresh process's state (the user cache dir is empty)
+        clear_memory_cache()  # cold: a fresh process's state (thresholds read from disk again,
+        clear_caches()        # no tables, droops or IK answers remembered)
         runs = []
         plan, cost = None, None
+        ik_cold = 0.0
         for _ in range(2):  # cold, then warm (a replan)
             t0 = time.perf_counter()
             try:
                 plan = plan_route(net, robot, start, goal)
                 cost = plan.cost
+                if not runs:
+                    ik_cold = plan.stats["ik_s"]
             except vineplan.InfeasibleRouteError as exc:
                 plan, cost = None, None
                 if not runs:
@@ -167,11 +180,16 @@ def main() -> int:
             cost is not None and ref is not None and math.isclose(cost, ref, rel_tol=1e-9, abs_tol=1e-9))
         all_equal &= equal
         times[name] = (runs[0], runs[1])
+        iks[name] = ik_cold
         print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
         print(f"  robot            : {note}")
-        print(f"  load             : {load_s:.3f} s")
+        print(f"  load             : {load_s:.3f} s"
+              + (" (check_lengths=False: the file holds pipes shorter than their drop)"
+                 if name in unchecked else "")
+              + (f", xy scale {net.xy_scale:.4g} m per drawing unit" if net.xy_scale else ""))
         if plan is not None:
-            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (search {plan.time_s:.3f} s, "
+            print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (cold: IK confirmation of the "
+                  f"steers {ik_cold:.3f} s, the rest {runs[0] - ik_cold:.3f} s; search {plan.time_s:.3f} s, "
                   f"{len(plan.pipes)} pipes, {plan.length_m:.1f} m, {len(plan.steers)} steers of "
                   f"{len(plan.decisions)} decisions, {plan.braces} braces, "
                   f"{plan.stats['junction_fit_checks']} junction-fit keys checked)")
@@ -184,6 +202,8 @@ def main() -> int:
     print("targets:")
     for name, (cold_t, warm_t) in TARGETS.items():
         cold, warm = times[name]
+        if iks[name]:
+            print(f"  {name} cold without the IK confirmation: {cold - iks[name]:.3f} s")
         for label, got, want in (("cold", cold, cold_t), ("warm", warm, warm_t)):
             if want is None:
                 continue

@@ -11,6 +11,7 @@ import networkx as nx
 import numpy as np
 
 from vineplan.feasibility import route_limits, within_limits
+from vineplan.bends import split_at_vertices
 from vineplan.manoeuvre import junction_fits
 from vineplan.network import Node, Pipe, PipeNetwork
 from vineplan.robot import Robot
@@ -18,6 +19,18 @@ from vineplan.route_search import COSTS, build_graph
 
 EPANET = ("Net1", "Net2", "Net3", "ky4", "ky10", "Net6")
 BUNDLED = ("lab3d", "maze2d", "antigravity", "burrow")
+
+
+#: wntr's networks holding pipes shorter than their ends' elevation difference (data
+#: errors): loaded with check_lengths=False
+UNCHECKED_LENGTHS = ("ky10", "Net6")
+
+
+def load_epanet_network(name: str):
+    """One of wntr's networks, as the planner tests and the benchmark load it."""
+    from vineplan.network.io import load_network
+
+    return load_network(epanet_path(name), check_lengths=name not in UNCHECKED_LENGTHS)
 
 
 def epanet_path(name: str) -> Path:
@@ -59,6 +72,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
     breaks the tail or pressure limit or passes a tight node twice, Yen's simple paths in
     cost order until one keeps both limits and passes every tight node at most once.
     """
+    # the same transition graph: bends inside pipes are vertex nodes (vineplan.bends)
+    network = split_at_vertices(network).network
     g = build_graph(network, robot, network.nodes.index(start), network.nodes.index(goal),
                     COSTS[cost])
     keys = g.table.keys
@@ -92,6 +107,14 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
 
     if within(path):
         return total(path, "cost")
+    # exact lower bounds: if even the shortest (or least-bending) route breaks a limit,
+    # no route keeps it and no simple path needs enumerating
+    for what in ("length", "capstan"):
+        least = nx.dijkstra_path(graph, g.start_state, g.goal_state,
+                                 weight=lambda u, v, d, w=what: d[w] if fits(d) else None)
+        if not within_limits(limits, *((total(least, what), 0.0) if what == "length"
+                                       else (0.0, total(least, what)))):
+            return None
     usable = graph.edge_subgraph([(u, v) for u, v, d in graph.edges(data=True) if fits(d)])
     for n, path in enumerate(nx.shortest_simple_paths(usable, g.start_state, g.goal_state, "cost")):
         if within(path):
@@ -104,6 +127,8 @@ def reference_optimum(network: PipeNetwork, robot: Robot, start: str, goal: str,
 def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int = 3) -> list[str]:
     """Up to ``count`` goal nodes reachable from ``start`` in the transition graph, the
     farthest by reference cost first (networkx), for choosing test cases."""
+    original = list(network.nodes)
+    network = split_at_vertices(network).network
     s = network.nodes.index(start)
     other = next(i for i in range(len(network.nodes)) if i != s)
     g = build_graph(network, robot, s, other, COSTS["default"])
@@ -118,6 +143,6 @@ def reachable_goals(network: PipeNetwork, robot: Robot, start: str, count: int =
         if state >= g.start_state:
             continue
         node = int(g.exit_node[state])
-        if node != s:
+        if node != s and node < len(original):
             best[ids[node]] = max(best.get(ids[node], 0.0), d)
     return [n for n, _ in sorted(best.items(), key=lambda kv: -kv[1])[:count]]
