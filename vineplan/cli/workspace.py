@@ -22,8 +22,9 @@ def format_summary(summary) -> str:
     return "\n".join([
         "Active steering workspace, frame {2} (device vertical, paper Sec. VI-A):",
         (f"  max steerable angle right/left : {deg(summary.max_steer_right):.1f} / "
-         f"{deg(summary.max_steer_left):.1f} deg  (paper: 52.5 deg model, 51.7 deg measured)"),
-        f"  max steerable angle up         : {deg(summary.max_steer_up):.1f} deg (down: passive only)",
+         f"{deg(summary.max_steer_left):.1f} deg  (paper: 52.5 deg model, 56.0 deg measured)"),
+        (f"  max steerable angle up         : {deg(summary.max_steer_up):.1f} deg (paper: 51.7 deg measured; "
+         "down: passive only)"),
         f"  max angle off the device axis  : {deg(summary.max_off_axis):.1f} deg (the joint cone, any direction)",
         f"  sphere radius r_eff            : {summary.sphere_radius * 1e3:.1f} mm (paper: 88.3)",
         (f"  solid angle analytic / sampled : {summary.solid_angle_analytic:.4f} / "
