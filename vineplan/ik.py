@@ -153,15 +153,9 @@ def solve_ik(
         raise InvalidInputError("warm_start", type(warm_start).__name__,
                                 "None or an IKSolution from an earlier solve_ik call")
     if not braced:
-        return _solve_unbraced(robot, backend, target, g, float(payload), warm_start, start)
-    return _solve_braced(robot, backend, target, g, float(payload), warm_start, start)
-
-
-def _solve_braced(robot: Robot, backend: str, target: np.ndarray, g: np.ndarray,
-                  payload: float, warm_start: IKSolution | None, start: float) -> IKSolution:
-    """One solve in the device's frame (the brace holds the roll)."""
+        return _solve_unbraced(robot, target, g, float(payload), backend, warm_start, start)
     solver = engine(robot, backend)
-    p = np.concatenate([target, gravity_moment(robot, payload) * g])
+    p = np.concatenate([target, gravity_moment(robot, float(payload)) * g])
     second = None
     if backend == "ipopt" and warm_start is None:
         try:
@@ -170,33 +164,33 @@ def _solve_braced(robot: Robot, backend: str, target: np.ndarray, g: np.ndarray,
             second = None
     warm = None if warm_start is None else warm_start.solver_state
     best = search(solver, target, p, warm, second_opinion=second)
-    return _result(robot, backend, best, target, g, payload, start)
+    return _result(robot, backend, best, target, g, float(payload), start)
 
 
 #: fixed-point steps of the unbraced solve (command -> roll -> command in the rolled frame)
 ROLL_ITERATIONS = 30
 
 
-def _solve_unbraced(robot: Robot, backend: str, target: np.ndarray, g: np.ndarray,
-                    payload: float, warm: IKSolution | None, start: float) -> IKSolution:
+def _solve_unbraced(robot: Robot, target: np.ndarray, g: np.ndarray, payload: float,
+                    backend: str, warm: IKSolution | None, start: float) -> IKSolution:
     """Braced solves in the rolled device frame until the roll they cause stops changing."""
-    phi, sol, moved = (0.0 if warm is None else warm.roll), warm, math.inf
+    phi, sol, moved, settled = (0.0 if warm is None else warm.roll), warm, math.inf, False
     for _ in range(ROLL_ITERATIONS):
         # pipe-frame vectors seen from the device rolled by phi: rotate by -phi
-        t_dev, g_dev = roll_rotate(-phi, target), roll_rotate(-phi, g)
-        sol = _solve_braced(robot, backend, t_dev, g_dev, payload, sol, start)
+        sol = solve_ik(robot, roll_rotate(-phi, target), gravity=roll_rotate(-phi, g),
+                       payload=payload, backend=backend, warm_start=sol)
         new = roll_equilibrium(robot, sol.theta, sol.beta, g, payload=payload)
         moved, phi = abs(new.roll - phi), new.roll
-        if moved <= tol.angle or new.rolled_over:
+        settled = moved <= tol.angle and not new.rolled_over
+        if settled or new.rolled_over:
             break
     direction = roll_rotate(phi, sol.direction)
     error = angle_between(direction, target)
-    settled = moved <= tol.angle and not new.rolled_over
     reachable = sol.reachable and settled and error <= tol.angle
     limiting = sol.limiting
-    if not reachable:  # is it the roll? the braced device would reach the target
-        if _solve_braced(robot, backend, target, g, payload, None, start).reachable:
-            limiting = tuple(x for x in limiting if x != "roll") + ("roll",)
+    if not reachable and solve_ik(robot, target, gravity=g, payload=payload, backend=backend).reachable:
+        limiting = limiting + ("roll",)  # the braced device would reach it: the roll prevents it
+    direction.setflags(write=False)
     return replace(sol, direction=direction, target=target, error=error, reachable=reachable,
                    limiting=limiting, roll=phi, solve_time=time.perf_counter() - start)
 

@@ -308,7 +308,7 @@ def clip_to_joint_cone(robot: Robot, theta: Any, beta: Any) -> tuple[Any, Any]:
     has_azimuth = rho > 1e-300
     rho = np.where(has_azimuth, rho, 1.0)
     ux, uy = np.where(has_azimuth, d[0] / rho, 1.0), np.where(has_azimuth, d[1] / rho, 0.0)
-    edge = _stack(np, math.sin(q) * ux, math.sin(q) * uy, math.cos(q) + 0.0 * ux)
+    edge = stack_components(np, math.sin(q) * ux, math.sin(q) * uy, math.cos(q) + 0.0 * ux)
     t_edge, b_edge = unit_joint_angles(edge)
     over = ~np.asarray(in_joint_cone(robot, t, b, atol=0.0, passive=True))
     tc, bc = np.where(over, t_edge, t), np.where(over, b_edge, b)

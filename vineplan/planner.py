@@ -20,6 +20,7 @@ The route problem in OMPL's terms (:class:`OmplRouteProblem`):
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import weakref
@@ -62,6 +63,9 @@ def _ompl():
     import ompl.base as ob
     import ompl.geometric as og
 
+    from vineplan.manoeuvre import seed_is_ours
+
+    seed_is_ours()  # OMPL's seed generator starts at the fit seed before any object draws
     return ob, og
 
 
@@ -289,9 +293,60 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
     g_idx = network.nodes.index(goal)
     if s_idx == g_idx:
         raise InvalidInputError("goal", goal, "a node other than the start")
-    graph = build_graph(network, robot, s_idx, g_idx, COSTS[cost])
+    split = split_network(network)          # bends inside pipes become vertex nodes
+    pipes, table = feasibility_tables(split.network, robot)
+    graph = build_graph(split.network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
     search = RouteSearch(graph, robot, fit_budget)
-    return graph, search, OmplRouteProblem(graph, search, network)
+    problem = OmplRouteProblem(graph, search, split.network)
+    problem.split = split
+    return graph, search, problem
+
+
+_SPLITS: list[tuple[Any, Any]] = []
+
+
+def split_network(network: Any):
+    """:func:`vineplan.bends.split_at_vertices` of ``network``, remembered for the last
+    few networks (held weakly)."""
+    from vineplan.bends import split_at_vertices
+
+    for ref, split in _SPLITS:
+        if ref() is network:
+            return split
+    split = split_at_vertices(network)
+    _SPLITS.insert(0, (weakref.ref(network), split))
+    del _SPLITS[_TABLES_KEPT:]
+    return split
+
+
+#: the feasibility tables of the last few (network, robot) pairs: a replan on the same
+#: network (a PipeNetwork is immutable) reuses them
+_TABLES: list[tuple[Any, Robot, Any, Any]] = []
+_TABLES_KEPT = 4
+
+
+def clear_caches() -> None:
+    """Forget the remembered feasibility tables, droops and IK answers (the state of a
+    fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
+    _TABLES.clear()
+    _SPLITS.clear()
+    _droop.cache_clear()
+    _ik_answer.cache_clear()
+
+
+def feasibility_tables(network: Any, robot: Robot) -> tuple[Any, Any]:
+    """``(PipeTable, TransitionTable)`` of ``network`` for ``robot``, computed once per
+    pair and kept for the last few pairs (held weakly: a dropped network is forgotten)."""
+    from vineplan.feasibility import pipe_table, transition_table
+
+    for ref, rob, pipes, table in _TABLES:
+        if ref() is network and rob == robot:
+            return pipes, table
+    pipes = pipe_table(network, robot)
+    table = transition_table(network, robot, pipes)
+    _TABLES.insert(0, (weakref.ref(network), robot, pipes, table))
+    del _TABLES[_TABLES_KEPT:]
+    return pipes, table
 
 
 def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str = "default",
@@ -321,9 +376,9 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
         raise SolverError(f"route search from {start!r} to {goal!r} stopped at OMPL's time limit "
                           f"({SOLVE_TIME_LIMIT:g} s)")
     if planner.edges is None or status.getStatus() != ob.PlannerStatus.EXACT_SOLUTION:
-        raise InfeasibleRouteError(start, goal, blocked_reasons(network, robot, graph, search,
+        raise InfeasibleRouteError(start, goal, blocked_reasons(problem.split, robot, graph, search,
                                                                 planner.constrained))
-    plan = _branch_plan(network, robot, graph, search, planner.edges, start, goal, cost,
+    plan = _branch_plan(problem.split, robot, graph, search, planner.edges, start, goal, cost,
                         t2 - t1, check_ik)
     plan.stats.update({"setup_s": t1 - t0, "junction_fit_checks": search.fit_checks,
                        "constrained_search": planner.constrained,
@@ -331,9 +386,11 @@ def plan_route(network: Any, robot: Robot, start: str, goal: str, *, cost: str =
     return plan
 
 
-def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch,
+def blocked_reasons(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearch,
                     constrained: bool, limit: int = 12) -> list[tuple[str, str]]:
-    """(element, reason) for what blocked the routes the search reached."""
+    """(element, reason) for what blocked the routes the search reached; ``split`` the
+    :class:`~vineplan.bends.SplitNetwork` the graph was built on."""
+    network = split.network
     edges, dist, _ = search.dijkstra()
     reached = np.array([d < math.inf for d in dist[: graph.start_state]] + [True, False])
     out: list[tuple[str, str]] = []
@@ -361,9 +418,10 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
     for i in np.flatnonzero(pipes.blocked != 0):
         if int(start_node[i]) in reached_nodes or int(end_node[i]) in reached_nodes:
             why = pipe_reason(robot, pipes, int(i))
-            if why and pipes.ids[i] not in seen:
-                seen.add(pipes.ids[i])
-                out.append((f"pipe {pipes.ids[i]}", why))
+            name = split.pipe_of(pipes.ids[i])
+            if why and name not in seen:
+                seen.add(name)
+                out.append((f"pipe {name}", why))
     # transitions out of reached states that were blocked
     rows = np.flatnonzero(reached[table.src] & ((table.blocked != 0) | (table.geometry_key >= 0)))
     for t in rows.tolist():
@@ -378,7 +436,7 @@ def blocked_reasons(network: Any, robot: Robot, graph: RouteGraph, search: Route
             code = int(table.blocked[t])
         why = transition_reason(robot, table, pipes, t, detail, code)
         if why:
-            out.append((f"node {node_ids[int(table.node[t])]}", why))
+            out.append((split.label(node_ids[int(table.node[t])]), why))
         if len(out) >= limit:
             break
     if not out:
@@ -398,7 +456,9 @@ def explain_route(network: Any, robot: Robot, start: str, goal: str, *, cost: st
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import shortest_path
 
-    graph, search, _ = route_problem(network, robot, start, goal, cost)
+    graph, search, problem = route_problem(network, robot, start, goal, cost)
+    split = problem.split
+    network = split.network
     _, dist, _ = search.dijkstra()
     table, pipes = graph.table, graph.pipes
     reached = np.array([d < math.inf for d in dist[: graph.start_state]], dtype=bool)
@@ -422,7 +482,8 @@ def explain_route(network: Any, robot: Robot, start: str, goal: str, *, cost: st
                     why = transition_reason(robot, table, pipes, t, search.key_detail[k], R_GEOMETRY)
                 else:
                     why = transition_reason(robot, table, pipes, t)
-            rows.append((f"node {node_ids[node]}", f"{p_in}->{p_out}", why or "open"))
+            rows.append((split.label(node_ids[node]), f"{split.pipe_of(p_in)}->{split.pipe_of(p_out)}",
+                         why or "open"))
     return rows
 
 
@@ -438,16 +499,20 @@ def _tight_revisit(graph: RouteGraph, edges: list[int]) -> int | None:
     return None
 
 
-def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
+def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearch, edges: list[int],
                  start: str, goal: str, cost_name: str, solve_time: float,
                  check_ik: bool) -> BranchPlan:
     """The plan of the route ``edges`` (the planner's own edge list: the pipes are those
-    edges' states, never looked up from positions)."""
+    edges' states, never looked up from positions), named in the original network's ids
+    (``split``: the :class:`~vineplan.bends.SplitNetwork` the graph was built on)."""
+    network = split.network
     table, pipes = graph.table, graph.pipes
     node_ids = list(network.nodes)
     route_states = [int(graph.dst[e]) for e in edges[:-1]]       # the last edge enters the goal
-    pipe_ids = tuple(pipes.ids[s // 2] for s in route_states)
-    nodes = [start] + [node_ids[int(graph.exit_node[s])] for s in route_states]
+    pipe_ids = tuple(p for k, p in enumerate(split.pipe_of(pipes.ids[s // 2]) for s in route_states)
+                     if k == 0 or split.pipe_of(pipes.ids[route_states[k - 1] // 2]) != p)
+    nodes = [start] + [n for n in (node_ids[int(graph.exit_node[s])] for s in route_states)
+                       if split.vertex_of(n) is None]
     positions = network.arrays.positions
     decisions = []
     segment_pressures = []
@@ -466,26 +531,29 @@ def _branch_plan(network: Any, robot: Robot, graph: RouteGraph, search: RouteSea
                 segment_pressures.append(before)
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-                decisions.append(_decision(network, robot, table, pipes, t, node, visits[node],
+                decisions.append(_decision(split, robot, table, pipes, t, node, visits[node],
                                            distance, pressure, positions))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
+    t_ik = time.perf_counter()
     if check_ik:
         decisions = _confirm_with_ik(robot, decisions)
+    t_ik = time.perf_counter() - t_ik
     tension, pressure = route_tension(robot, capstan)
     segment_pressures.append(pressure)
     return BranchPlan(start, goal, cost_name, float(graph.cost[edges].sum()),
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
-                      robot.name, {}, tuple(segment_pressures), network.name)
+                      robot.name, {"ik_s": t_ik}, tuple(segment_pressures), network.name)
 
 
-def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
+def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
               distance: float, pressure: float, positions: np.ndarray) -> Decision:
     """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
+    network = split.network
     from vineplan.kinematics import device_frame
-    from vineplan.transitions import passive_droop, tip_tilt
+    from vineplan.transitions import tip_tilt
 
     i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
     p_in, p_out = pipes.ids[i_in], pipes.ids[i_out]
@@ -494,27 +562,29 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
     d_in, d_out = float(pipes.diameter[i_in]), float(pipes.diameter[i_out])
     kind = KIND_NAMES[int(table.kind[t])]
     # what the unsteered tip does here: the passive way on from the same incoming state
-    same = np.flatnonzero((table.src == table.src[t]) & (table.kind == PASSIVE))
-    ways = int(np.count_nonzero(table.src == table.src[t]))
-    droop = passive_droop(robot, h_in, diameter=d_in if ways == 1 else None)
+    lo = int(np.searchsorted(table.src, table.src[t], side="left"))   # rows sorted by src
+    hi = int(np.searchsorted(table.src, table.src[t], side="right"))
+    same = lo + np.flatnonzero(table.kind[lo:hi] == PASSIVE)
+    ways = hi - lo
+    droop = _droop(robot, tuple(float(v) for v in h_in), d_in if ways == 1 else None)
     if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
     else:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg"
     if len(same):
-        taken = pipes.ids[int(table.dst[same[0]]) // 2]
+        taken = split.pipe_of(pipes.ids[int(table.dst[same[0]]) // 2])
         behaviour = f"{lead} and enters {taken} by itself"
-        if taken == p_out:
+        if taken == split.pipe_of(p_out) and same[0] == t:
             behaviour += "; no steer"
     else:
         behaviour = f"{lead} and is not clearly guided into any way on (wedged or ambiguous)"
     frame = device_frame(h_in)
     r_eff, spacing = robot.r_eff, robot.joint_spacing
     return Decision(
-        node, p_in, p_out, round(distance, 9), float(table.turn[t]),
+        node, split.pipe_of(p_in), split.pipe_of(p_out), round(distance, 9), float(table.turn[t]),
         tuple(round(float(v), 12) for v in table.direction[t]), bool(table.brace[t]),
         round(pressure, 6), kind, float(table.theta[t]), float(table.beta[t]), "", None,
-        visit=visit, site="node",
+        visit=visit, site="node" if split.vertex_of(node) is None else "vertex",
         steer_start_m=round(max(distance - d_in / 2.0, 0.0), 9),
         release_m=round(distance + r_eff + spacing + d_out / 2.0, 9),
         passive_behaviour=behaviour,
@@ -524,14 +594,36 @@ def _decision(network: Any, robot: Robot, table: Any, pipes: Any, t: int, node: 
         roll_reference=tuple(float(v) for v in frame[:, 1]))
 
 
+@functools.lru_cache(maxsize=4096)
+def _droop(robot: Robot, heading: tuple[float, float, float], diameter: float | None) -> float:
+    """:func:`vineplan.transitions.passive_droop`, remembered (a replan asks again)."""
+    from vineplan.transitions import passive_droop
+
+    return passive_droop(robot, np.array(heading), diameter=diameter)
+
+
+@functools.lru_cache(maxsize=4096)
+def _ik_answer(robot: Robot, target: tuple[float, float, float],
+               gravity: tuple[float, float, float]) -> tuple[bool, str, tuple | None, str]:
+    """``(reachable, status, spool angles, error)`` of the fast IK for one steer, remembered
+    across plans (a replan asks the same targets; the solver is deterministic)."""
+    from vineplan.errors import VineplanError
+    from vineplan.ik import solve_ik
+
+    try:
+        sol = solve_ik(robot, np.array(target), gravity=np.array(gravity), backend="fast")
+    except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
+        return False, "", None, str(exc)
+    spools = tuple(float(a) for a in sol.spool_angles)
+    return bool(sol.reachable), str(sol.status), spools, ""
+
+
 def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
     """Ask the IK solver about each steer's target (only the final plan's few), with its
     compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
     spool angles become the decision's command, an unreachable one's never do."""
     from dataclasses import replace
 
-    from vineplan.errors import VineplanError
-    from vineplan.ik import solve_ik
     from vineplan.kinematics import world_to_device
     from vineplan.statics import STANDARD_GRAVITY
 
@@ -541,15 +633,14 @@ def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
             out.append(d)
             continue
         gravity = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
-        try:
-            sol = solve_ik(robot, np.array(d.tip_direction), gravity=gravity, backend="fast")
-        except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
-            out.append(replace(d, ik_status=f"ik failed: {exc}", ik_reachable=False))
+        reachable, status, spools, error = _ik_answer(robot, tuple(d.tip_direction),
+                                                      tuple(float(v) for v in gravity))
+        if error:
+            out.append(replace(d, ik_status=f"ik failed: {error}", ik_reachable=False))
             continue
-        status = f"{'reachable' if sol.reachable else 'unreachable'} ({sol.status})"
-        spools = tuple(float(a) for a in sol.spool_angles) if sol.reachable else None
-        out.append(replace(d, ik_status=status, spool_angles=spools,
-                           ik_reachable=bool(sol.reachable)))
+        text = f"{'reachable' if reachable else 'unreachable'} ({status})"
+        out.append(replace(d, ik_status=text, spool_angles=spools if reachable else None,
+                           ik_reachable=reachable))
     return out
 
 
@@ -633,6 +724,8 @@ __all__ = [
     "blocked_reasons",
     "build_graph",
     "check_options",
+    "clear_caches",
+    "feasibility_tables",
     "compare_with_ompl",
     "explain_route",
     "plan_route",

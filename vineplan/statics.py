@@ -27,13 +27,13 @@ import numpy as np
 from vineplan.errors import InvalidInputError
 from vineplan.kinematics import (
     TENDON_DIRECTIONS,
+    TENDON_PINCH,
     stack_components,
     tendon_jacobian,
     tendon_lengths,
     tip_direction,
 )
 from vineplan.robot import Robot
-from vineplan.tolerances import tol
 
 #: standard gravity (m/s^2), ISO 80000-3
 STANDARD_GRAVITY = 9.80665
@@ -180,16 +180,32 @@ MEASURED_BLOCKED_FORCE = {"x": 0.650, "y": 0.640, "z": 7.40}
 
 def holding_tensions(robot: Robot, motor: int, tension: float) -> np.ndarray:
     """Tendon tensions (3,) N with ``motor`` at ``tension`` and the others at ``min_tension``."""
-    f = np.full(3, float(getattr(robot, "min_tension", 0.0)))
+    f = np.full(3, robot.min_tension)
     f[motor] = tension
     return f
 
 
-def _scan_end(robot: Robot) -> float:
-    """Largest joint angle (rad) the statics scans evaluate: just inside the joint limit and
-    the rims' contact 2 atan(h/r), where the pulling tendon's free length reaches zero and
-    its direction (so its moment arm) is not defined."""
-    return min(robot.joint_limit, 2.0 * math.atan2(robot.h, robot.r)) - tol.angle
+#: a pulling tendon shorter than this many TENDON_PINCH is pinched between the rims:
+#: there the contact, not the tendon, holds the pose (its moment arm collapses)
+PINCH_ZONE = 10.0
+
+
+def _scan_end(robot: Robot, axis: str) -> float:
+    """Largest angle (rad) along ``axis`` that the statics scans evaluate: where the
+    pulling tendon's free length (:func:`~vineplan.kinematics.tendon_lengths`) is still
+    :data:`PINCH_ZONE` pinches long. Beyond it the rims meet at the tendon's hole, so
+    the joint limit, not the tendon's pull, bounds the steer."""
+    from scipy.optimize import brentq
+
+    motor, (ut, ub) = STEER_AXES[axis]
+    floor = PINCH_ZONE * TENDON_PINCH
+
+    def spare(q: float) -> float:
+        return float(tendon_lengths(robot, ut * q, ub * q)[motor]) - floor
+
+    if spare(robot.joint_limit) >= 0.0:
+        return robot.joint_limit
+    return float(brentq(spare, 0.0, robot.joint_limit, xtol=1e-12))
 
 
 def _axis_torque(robot: Robot, axis: str, q: float, gravity: np.ndarray, tension: float) -> float:
@@ -229,7 +245,7 @@ def max_steerable_angle(robot: Robot, axis: str, gravity: Any = None, derating: 
         raise InvalidInputError("axis", axis, f"one of: {', '.join(STEER_AXES)}")
     g = VERTICAL_GRAVITY if gravity is None else validate_gravity(gravity)
     f = tension_limit(robot, derating)
-    qs = np.linspace(0.0, _scan_end(robot), samples + 1)
+    qs = np.linspace(0.0, _scan_end(robot, axis), samples + 1)
     torque = np.array([_axis_torque(robot, axis, q, g, f) for q in qs])
     weak = np.flatnonzero(torque[1:] <= 0.0)
     if len(weak):
@@ -276,14 +292,17 @@ def blocked_force_experiment(robot: Robot, motor: int = 0, derating: float = 1.0
     the paper's gravity compensation the sensor reads the tendon force F_t itself.
     F_t = stall torque / r_m along the tendon's free path
     (:func:`~vineplan.kinematics.tendon_lengths`): at the clamped straight pose each
-    tendon's path is ``2 h`` long between faces ``2 h`` apart, so its axial cosine is
-    ``2h / L`` and it pulls along the axis (no lateral component). ``motor`` : 0, 1, 2.
+    tendon's hole-to-anchor path is ``2 h`` long (``L`` less the line's pinch
+    allowance, ``L^2 = |D|^2 + TENDON_PINCH^2``) between faces ``2 h`` apart, so its
+    axial cosine is ``2h / |D|``: it pulls along the axis, no lateral component.
+    ``motor`` : 0, 1, 2.
     """
     if motor not in (0, 1, 2):
         raise InvalidInputError("motor", motor, "0 (right), 1 (left) or 2 (up)")
     f_t = tension_limit(robot, derating)
     length = float(tendon_lengths(robot, 0.0, 0.0)[motor])
-    axial = min(1.0, 2.0 * robot.h / length)
+    path = math.sqrt(max(length**2 - TENDON_PINCH**2, 0.0))  # |D|, hole to anchor
+    axial = min(1.0, 2.0 * robot.h / path)
     inclination = math.acos(axial)
     lateral = f_t * math.sin(inclination) * TENDON_DIRECTIONS[motor]
     force = np.array([abs(lateral[0]), abs(lateral[1]), f_t * axial])
@@ -323,7 +342,7 @@ def payload_limit(robot: Robot, derating: float | None = None, samples: int = 20
     f = tension_limit(robot, derating)
     tensions = holding_tensions(robot, 2, f)
     best = math.inf
-    for theta in np.linspace(-_scan_end(robot), 0.0, samples + 1):
+    for theta in np.linspace(-_scan_end(robot, "up"), 0.0, samples + 1):
         base = equilibrium_residual(robot, theta, 0.0, tensions)[0]
         per_kg = gravity_torque(robot, theta, 0.0, None, 1.0)[0] - gravity_torque(robot, theta, 0.0)[0]
         if per_kg > 0:  # the payload pulls down (theta > 0), the tendon up (negative torque)

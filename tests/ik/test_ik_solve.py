@@ -168,10 +168,11 @@ def test_joint_cone_edge_is_reached_exactly(backend):
 def test_next_to_a_tendons_contact_point_the_tip_stops_a_little_short(backend):
     """Straight right at the limit the rims touch at the right tendon's hole: its span
     vanishes and its arm with it (the pinch), so the right tendon, near its limit against
-    the left one's holding tension, stops the tip a little short: within 0.02 deg."""
+    the left one's holding tension and the joint's spring, stops the tip a little short:
+    within 0.1 deg (0.05 deg with the 0.03 N*m/rad joint)."""
     sol = solve_ik(ROBOT, tip_direction(0.0, LIM), backend=backend)
     assert sol.converged and not sol.reachable and sol.limiting
-    assert 0.0 < sol.error < math.radians(0.02)
+    assert 0.0 < sol.error < math.radians(0.1)
     assert sol.tendon_tensions[0] > 0.99 * F_MAX and sol.tendon_tensions[1] == pytest.approx(F_MIN)
     assert_physical(sol)
 
@@ -196,15 +197,17 @@ def test_down_is_passive_and_needs_the_up_tendon_slack(backend):
     assert sol.reachable and sol.theta == pytest.approx(math.radians(10.0), abs=ANGLE_TOL)
     assert 0.0 < sol.tendon_tensions[2] < F_MAX
     # the passive droop limit: with the up tendon at its holding tension, gravity holds
-    # the tip lower still only as far as co-contraction within the antagonist cap allows
+    # the tip lower still only as far as co-contraction within the antagonist cap allows;
+    # the 0.03 N*m/rad joint droops freely 20.6 deg (k theta = m c g cos theta), a little
+    # less with the up tendon's holding tension
     lowest = solve_ik(ROBOT, tip_direction(math.radians(60.0), 0.0), backend=backend)
     assert "gravity" in lowest.limiting
     assert lowest.tendon_tensions[2] == pytest.approx(F_MIN, abs=1e-6)
-    assert math.radians(40.0) < lowest.theta < math.radians(50.0)
+    assert math.radians(20.0) < lowest.theta < math.radians(21.0)
     # straight down: the side pair pulls the bent tip a little further down (the wound-in
     # length of a side tendon grows with |theta|), within the cap: still the droop's limit
     down = solve_ik(ROBOT, [0.0, -1.0, 0.0], backend=backend)
-    assert "gravity" in down.limiting and math.radians(40.0) < down.theta < LIM
+    assert "gravity" in down.limiting and lowest.theta - 1e-6 < down.theta < math.radians(22.0)
     assert_physical(down)
 
 
@@ -302,17 +305,18 @@ def test_left_right_mirror_symmetry(backend, v, g):
 def test_reachable_target_is_reached_where_ipopt_once_stopped_at_a_local_optimum(backend):
     """47 deg down, 45 deg right: IPOPT settled 0.10 rad away on the torque limit. The
     joint box admitted it; its tilt is 61 deg, beyond the cone (issue 9), so it is now
-    unreachable on the cone's edge; the same target brought into the cone is reached."""
+    unreachable (with the 0.03 N*m/rad joint the droop binds first: "gravity"; with a
+    softer one, the cone's edge); the same target brought into the cone is reached."""
     sol = solve_ik(ROBOT, [0.25, -0.375, 0.25], payload=0.0078125, backend=backend)
-    assert sol.converged and not sol.reachable and "joint" in sol.limiting
-    assert tilt_angle(sol.theta, sol.beta) == pytest.approx(LIM, abs=1e-9)
+    assert sol.converged and not sol.reachable and {"joint", "gravity"} & set(sol.limiting)
+    assert tilt_angle(sol.theta, sol.beta) <= LIM + 1e-9
     assert_physical(sol, payload=0.0078125)
-    inner = [0.25, -0.375, 0.5]  # 44 deg tilt
+    inner = [0.25, -0.25, 0.5]  # 35 deg tilt, within the droop of the 0.03 N*m/rad joint
     sol = solve_ik(ROBOT, inner, payload=0.0078125, backend=backend)
     assert sol.reachable and sol.error <= 1e-6
     theta, beta = joint_angles_from_direction(inner)
     assert sol.theta == pytest.approx(theta, abs=1e-9) and sol.beta == pytest.approx(beta, abs=1e-9)
-    again = solve_ik(ROBOT, [0.25, -0.37, 0.5], payload=0.0078125, backend=backend, warm_start=sol)
+    again = solve_ik(ROBOT, [0.25, -0.245, 0.5], payload=0.0078125, backend=backend, warm_start=sol)
     assert again.reachable
 
 

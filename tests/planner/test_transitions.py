@@ -15,11 +15,11 @@ from vineplan.statics import gravity_torque, stiffness_torque
 X = np.array([1.0, 0.0, 0.0])
 
 
-@pytest.mark.parametrize(("k", "droop_deg"), [(None, 12.85), (0.012, 41.26)])
+@pytest.mark.parametrize(("k", "droop_deg"), [(None, 20.56), (0.012, 41.26)])
 def test_free_droop_of_a_horizontal_tip_balances_gravity_and_stiffness(robot, k, droop_deg):
     robot = robot if k is None else robot.with_(joint_stiffness=k)
     droop = tr.passive_droop(robot, X)
-    assert math.degrees(droop) == pytest.approx(droop_deg, abs=0.05)   # robot file: 12.8 deg
+    assert math.degrees(droop) == pytest.approx(droop_deg, abs=0.05)   # robot file: 20.6 deg
     g2 = np.array([0.0, -9.80665, 0.0])                             # horizontal, upright
     q = gravity_torque(robot, droop, 0.0, g2) + stiffness_torque(robot, droop, 0.0)
     assert abs(q[0]) < 1e-9
@@ -36,7 +36,7 @@ def test_a_guiding_pipe_bounds_the_droop_by_the_tip_tilt(robot):
 
 @pytest.mark.parametrize("heading", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
 def test_a_vertical_tip_does_not_droop(robot, heading):
-    # the paper's device: m g c = 0.0115 < k = 0.05 N*m/rad, so upright is stable
+    # the paper's device: m g c = 0.0115 < k = 0.03 N*m/rad, so upright is stable
     assert tr.passive_droop(robot, heading) == 0.0
     assert tr.passive_tip_direction(robot, heading) == pytest.approx(heading)
 

@@ -40,7 +40,7 @@ def test_paper_constants(robot):
 
 def test_every_parameter_has_provenance(robot):
     rows = robot_summary(robot)
-    assert len(rows) == 25
+    assert len(rows) == 26
     for name, _value, source in rows:
         assert source.split(":")[0].split()[0] in {"paper", "derived", "estimate", "calibrated"}, name
 

@@ -24,7 +24,7 @@ def test_base_figures_are_the_models_predictions():
     f = figures(ROBOT)
     assert set(f) == set(FIGURES)
     assert f["blocked_force_z"] == pytest.approx(7.40, rel=1e-4)
-    assert math.degrees(f["passive_droop"]) == pytest.approx(12.85, abs=0.01)
+    assert math.degrees(f["passive_droop"]) == pytest.approx(20.56, abs=0.01)
     assert math.degrees(f["max_steer_up"]) == pytest.approx(52.5)
 
 

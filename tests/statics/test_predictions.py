@@ -12,6 +12,7 @@ from vineplan.errors import InvalidInputError
 from vineplan.robot import load_robot
 
 ROBOT = load_robot()
+DEG3 = math.radians(3.0)
 
 
 def test_joint_stiffness_is_clear_of_the_tips_gravity_moment():
@@ -20,8 +21,11 @@ def test_joint_stiffness_is_clear_of_the_tips_gravity_moment():
     assert m_g == pytest.approx(0.0115, abs=1e-4)
     assert ROBOT.joint_stiffness > 2 * m_g
     # and below what the stall tension can bend to the joint limit (docs/robot_model.md)
-    upper = (statics.predicted_blocked_force(ROBOT) * statics.tendon_moment_arm(ROBOT, ROBOT.joint_limit)
-             + m_g * math.sin(ROBOT.joint_limit)) / ROBOT.joint_limit
+    # (the pulling tendon's arm as the rims close: sqrt(h^2 + r^2) = 22.3 mm)
+    arm = math.hypot(ROBOT.h, ROBOT.r)
+    assert statics.tendon_moment_arm(ROBOT, ROBOT.joint_limit - 0.05) == pytest.approx(arm, rel=5e-3)
+    upper = (statics.predicted_blocked_force(ROBOT) * arm + m_g * math.sin(ROBOT.joint_limit)) / ROBOT.joint_limit
+    assert upper == pytest.approx(0.19, abs=0.005)
     assert ROBOT.joint_stiffness < upper
     assert "calibrated" not in ROBOT.provenance["joint_stiffness"]  # estimated, not fitted
 
@@ -74,7 +78,7 @@ def test_blocked_force_experiment_predicts_all_three_components(motor):
 def test_free_tip_wall_force_is_a_separate_prediction():
     # F r / r_eff = 7.40 * 20 / 88.3 = 1.68 N, minus what the idle tendons' holding tension costs
     f = statics.free_tip_wall_force(ROBOT, 0)
-    expected = (7.40 - getattr(ROBOT, "min_tension", 0.0)) * ROBOT.r / ROBOT.r_eff
+    expected = (7.40 - ROBOT.min_tension) * ROBOT.r / ROBOT.r_eff
     assert f == pytest.approx(expected, rel=1e-3)
     assert f < statics.blocked_force_experiment(ROBOT).force[2] / 4
 
@@ -83,9 +87,27 @@ def test_payload_limit_holds_on_the_whole_up_axis():
     m = statics.payload_limit(ROBOT)
     assert 0.05 < m < 0.2
     f = statics.holding_tensions(ROBOT, 2, statics.tension_limit(ROBOT))
-    worst = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=m)[0]
-                for t in np.linspace(-ROBOT.joint_limit, 0.0, 201))
-    assert worst == pytest.approx(0.0, abs=1e-9)  # the up tendon just holds at the worst pose
-    heavier = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=1.05 * m)[0]
-                  for t in np.linspace(-ROBOT.joint_limit, 0.0, 201))
+    # (up to 3 deg from the limit: there the rims pinch the up tendon and hold the pose)
+    poses = np.linspace(-(ROBOT.joint_limit - DEG3), 0.0, 201)
+    worst = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=m)[0] for t in poses)
+    # the up tendon just holds at the worst pose (to the two grids' difference, 1e-5 N*m
+    # against 0.1 N*m of tendon torque)
+    assert worst == pytest.approx(0.0, abs=1e-5)
+    heavier = max(statics.equilibrium_residual(ROBOT, t, 0.0, f, payload=1.05 * m)[0] for t in poses)
     assert heavier > 0
+
+
+@pytest.mark.parametrize(("k", "held"), [(0.03, True), (0.06, True), (0.08, False)])
+def test_stiffness_upper_bound_from_the_boundary_sweep(k, held):
+    """The paper swept the workspace edge with the device vertical, at stall. The hardest
+    point lies between two tendons (azimuth 45 deg, tilt 52.5 deg): the tendons hold it
+    only for k below about 0.068 N*m/rad (docs/robot_model.md)."""
+    from vineplan.ik import solve_ik
+    from vineplan.kinematics import clip_to_joint_cone, tip_direction
+
+    theta, beta = clip_to_joint_cone(ROBOT, -ROBOT.joint_limit, ROBOT.joint_limit)
+    robot = ROBOT.with_(joint_stiffness=k, torque_derating=1.0)
+    sol = solve_ik(robot, tip_direction(theta, beta), gravity=statics.VERTICAL_GRAVITY)
+    assert sol.reachable == held
+    if not held:
+        assert "torque" in sol.limiting

@@ -31,7 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ids", action="store_true", help="list the node ids by kind (entries, reservoirs, "
                    "tanks, dead ends, junctions) and the pipe ids; label them in the picture")
     p.add_argument("--xy-scale", metavar="S", default=None,
-                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto' (default 1)")
+                   help="EPANET only: metres per drawing unit of the coordinates, or 'auto' "
+                   "(default: drawn lengths match real ones)")
+    p.add_argument("--no-check-lengths", action="store_true",
+                   help="EPANET only: accept pipes shorter than their ends' elevation difference")
     p.set_defaults(func=run)
 
 
@@ -63,6 +66,8 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
         options: dict[str, Any] = {}
         if args.xy_scale is not None:
             options["xy_scale"] = parse_xy_scale(args.xy_scale)
+        if getattr(args, "no_check_lengths", False):
+            options["check_lengths"] = False
         network = load_network(args.network, **options)
     summary = network.summary()
     picture = None
@@ -76,6 +81,8 @@ def run(args: argparse.Namespace, network: PipeNetwork | None = None) -> int:
                           **({"ids": ids} if ids is not None else {})}))
     else:
         print(format_summary(summary))
+        if getattr(network, "xy_scale", None) is not None:
+            print(f"  xy scale       : {network.xy_scale:.6g} m per drawing unit of [COORDINATES]")
         if picture:
             print(f"  picture        : {picture}")
         if ids is not None:

@@ -25,13 +25,14 @@ def format_summary(summary, paper: bool = True) -> str:
     """Human-readable lines; ``paper``: compare with the paper's figures (only for the
     paper's device, :func:`vineplan.robot.is_paper_device`)."""
     deg = math.degrees
-    angles = "  (paper: 52.5 deg model, 51.7 deg measured)" if paper else ""
+    side = "  (paper: 52.5 deg model, 56.0 deg measured)" if paper else ""
+    up = " (paper: 51.7 deg measured; " if paper else " ("
     radius = " (paper: 88.3)" if paper else ""
     return "\n".join([
         "Active steering workspace, frame {2} (device vertical, paper Sec. VI-A):",
         (f"  max steerable angle right/left : {deg(summary.max_steer_right):.1f} / "
-         f"{deg(summary.max_steer_left):.1f} deg{angles}"),
-        f"  max steerable angle up         : {deg(summary.max_steer_up):.1f} deg (down: passive only)",
+         f"{deg(summary.max_steer_left):.1f} deg{side}"),
+        f"  max steerable angle up         : {deg(summary.max_steer_up):.1f} deg{up}(down: passive only)",
         f"  max angle off the device axis  : {deg(summary.max_off_axis):.1f} deg (the joint cone, any direction)",
         f"  sphere radius r_eff            : {summary.sphere_radius * 1e3:.1f} mm{radius}",
         (f"  solid angle analytic / sampled : {summary.solid_angle_analytic:.4f} / "

@@ -237,6 +237,9 @@ class PipeNetwork:
     def _init(self, name: str, description: str, **columns: Any) -> None:
         self.name = str(name)
         self.description = str(description)
+        #: metres per drawing unit an EPANET reader applied to [COORDINATES] (None: the
+        #: file's positions are metres already); not part of the model's equality
+        self.xy_scale: float | None = None
         a = self._arrays = build_arrays(**columns)
         self.nodes: Mapping[str, Node] = _ElementView("node", a.node_ids, a.node_index,
                                                       self._node_at)
