@@ -49,11 +49,10 @@ def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None,
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
+    from vineplan.bends import split_at_vertices
     from vineplan.feasibility import route_limits, within_limits
     from vineplan.manoeuvre import junction_fits
     from vineplan.route_search import COSTS, build_graph
-
-    from vineplan.bends import split_at_vertices
 
     t0 = time.perf_counter()
     network = split_at_vertices(network).network  # bends inside pipes are vertex nodes too

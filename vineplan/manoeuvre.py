@@ -230,7 +230,7 @@ def fit_threshold(geometry: tuple, m: int, budget: int = STATE_BUDGET) -> int:
         if str(m) in table:
             return int(table[str(m)])
         base = math.ceil(geometry[3] * 1e3 - 1e-6)
-        floor = int(math.floor(math.degrees(geometry[4]) + 1e-9))
+        floor = math.floor(math.degrees(geometry[4]) + 1e-9)
         best = floor
         new: dict[str, int] = {}
         for mm in range(base, m + 1, DIAMETER_STEP_MM):
@@ -422,6 +422,17 @@ def _rrt_connect(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int,
     return bool(solved), path
 
 
-__all__ = ["DIAMETER_STEP_MM", "FIT_SEED", "STATE_BUDGET", "TURN_STEP_DEG", "FitResult",
-           "clear_memory_cache", "fit_cache_dir", "seed_is_ours", "fit_threshold", "junction_fits", "robot_geometry",
-           "trivial_fit_diameter"]
+__all__ = [
+    "DIAMETER_STEP_MM",
+    "FIT_SEED",
+    "STATE_BUDGET",
+    "TURN_STEP_DEG",
+    "FitResult",
+    "clear_memory_cache",
+    "fit_cache_dir",
+    "fit_threshold",
+    "junction_fits",
+    "robot_geometry",
+    "seed_is_ours",
+    "trivial_fit_diameter",
+]

@@ -11,6 +11,7 @@ search. :mod:`vineplan.planner` runs them through OMPL's Planner interface.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -252,7 +253,7 @@ class RouteSearch:
             states.append(int(pred[states[-1]]))
         states.reverse()
         edges = []
-        for a, b in zip(states[:-1], states[1:]):
+        for a, b in itertools.pairwise(states):
             row = np.arange(self.off[a], self.off[a + 1])
             edges.append(int(row[g.dst[row] == b][0]))
         return edges, dist_list, [-1] * n

@@ -7,8 +7,7 @@ import pytest
 
 from tests.network.conftest import EPANET, epanet_path
 from vineplan.errors import NetworkFileError, NetworkValidationError
-from vineplan.network.io import InvalidNetworkFileError
-from vineplan.network.io import load_network, save_network
+from vineplan.network.io import InvalidNetworkFileError, load_network, save_network
 
 
 @pytest.fixture(scope="module")

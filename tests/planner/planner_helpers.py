@@ -10,8 +10,8 @@ from pathlib import Path
 import networkx as nx
 import numpy as np
 
-from vineplan.feasibility import route_limits, within_limits
 from vineplan.bends import split_at_vertices
+from vineplan.feasibility import route_limits, within_limits
 from vineplan.manoeuvre import junction_fits
 from vineplan.network import Node, Pipe, PipeNetwork
 from vineplan.robot import Robot

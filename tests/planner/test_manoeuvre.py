@@ -72,7 +72,7 @@ def test_monotone_over_a_grid_of_turns_and_diameters(robot):
 def test_thresholds_are_cached_on_disk_across_processes(robot, tmp_path, monkeypatch):
     monkeypatch.setenv("VINEPLAN_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(mv, "_MEMORY", {})
-    monkeypatch.setattr(mv, "_shipped", lambda: {})
+    monkeypatch.setattr(mv, "_shipped", dict)
     calls = []
     monkeypatch.setattr(mv, "_raw_threshold", lambda g, m, b, floor, known:
                         calls.append(m) or max(floor, known, 60 if m >= 50 else 0))

@@ -3,6 +3,7 @@ plan file that round-trips exactly (vineplan.plan, plan.schema.json)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -48,7 +49,7 @@ def test_arc_lengths_position_and_diameters(robot, lab_plan):
 def test_segment_pressures_rise_between_decisions(lab_plan):
     p = lab_plan.segment_pressures_pa
     assert len(p) == len(lab_plan.decisions) + 1
-    assert all(a < b for a, b in zip(p, p[1:]))
+    assert all(a < b for a, b in itertools.pairwise(p))
     assert p[-1] == pytest.approx(lab_plan.growth_pressure_pa)
     for before, d in zip(p, lab_plan.decisions):
         assert before < d.growth_pressure_pa
@@ -120,7 +121,7 @@ def fresh_caches():
 
 
 def test_unreachable_ik_answers_are_not_commands(monkeypatch, robot, fresh_caches):
-    import vineplan.ik as ik
+    from vineplan import ik
 
     real = ik.solve_ik
 

@@ -14,7 +14,6 @@ import vineplan
 from tests.planner.planner_helpers import (
     BUNDLED,
     EPANET,
-    epanet_path,
     load_epanet_network,
     reachable_goals,
     reference_optimum,
