@@ -15,7 +15,6 @@ from tests.conftest import examples
 from tests.planner.planner_helpers import (
     BUNDLED,
     EPANET,
-    epanet_path,
     load_epanet_network,
     reachable_goals,
     reference_optimum,
