@@ -1,0 +1,865 @@
+"""The supervisor: an explicit state machine that runs a plan through the robot port.
+
+The paper's cycle at each change of heading (Sec. VII-B/C): approach at reduced speed,
+hold (pressure to 0) and brace where the plan braces, steer (IK spool angles as PWM
+pulses through the gearmotor model), verify (tip IMU against the target, corrected with
+further pulses), grow through, release (tendons slack, brace retracted), passive growth
+to the next change of heading. The transitions are a table (:data:`TRANSITIONS`), each
+state has a timeout (:meth:`Supervisor.timeout_of`) and every fault a defined exit, so
+the diagram (:func:`mermaid`) and the tests read the same data the code runs.
+
+It uses nothing but the port (commands, telemetry, ``now()``) and vineplan core; the
+port's clock is the only clock, so a dry run is as fast as the port and deterministic.
+
+>>> sorted({t.target.value for t in TRANSITIONS if t.event == "estop"})
+['safe']
+"""
+
+from __future__ import annotations
+
+import collections
+import enum
+import math
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vineplan import port as P
+from vineplan.errors import LinkError, VineplanError
+from vineplan.gearmotor import Gearmotor
+from vineplan.kinematics import device_frame, world_to_device
+from vineplan.recording import Recorder
+from vineplan.statics import STANDARD_GRAVITY
+from vineplan.steering import corrected_target, heading_error, imu_heading, steer_pulses
+
+
+class State(str, enum.Enum):
+    IDLE = "idle"
+    PREFLIGHT = "preflight"
+    APPROACH = "approach"
+    HOLD = "hold"
+    BRACE = "brace"
+    STEER = "steer"
+    VERIFY = "verify"
+    GROW_THROUGH = "grow_through"
+    RELEASE = "release"
+    PASSIVE = "passive"
+    DONE = "done"
+    ABORTED = "aborted"
+    SAFE = "safe"
+
+
+S = State
+#: states in which the mission is under way (the plan may command actuators)
+ACTIVE = (S.PREFLIGHT, S.APPROACH, S.HOLD, S.BRACE, S.STEER, S.VERIFY, S.GROW_THROUGH,
+          S.RELEASE, S.PASSIVE)
+TERMINAL = (S.DONE, S.ABORTED)
+#: commands that move something; none is sent in SAFE (EStop, StopMotors, Heartbeat, Rearm are not)
+ACTUATOR_COMMANDS = (P.MotorPWM, P.SetPressure, P.Feed, P.Brace)
+
+
+@dataclass(frozen=True)
+class Transition:
+    """``source --event [guard]--> target``; the guard is named, the code evaluates it."""
+
+    source: State
+    event: str
+    target: State
+    guard: str = ""
+
+
+def _table() -> tuple[Transition, ...]:
+    T = Transition
+    rows = [
+        T(S.IDLE, "start", S.PREFLIGHT),
+        T(S.PREFLIGHT, "ready", S.PASSIVE),
+        T(S.PASSIVE, "near_steer_start", S.APPROACH),
+        T(S.PASSIVE, "at_goal", S.DONE),
+        T(S.APPROACH, "at_steer_start", S.HOLD, "brace"),
+        T(S.APPROACH, "at_steer_start", S.STEER, "no brace"),
+        T(S.HOLD, "vented", S.BRACE),
+        T(S.BRACE, "braced", S.STEER),
+        T(S.STEER, "pulses_done", S.VERIFY),
+        T(S.VERIFY, "on_target", S.GROW_THROUGH),
+        T(S.VERIFY, "off_target", S.STEER, "re-steers left"),
+        T(S.VERIFY, "off_target", S.RELEASE, "no re-steer left: abort"),
+        T(S.GROW_THROUGH, "tip_passed", S.RELEASE),
+        T(S.RELEASE, "released", S.PASSIVE, "leg done"),
+        T(S.RELEASE, "released", S.STEER, "retry after a stall"),
+        T(S.RELEASE, "released", S.ABORTED, "abort"),
+        T(S.SAFE, "rearm", S.HOLD, "resume"),
+    ]
+    for resume in (S.PASSIVE, S.APPROACH, S.BRACE, S.STEER, S.GROW_THROUGH, S.RELEASE):
+        rows.append(T(S.HOLD, "sensors_ok", resume, f"resume {resume.value}"))
+    for s in (S.IDLE, *ACTIVE, *TERMINAL):
+        rows.append(T(s, "estop", S.SAFE))
+    for s in ACTIVE:
+        rows += [T(s, "link_lost", S.SAFE), T(s, "heartbeat_lost", S.SAFE),
+                 T(s, "abort", S.ABORTED)]
+        if s is S.RELEASE:
+            rows.append(T(s, "motor_stall", S.ABORTED))
+        else:
+            rows += [T(s, "motor_stall", S.RELEASE, "stall retries left"),
+                     T(s, "motor_stall", S.RELEASE, "no stall retry left: abort")]
+        if s not in (S.PREFLIGHT, S.HOLD):
+            rows.append(T(s, "sensor_fault", S.HOLD, "fault hold"))
+        rows.append(T(s, "timeout", TIMEOUT_EXIT[s]))
+    for s in (S.APPROACH, S.GROW_THROUGH, S.PASSIVE):
+        rows.append(T(s, "wrong_branch", S.ABORTED))
+    return tuple(rows)
+
+
+#: where a state's timeout leads (steering states release the tendons first, then abort)
+TIMEOUT_EXIT = {
+    S.PREFLIGHT: S.ABORTED, S.APPROACH: S.ABORTED, S.HOLD: S.ABORTED, S.BRACE: S.RELEASE,
+    S.STEER: S.RELEASE, S.VERIFY: S.RELEASE, S.GROW_THROUGH: S.RELEASE, S.RELEASE: S.ABORTED,
+    S.PASSIVE: S.ABORTED,
+}
+TRANSITIONS = _table()
+#: every fault event and the states it may come in
+FAULT_EVENTS = ("estop", "link_lost", "heartbeat_lost", "motor_stall", "sensor_fault",
+                "wrong_branch", "timeout", "abort")
+
+
+def mermaid() -> str:
+    """The state diagram as Mermaid text, drawn from :data:`TRANSITIONS` (fault exits
+    that every active state shares are folded into one note)."""
+    lines = ["stateDiagram-v2", "    [*] --> idle"]
+    shared = {"estop", "link_lost", "heartbeat_lost", "abort"}
+    for t in TRANSITIONS:
+        if t.event in shared and t.source is not S.SAFE:
+            continue
+        label = t.event + (f" [{t.guard}]" if t.guard else "")
+        lines.append(f"    {t.source.value} --> {t.target.value}: {label}")
+    lines += ["    active --> safe: estop, link_lost, heartbeat_lost (from every state)",
+              "    active --> aborted: abort (operator)",
+              "    done --> [*]", "    aborted --> [*]"]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- inputs
+@dataclass(frozen=True)
+class Leg:
+    """One change of heading of the route, as the supervisor runs it.
+
+    Arc lengths are of the tip along the route from the start (m). ``heading_in`` /
+    ``heading_out`` / ``target`` : (3,) unit world vectors (incoming pipe, outgoing pipe,
+    the tip direction to verify). ``tip_direction`` : (3,) unit in frame {2} of
+    ``heading_in`` (the IK target). ``spool_angles`` : (3,) rad, right/left/up, None for
+    a passive pass or where the IK had no answer. ``alternatives`` : (pipe id, (3,)
+    leaving heading) of the junction's other pipes, to tell a wrong branch.
+    """
+
+    index: int
+    junction: str
+    from_pipe: str
+    to_pipe: str
+    kind: str
+    steer_start_m: float
+    junction_m: float
+    release_m: float
+    heading_in: tuple[float, float, float]
+    heading_out: tuple[float, float, float]
+    target: tuple[float, float, float]
+    tip_direction: tuple[float, float, float]
+    spool_angles: tuple[float, float, float] | None
+    brace: bool
+    pressure_pa: float
+    alternatives: tuple[tuple[str, tuple[float, float, float]], ...] = ()
+
+    @property
+    def steers(self) -> bool:
+        return self.kind != "passive" and self.spool_angles is not None
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """Tuning of the supervisor; times on the port's clock (s), rates of body material
+    released (m/s; the tip moves at half), angles in rad, pressures in Pa.
+
+    Defaults are estimates from the paper's demonstrations: it slowed down before each
+    junction and steered with the feed stopped (Sec. VII-B); 5.5 kPa body pressure.
+    """
+
+    tick_s: float = 0.05
+    heartbeat_period_s: float = 0.2
+    link_timeout_s: float = 0.5
+    imu_stale_s: float = 0.5
+    imu_repeat_is_stale: bool = True
+    pressure_band_pa: float = 1500.0
+    pressure_settle_s: float = 3.0
+    sensors_ok_s: float = 0.5
+    grow_feed_m_s: float = 0.04
+    approach_feed_m_s: float = 0.01
+    slow_zone_m: float = 0.05
+    steer_duty: float = 0.8
+    verify_tol: float = math.radians(8.0)
+    verify_settle_s: float = 0.5
+    max_resteers: int = 3
+    max_stall_retries: int = 2
+    release_slack: float = 0.5
+    vent_pa: float = 300.0
+    vent_on_safe: bool = False
+    wrong_branch_angle: float = math.radians(20.0)
+    wrong_branch_check_m: float = 0.04
+    timeout_factor: float = 3.0
+    timeout_margin_s: float = 10.0
+    fixed_timeouts: dict[str, float] = field(default_factory=lambda: {
+        "preflight": 15.0, "hold": 30.0, "brace": 8.0, "verify": 5.0})
+    ik_backend: str = "fast"
+
+
+@dataclass
+class SupervisorResult:
+    """How a run ended: ``final_state`` (done, aborted or safe), ``reason`` (the event
+    or fault that ended it), ``faults`` [(t, name)], ``legs_done`` of ``legs``, ``t``
+    (port clock at the end, s), ``arc_m`` (estimated tip arc length, m), ``wrong_branch``
+    (junction, expected pipe, seen pipe) when one was taken."""
+
+    final_state: str
+    reason: str
+    faults: list[tuple[float, str]]
+    legs_done: int
+    legs: int
+    t: float
+    arc_m: float
+    wrong_branch: tuple[str, str, str] | None = None
+
+
+class SupervisorError(VineplanError):
+    """The supervisor was asked for a transition its table does not have."""
+
+    def __init__(self, state: State, event: str):
+        self.state, self.event = state, event
+        super().__init__(f"no transition from state {state.value!r} on event {event!r}")
+
+
+# ----------------------------------------------------------------------------- spools
+class _Spools:
+    """The spool-angle estimate (no encoders): the gearmotor model integrated over the
+    pulses sent. Angles (3,) rad, right/left/up, from the straight calibrated pose."""
+
+    def __init__(self, gearmotor: Gearmotor):
+        self.gm = gearmotor
+        self.angle = np.zeros(3)
+        self.pulse: list[tuple[float, float, float, float] | None] = [None, None, None]
+
+    def start(self, pwm: P.MotorPWM, t: float, load: float) -> None:
+        self.settle(t, stop=pwm.motor)
+        self.pulse[pwm.motor] = (pwm.duty, t, pwm.duration_s, load)
+
+    def settle(self, t: float, stop: int | None = None, stop_all: bool = False) -> None:
+        for m, p in enumerate(self.pulse):
+            if p is None:
+                continue
+            duty, t0, dur, load = p
+            if t >= t0 + dur or stop_all or stop == m:
+                self.angle[m] += self.gm.turn(duty, min(dur, max(0.0, t - t0)), load)
+                self.pulse[m] = None
+
+    def busy_until(self) -> float:
+        return max((p[1] + p[2] for p in self.pulse if p is not None), default=-math.inf)
+
+
+# ----------------------------------------------------------------------------- supervisor
+class Supervisor:
+    """Runs ``legs`` (:class:`Leg`, route order) over ``port`` to the route end at
+    ``length_m`` (tip arc, m). ``recorder`` gets every state change, event, command and
+    telemetry report. Operator requests (:meth:`estop`, :meth:`rearm`, :meth:`abort`)
+    are thread-safe and handled at the next tick (``config.tick_s`` of port time)."""
+
+    def __init__(self, port: P.RobotPort, robot: Any, legs: list[Leg] | tuple[Leg, ...],
+                 length_m: float, *, config: SupervisorConfig | None = None,
+                 recorder: Recorder | None = None, gearmotor: Gearmotor | None = None):
+        self.port, self.robot = port, robot
+        self.legs = tuple(legs)
+        self.length_m = float(length_m)
+        self.cfg = config or SupervisorConfig()
+        self.rec = recorder
+        self.gm = gearmotor or Gearmotor.of(robot)
+        self.spools = _Spools(self.gm)
+        self.state = S.IDLE
+        self.k = 0                        # current leg
+        self.entered = port.now()
+        self.faults: list[tuple[float, str]] = []
+        self.sent: list[tuple[float, P.Command, str, State]] = []
+        self.tm: P.Telemetry | None = None
+        self._ops: collections.deque[str] = collections.deque()
+        self._lock = threading.Lock()
+        self._last_tm_t = port.now()
+        self._last_imu_t = port.now()
+        self._last_hb = -math.inf
+        self._released0: float | None = None
+        self._setpoint = 0.0
+        self._setpoint_t = port.now()
+        self._feed = 0.0
+        self._brace = False
+        self._resume: State | None = None
+        self._after_release = "leg"
+        self._resteers = 0
+        self._resteer = False
+        self._stall_retries = 0
+        self._goal = np.zeros(3)
+        self._loads = np.zeros(3)
+        self._ik_warm: Any = None
+        self._ok_since: float | None = None
+        self._checked_leg = -1
+        self._reason = ""
+        self.wrong_branch: tuple[str, str, str] | None = None
+        self.arc_m = 0.0
+        self.timeout = math.inf
+        self._info: dict[str, Any] = {}
+        self._last_imu: P.ImuSample | None = None
+        self._grace_until = -math.inf
+
+    # --- operator ------------------------------------------------------------------
+    def estop(self) -> None:
+        """Operator e-stop: the supervisor sends EStop at its next tick (<= tick_s)."""
+        with self._lock:
+            self._ops.append("estop")
+
+    def rearm(self) -> None:
+        """Operator re-arm after a latched fault: resume through a fault hold."""
+        with self._lock:
+            self._ops.append("rearm")
+
+    def abort(self) -> None:
+        with self._lock:
+            self._ops.append("abort")
+
+    # --- table ---------------------------------------------------------------------
+    def fire(self, event: str, **info: Any) -> State:
+        """Take the transition of the table for ``event`` from the current state."""
+        rows = [t for t in TRANSITIONS if t.source is self.state and t.event == event]
+        if not rows:
+            raise SupervisorError(self.state, event)
+        target = self._choose(rows)
+        self._info = info
+        self._log("event", name=event, state=self.state.value, leg=self.k, **info)
+        if event in FAULT_EVENTS and event != "abort":
+            self.faults.append((self.port.now(), event))
+        self._reason = event if event in FAULT_EVENTS else self._reason
+        self._enter(target, event)
+        return target
+
+    def _choose(self, rows: list[Transition]) -> State:
+        if len(rows) == 1:
+            return rows[0].target
+        guard = {
+            "brace": self.legs[self.k].brace if self.k < len(self.legs) else False,
+            "no brace": not (self.k < len(self.legs) and self.legs[self.k].brace),
+            "re-steers left": self._resteer,
+            "no re-steer left: abort": not self._resteer,
+            "stall retries left": self._stall_retries < self.cfg.max_stall_retries,
+            "no stall retry left: abort": self._stall_retries >= self.cfg.max_stall_retries,
+            "leg done": self._after_release == "leg",
+            "retry after a stall": self._after_release == "retry",
+            "abort": self._after_release == "abort",
+        }
+        for t in rows:
+            if t.guard.startswith("resume "):
+                if self._resume is t.target:
+                    return t.target
+            elif guard.get(t.guard, False):
+                return t.target
+        raise SupervisorError(self.state, rows[0].event)
+
+    def timeout_of(self, state: State) -> float:
+        """The timeout (s, port clock) of ``state`` for the current leg; inf where none."""
+        c = self.cfg
+        fixed = c.fixed_timeouts.get(state.value)
+        if fixed is not None:
+            return fixed
+        tip_speed = {S.APPROACH: c.approach_feed_m_s, S.GROW_THROUGH: c.approach_feed_m_s,
+                     S.PASSIVE: c.grow_feed_m_s}.get(state)
+        if tip_speed is not None:
+            leg = self.legs[self.k] if self.k < len(self.legs) else None
+            ahead = [g.steer_start_m for g in self.legs[self.k:] if g.steers]
+            end = {S.APPROACH: leg.steer_start_m if leg else self.length_m,
+                   S.GROW_THROUGH: leg.release_m if leg else self.length_m,
+                   S.PASSIVE: ahead[0] if ahead else self.length_m}[state]
+            dist = max(0.0, end - self.arc_m)
+            return c.timeout_factor * dist / (tip_speed / 2.0) + c.timeout_margin_s
+        if state in (S.STEER, S.RELEASE):
+            longest = max(0.0, self.spools.busy_until() - self.port.now())
+            return c.timeout_factor * max(longest, 2.0) + c.timeout_margin_s
+        return math.inf
+
+    # --- commands ------------------------------------------------------------------
+    def _send(self, command: P.Command, reason: str = "plan") -> None:
+        if self.state is S.SAFE and isinstance(command, ACTUATOR_COMMANDS) and reason != "safe":
+            raise SupervisorError(self.state, f"send {type(command).__name__}")
+        t = self.port.now()
+        self.sent.append((t, command, reason, self.state))
+        if self.rec is not None:
+            self.rec.command(t, command)
+        try:
+            self.port.send(command)
+        except LinkError as exc:
+            self._log("event", name="send_failed", command=type(command).__name__, error=str(exc))
+            if self.state is not S.SAFE:
+                self.fire("link_lost", error=str(exc))
+            return
+        if isinstance(command, P.MotorPWM):
+            self.spools.start(command, t, float(self._loads[command.motor]))
+        elif isinstance(command, (P.StopMotors, P.EStop)):
+            self.spools.settle(t, stop_all=True)
+        elif isinstance(command, P.SetPressure):
+            if command.pa != self._setpoint:
+                self._setpoint, self._setpoint_t = command.pa, t
+        elif isinstance(command, P.Feed):
+            self._feed = command.rate_m_s
+        elif isinstance(command, P.Brace):
+            self._brace = command.extend
+
+    def _feed_to(self, rate: float) -> None:
+        if rate != self._feed:
+            self._send(P.Feed(rate))
+
+    def _pressure_to(self, pa: float) -> None:
+        if pa != self._setpoint:
+            self._send(P.SetPressure(pa))
+
+    def _log(self, kind: str, **fields: Any) -> None:
+        if self.rec is not None:
+            self.rec.write(kind, self.port.now(), **fields)
+
+    # --- states --------------------------------------------------------------------
+    def _leg(self) -> Leg | None:
+        return self.legs[self.k] if self.k < len(self.legs) else None
+
+    def _leg_pressure(self) -> float:
+        leg = self._leg()
+        p = leg.pressure_pa if leg is not None else (
+            self.legs[-1].pressure_pa if self.legs else self.robot.operating_pressure)
+        return float(min(max(p, self.robot.operating_pressure), self.robot.max_pressure))
+
+    def _enter(self, target: State, event: str) -> None:
+        previous = self.state
+        if target is S.SAFE and previous is not S.SAFE and not (
+                previous is S.HOLD and self._resume is not None):
+            self._resume = _resume_point(previous)
+        if target is S.HOLD and event in ("sensor_fault", "rearm"):
+            if event == "sensor_fault":
+                self._resume = _resume_point(previous)
+            self._ok_since = None
+        if target is S.HOLD and event == "at_steer_start":
+            self._resume = None
+        if previous is S.HOLD and event == "sensors_ok":
+            self._resume = None
+        if event in ("start", "rearm"):
+            self._grace_until = self.port.now() + self.cfg.link_timeout_s
+        self.state = target
+        self.entered = self.port.now()
+        self._log("state", name=target.value, previous=previous.value, event=event, leg=self.k)
+        getattr(self, f"_on_{target.value}")(event)
+        self.timeout = self.timeout_of(target) if target is self.state else self.timeout
+
+    def _on_idle(self, event: str) -> None:  # pragma: no cover - never re-entered
+        pass
+
+    def _on_preflight(self, event: str) -> None:
+        self._send(P.Heartbeat())
+        self._last_hb = self.port.now()
+        self._send(P.StopMotors())
+        self._send(P.Brace(False))
+        self._pressure_to(self._leg_pressure())
+
+    def _on_passive(self, event: str) -> None:
+        self._pressure_to(self._leg_pressure())
+        self._feed_to(self.cfg.grow_feed_m_s)
+
+    def _on_approach(self, event: str) -> None:
+        self._pressure_to(self._leg_pressure())
+        self._feed_to(self.cfg.approach_feed_m_s)
+
+    def _on_hold(self, event: str) -> None:
+        self._feed_to(0.0)
+        if event in ("sensor_fault", "rearm"):
+            if event == "rearm":
+                self._send(P.Rearm(), "operator")
+                self._send(P.Heartbeat())
+                self._last_hb = self.port.now()
+            self._send(P.StopMotors())
+        else:  # the planned hold: pressure to 0 before bracing (Sec. VII-C)
+            self._pressure_to(0.0)
+
+    def _on_brace(self, event: str) -> None:
+        self._send(P.Brace(True))
+
+    def _on_steer(self, event: str) -> None:
+        self._feed_to(0.0)
+        leg = self._leg()
+        assert leg is not None and leg.spool_angles is not None
+        if event in ("at_steer_start", "braced", "released"):
+            self._resteers = 0
+            self._goal = np.asarray(leg.spool_angles, dtype=float)
+            self._ik_warm = None
+        self._pulse_towards()
+
+    def _pulse_towards(self) -> None:
+        now = self.port.now()
+        self.spools.settle(now)
+        cap = min(self.port.capabilities.max_pwm_duration_s, P.MAX_PWM_DURATION_S)
+        for pwm in steer_pulses(self.gm, self.spools.angle, self._goal,
+                                duty=self._duty(), loads=self._loads, max_duration_s=cap):
+            if self.spools.pulse[pwm.motor] is None:
+                self._send(pwm)
+
+    def _duty(self) -> float:
+        need = float(np.max(self._loads)) / self.gm.stall_torque + 0.2
+        return float(min(1.0, max(self.cfg.steer_duty, need)))
+
+    def _on_verify(self, event: str) -> None:
+        pass
+
+    def _on_grow_through(self, event: str) -> None:
+        self._pressure_to(self._leg_pressure())
+        self._feed_to(self.cfg.approach_feed_m_s)
+
+    def _on_release(self, event: str) -> None:
+        if event == "motor_stall":
+            self._after_release = ("retry" if self._stall_retries < self.cfg.max_stall_retries
+                                   else "abort")
+            self._stall_retries += 1
+            self._send(P.StopMotors())
+        elif event == "tip_passed":
+            self._after_release = "leg"
+        elif event != "sensors_ok":  # a resumed release keeps its purpose
+            self._after_release = "abort"
+        self._feed_to(0.0)
+        self._goal = np.full(3, -self.cfg.release_slack)
+        self._loads = np.zeros(3)
+        if self._brace:
+            self._send(P.Brace(False))
+        self._pulse_towards()
+
+    def _on_done(self, event: str) -> None:
+        self._feed_to(0.0)
+        self._send(P.StopMotors())
+
+    def _on_aborted(self, event: str) -> None:
+        self._send(P.StopMotors())
+        if self._feed != 0.0:
+            self._send(P.Feed(0.0))
+
+    def _on_safe(self, event: str) -> None:
+        self._send(P.EStop(), "operator" if self._info.get("by") == "operator" else "safety")
+        self._feed = 0.0
+        if self.cfg.vent_on_safe:
+            self._send(P.SetPressure(0.0), "safe")
+
+    # --- the loop --------------------------------------------------------------------
+    def start(self) -> None:
+        self.fire("start")
+
+    def tick(self) -> None:
+        """One control step: operator requests, heartbeat, one poll, fault checks, the
+        state's own progress, its timeout."""
+        with self._lock:
+            ops = list(self._ops)
+            self._ops.clear()
+        for op in ops:
+            if op == "estop":
+                self.fire("estop", by="operator")
+            elif op == "rearm" and self.state is S.SAFE:
+                self.fire("rearm", by="operator")
+            elif op == "abort" and self.state in ACTIVE:
+                self.fire("abort", by="operator")
+        now = self.port.now()
+        if now - self._last_hb >= self.cfg.heartbeat_period_s and self.state is not S.IDLE:
+            self._last_hb = now
+            try:
+                self.port.send(P.Heartbeat())
+            except LinkError:
+                if self.state in ACTIVE:
+                    self.fire("link_lost")
+        try:
+            tm = self.port.poll(self.cfg.tick_s)
+        except LinkError as exc:
+            tm = None
+            if self.state in ACTIVE:
+                self.fire("link_lost", error=str(exc))
+        now = self.port.now()
+        if tm is not None:
+            self._observe(tm)
+        elif self.state in ACTIVE and now - self._last_tm_t > self.cfg.link_timeout_s:
+            self.fire("link_lost", silent_s=round(now - self._last_tm_t, 6))
+        if self.state not in ACTIVE:
+            return
+        event = self._fault_event(tm) if tm is not None else None
+        if event is None and self.state in ACTIVE:
+            event = self._progress()
+        if event is not None:
+            self.fire(event)
+        elif self.state in ACTIVE and now - self.entered > self.timeout:
+            self.fire("timeout", timeout_s=round(self.timeout, 6))
+
+    def _observe(self, tm: P.Telemetry) -> None:
+        self.tm = tm
+        self._last_tm_t = tm.t
+        fresh = tm.imu is not None and tm.imu.is_finite() and P.Fault.IMU_STALE not in tm.faults
+        if fresh and self.cfg.imu_repeat_is_stale and tm.imu == self._last_imu:
+            fresh = False  # a frozen BNO055 repeats its last sample to the last bit
+        if fresh:
+            self._last_imu_t = tm.t
+        if tm.imu is not None:
+            self._last_imu = tm.imu
+        if math.isfinite(tm.released_length_m):
+            if self._released0 is None:
+                self._released0 = tm.released_length_m
+            self.arc_m = (tm.released_length_m - self._released0) / 2.0
+        if self.rec is not None:
+            self.rec.telemetry(tm)
+
+    def _sensor_problem(self, tm: P.Telemetry) -> str | None:
+        if tm.imu is not None and not tm.imu.is_finite():
+            return "imu_nan"
+        if tm.t - self._last_imu_t > self.cfg.imu_stale_s:
+            return "imu_stale"
+        if not math.isfinite(tm.pressure_pa) or not math.isfinite(tm.released_length_m):
+            return "sensor_nan"
+        flagged = tm.faults & {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH, P.Fault.IMU_STALE,
+                               P.Fault.ENCODER_FAULT}
+        if flagged:
+            return sorted(f.value for f in flagged)[0]
+        if (tm.t - self._setpoint_t > self.cfg.pressure_settle_s
+                and abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa):
+            return "pressure_out_of_band"
+        return None
+
+    def _fault_event(self, tm: P.Telemetry) -> str | None:
+        latched = tm.t > self._grace_until  # a re-armed device clears its latch within this
+        if P.Fault.ESTOP in tm.faults and latched:
+            return "estop"
+        if P.Fault.HEARTBEAT_LOST in tm.faults and latched:
+            return "heartbeat_lost"
+        if P.Fault.TIP_LINK_LOST in tm.faults:
+            return "link_lost"
+        if P.Fault.MOTOR_STALL in tm.faults or any(m.stalled for m in tm.motors):
+            return "motor_stall"
+        problem = self._sensor_problem(tm)
+        if problem is not None and self.state not in (S.PREFLIGHT, S.HOLD):
+            self._log("event", name="sensor_problem", problem=problem)
+            return "sensor_fault"
+        if problem is not None:
+            self._ok_since = None
+        return None
+
+    def _progress(self) -> str | None:
+        return getattr(self, f"_progress_{self.state.value}")()
+
+    def _progress_preflight(self) -> str | None:
+        tm = self.tm
+        if tm is None or tm.faults or tm.imu is None or self._sensor_problem(tm):
+            return None
+        if min(tm.imu.calibration[1:3]) < 1 or any(m.running for m in tm.motors):
+            return None
+        if abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa:
+            return None
+        return "ready"
+
+    def _progress_passive(self) -> str | None:
+        wrong = self._check_branch()
+        if wrong:
+            return wrong
+        leg = self._leg()
+        if leg is None:
+            return "at_goal" if self.arc_m >= self.length_m else None
+        if not leg.steers:  # a passive pass: grow through and count it
+            if self.arc_m >= leg.junction_m:
+                self.k += 1
+                self._log("event", name="passed", junction=leg.junction, leg=self.k - 1)
+            return None
+        return "near_steer_start" if self.arc_m >= leg.steer_start_m - self.cfg.slow_zone_m else None
+
+    def _progress_approach(self) -> str | None:
+        wrong = self._check_branch()
+        if wrong:
+            return wrong
+        leg = self._leg()
+        return "at_steer_start" if leg is not None and self.arc_m >= leg.steer_start_m else None
+
+    def _progress_hold(self) -> str | None:
+        tm = self.tm
+        if self._resume is None:  # planned hold: wait for the vent
+            return "vented" if tm is not None and tm.pressure_pa <= self.cfg.vent_pa else None
+        if tm is None or tm.faults or self._sensor_problem(tm):
+            self._ok_since = None
+            return None
+        now = self.port.now()
+        self._ok_since = now if self._ok_since is None else self._ok_since
+        if now - self._ok_since >= self.cfg.sensors_ok_s:
+            return "sensors_ok"
+        return None
+
+    def _progress_brace(self) -> str | None:
+        tm = self.tm
+        if tm is not None and tm.brace is P.BraceState.EXTENDED and tm.brace_grip is not False:
+            return "braced"
+        return None
+
+    def _progress_steer(self) -> str | None:
+        now = self.port.now()
+        self.spools.settle(now)
+        if any(p is not None for p in self.spools.pulse):
+            return None
+        if np.max(np.abs(self._goal - self.spools.angle)) >= 0.01:
+            self._pulse_towards()
+            if any(p is not None for p in self.spools.pulse):
+                return None
+        tm = self.tm
+        if tm is not None and any(m.running for m in tm.motors):
+            return None
+        return "pulses_done"
+
+    def _progress_verify(self) -> str | None:
+        tm, leg = self.tm, self._leg()
+        if leg is None or tm is None or tm.imu is None:
+            return None
+        if self.port.now() - self.entered < self.cfg.verify_settle_s:
+            return None
+        measured = imu_heading(tm.imu.orientation)
+        error = heading_error(measured, leg.target)
+        self._log("event", name="verify", error_deg=math.degrees(error), resteers=self._resteers)
+        if error <= self.cfg.verify_tol:
+            return "on_target"
+        self._resteer = self._resteers < self.cfg.max_resteers
+        if self._resteer:
+            self._resteers += 1
+            self._correct(leg, measured)
+        else:
+            self.faults.append((self.port.now(), "verify_failed"))
+            self._reason = "verify_failed"
+        return "off_target"
+
+    def _correct(self, leg: Leg, measured: np.ndarray) -> None:
+        """New spool goal from the IK for a target pushed past the miss."""
+        from vineplan.ik import solve_ik
+
+        frame = device_frame(np.asarray(leg.heading_in))
+        gravity = world_to_device(np.asarray(leg.heading_in), np.array([0, 0, -STANDARD_GRAVITY]))
+        target = corrected_target(np.asarray(leg.target), measured, frame)
+        try:
+            sol = solve_ik(self.robot, target, gravity=gravity, backend=self.cfg.ik_backend,
+                           warm_start=self._ik_warm)
+        except VineplanError as exc:
+            self._log("event", name="ik_failed", error=str(exc))
+            return
+        self._ik_warm = sol
+        self._goal = np.asarray(sol.spool_angles, dtype=float)
+        self._loads = np.maximum(np.asarray(sol.motor_torques, dtype=float), 0.0)
+        self._log("event", name="correction", target=[float(v) for v in target],
+                  spool_angles=[float(v) for v in self._goal])
+
+    def _progress_grow_through(self) -> str | None:
+        wrong = self._check_branch()
+        if wrong:
+            return wrong
+        leg = self._leg()
+        return "tip_passed" if leg is not None and self.arc_m >= leg.release_m else None
+
+    def _progress_release(self) -> str | None:
+        now = self.port.now()
+        self.spools.settle(now)
+        if any(p is not None for p in self.spools.pulse):
+            return None
+        if np.max(np.abs(self._goal - self.spools.angle)) >= 0.01:
+            self._pulse_towards()
+            return None
+        tm = self.tm
+        if tm is None or any(m.running for m in tm.motors) or tm.brace is not P.BraceState.RETRACTED:
+            return None
+        if self._after_release == "leg":
+            self.k += 1
+            self._stall_retries = 0
+        return "released"
+
+    def _check_branch(self) -> str | None:
+        """Wrong branch: once the tip is ``wrong_branch_check_m`` past a junction (inside
+        the next pipe, whose wall aligns it), its IMU heading is off the planned pipe and
+        nearer one of the junction's others."""
+        tm = self.tm
+        j = self._checked_leg + 1
+        if j >= len(self.legs) or j > self.k:
+            return None
+        leg = self.legs[j]
+        if self.arc_m < leg.junction_m + self.cfg.wrong_branch_check_m:
+            return None
+        if tm is None or tm.imu is None or not tm.imu.is_finite():
+            return None
+        self._checked_leg = j
+        h = imu_heading(tm.imu.orientation)
+        off = heading_error(h, leg.heading_out)
+        near = sorted((heading_error(h, np.asarray(d)), pid) for pid, d in leg.alternatives)
+        if off > self.cfg.wrong_branch_angle and near and near[0][0] < off:
+            self.wrong_branch = (leg.junction, leg.to_pipe, near[0][1])
+            self._log("event", name="wrong_branch_seen", junction=leg.junction,
+                      expected=leg.to_pipe, seen=near[0][1], off_deg=math.degrees(off))
+            return "wrong_branch"
+        return None
+
+    def run(self, *, max_time_s: float | None = None, safe_wait_s: float = 0.0,
+            on_tick: Any = None) -> SupervisorResult:
+        """Start (from idle) and tick until done or aborted, or ``safe_wait_s`` of port
+        time in the latched safe state without an operator's re-arm, or ``max_time_s``
+        of port time in all."""
+        t0 = self.port.now()
+        if self.state is S.IDLE:
+            self.start()
+        budget = max_time_s if max_time_s is not None else self._budget()
+        while self.state not in TERMINAL:
+            if self.port.now() - t0 > budget:
+                self._reason = "mission_time_budget"
+                if self.state in ACTIVE:
+                    self.fire("abort", by="time budget")
+                break
+            if self.state is S.SAFE and self.port.now() - self.entered >= safe_wait_s \
+                    and not self._ops:
+                break
+            self.tick()
+            if on_tick is not None:
+                on_tick(self)
+        return self.result()
+
+    def _budget(self) -> float:
+        c = self.cfg
+        per_leg = 4 * c.timeout_margin_s + sum(c.fixed_timeouts.values())
+        return (c.timeout_factor * self.length_m / (c.approach_feed_m_s / 2.0)
+                + per_leg * (len(self.legs) + 1))
+
+    def result(self) -> SupervisorResult:
+        return SupervisorResult(
+            final_state=self.state.value if self.state in (S.DONE, S.ABORTED, S.SAFE)
+            else "aborted",
+            reason=self._reason or ("goal" if self.state is S.DONE else self.state.value),
+            faults=list(self.faults), legs_done=min(self.k, len(self.legs)),
+            legs=len(self.legs), t=self.port.now(), arc_m=self.arc_m,
+            wrong_branch=self.wrong_branch)
+
+
+def _resume_point(state: State) -> State:
+    """Where a mission resumes after a fault hold or a re-arm: steering re-steers, the
+    planned hold and the brace redo the brace, growth states continue."""
+    return {S.VERIFY: S.STEER, S.HOLD: S.BRACE, S.PREFLIGHT: S.PASSIVE, S.IDLE: S.PASSIVE,
+            S.DONE: S.PASSIVE, S.ABORTED: S.PASSIVE}.get(state, state)
+
+
+__all__ = [
+    "ACTIVE",
+    "ACTUATOR_COMMANDS",
+    "FAULT_EVENTS",
+    "TERMINAL",
+    "TIMEOUT_EXIT",
+    "TRANSITIONS",
+    "Leg",
+    "State",
+    "Supervisor",
+    "SupervisorConfig",
+    "SupervisorError",
+    "SupervisorResult",
+    "Transition",
+    "mermaid",
+]
