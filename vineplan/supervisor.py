@@ -93,7 +93,7 @@ def _table() -> tuple[Transition, ...]:
     ]
     for resume in (S.PASSIVE, S.APPROACH, S.BRACE, S.STEER, S.GROW_THROUGH, S.RELEASE):
         rows.append(T(S.HOLD, "sensors_ok", resume, f"resume {resume.value}"))
-    for s in (S.IDLE, *ACTIVE, *TERMINAL):
+    for s in (S.IDLE, *ACTIVE, *TERMINAL, S.SAFE):
         rows.append(T(s, "estop", S.SAFE))
     for s in ACTIVE:
         rows += [T(s, "link_lost", S.SAFE), T(s, "heartbeat_lost", S.SAFE),
@@ -312,6 +312,7 @@ class Supervisor:
         self.timeout = math.inf
         self._info: dict[str, Any] = {}
         self._last_imu: P.ImuSample | None = None
+        self._safe_t = -math.inf
         self._grace_until = -math.inf
 
     # --- operator ------------------------------------------------------------------
@@ -546,6 +547,7 @@ class Supervisor:
             self._send(P.Feed(0.0))
 
     def _on_safe(self, event: str) -> None:
+        self._safe_t = self.port.now()
         self._send(P.EStop(), "operator" if self._info.get("by") == "operator" else "safety")
         self._feed = 0.0
         if self.cfg.vent_on_safe:
@@ -571,11 +573,14 @@ class Supervisor:
         now = self.port.now()
         if now - self._last_hb >= self.cfg.heartbeat_period_s and self.state is not S.IDLE:
             self._last_hb = now
-            try:
-                self.port.send(P.Heartbeat())
-            except LinkError:
-                if self.state in ACTIVE:
-                    self.fire("link_lost")
+            if self.state is S.SAFE:
+                self._keep_latched()
+            else:
+                try:
+                    self.port.send(P.Heartbeat())
+                except LinkError:
+                    if self.state in ACTIVE:
+                        self.fire("link_lost")
         try:
             tm = self.port.poll(self.cfg.tick_s)
         except LinkError as exc:
@@ -596,6 +601,23 @@ class Supervisor:
             self.fire(event)
         elif self.state in ACTIVE and now - self.entered > self.timeout:
             self.fire("timeout", timeout_s=round(self.timeout, 6))
+
+    def _keep_latched(self) -> None:
+        """In safe, no heartbeats (the device's dead-man trips on its own) and the EStop
+        again until the device reports a latch: an EStop lost with the link gets through
+        as soon as the link is back."""
+        tm = self.tm
+        if tm is not None and tm.t > self._safe_t and (
+                P.Fault.ESTOP in tm.faults or P.Fault.HEARTBEAT_LOST in tm.faults):
+            return
+        try:
+            self.port.send(P.EStop())
+        except LinkError:
+            return
+        t = self.port.now()
+        self.sent.append((t, P.EStop(), "safety", self.state))
+        if self.rec is not None:
+            self.rec.command(t, P.EStop())
 
     def _observe(self, tm: P.Telemetry) -> None:
         self.tm = tm

@@ -17,7 +17,8 @@ from scipy.optimize import minimize
 from vineplan import port as P
 from vineplan.errors import LinkError
 from vineplan.gearmotor import Gearmotor
-from vineplan.kinematics import device_frame, spool_angles, tip_direction, world_to_device
+from vineplan.kinematics import (device_frame, joint_angle_from_spool, spool_angles, spool_domain,
+                                 tip_direction, world_to_device)
 from vineplan.statics import STANDARD_GRAVITY, gravity_moment
 from vineplan.steering import quaternion_from_axes
 
@@ -201,11 +202,18 @@ class RailRobot:
                     g2 @ tip_direction(x[0], x[1]))
             cons = [{"type": "ineq", "fun": (lambda x, j=j: float(
                 spool_angles(r, x[0], x[1])[j] - self.phi[j]))} for j in live]
-            res = minimize(energy, np.array(self._q), constraints=cons, method="SLSQP",
+            res = minimize(energy, self._guess(), constraints=cons, method="SLSQP",
                            bounds=[(-r.joint_limit, r.joint_limit)] * 2)
             q = (float(res.x[0]), float(res.x[1]))
         self._q_cache, self._q = key, q
         return q
+
+    def _guess(self) -> np.ndarray:
+        """Each axis by the paper's one-tendon map: a start inside the feasible set."""
+        lo, hi = spool_domain(self.robot)
+        q = [joint_angle_from_spool(self.robot, float(np.clip(v, lo, hi))) if v > 0 else 0.0
+             for v in self.phi]
+        return np.array([-q[2], q[0] if q[0] >= q[1] else -q[1]])
 
     def _tip_heading(self) -> np.ndarray:
         h = self._heading_in()

@@ -16,10 +16,9 @@ def exits(state, event):
 
 @pytest.mark.parametrize("state", list(State))
 def test_safe_is_one_event_away_from_every_state(state):
+    assert exits(state, "estop") == {S.SAFE}
     if state is S.SAFE:
         assert exits(state, "rearm") == {S.HOLD}
-    else:
-        assert exits(state, "estop") == {S.SAFE}
 
 
 @pytest.mark.parametrize("state", ACTIVE)
@@ -52,6 +51,7 @@ def test_terminal_states_only_leave_for_safe():
     for t in TRANSITIONS:
         if t.source in TERMINAL:
             assert t.event == "estop" and t.target is S.SAFE
+    assert {t.event for t in TRANSITIONS if t.source is S.SAFE} == {"estop", "rearm"}
 
 
 def test_every_state_is_reachable_from_idle_and_has_an_entry_action():
