@@ -21,6 +21,7 @@ Ground truth (:meth:`VineSim.truth`) is for tests and logs, never through the po
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
@@ -48,8 +49,10 @@ from vineplan.robot import Robot
 HEARTBEAT_MISSES = 3.0
 #: the body rolls towards its equilibrium with this time constant (s, estimate)
 ROLL_TIME_CONSTANT_S = 0.3
-#: firmware: the IMU is stale after this long without a changing sample (s)
+#: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
+#: arc resolution (m) of the lumen's chord while the tip section spans a bend
+CHORD_QUANTUM_M = 1e-3
 #: regulator monitor: pressure off its set point by more than max(300 Pa, 10 %) for
 #: this long (s) raises PRESSURE_LOW / PRESSURE_HIGH
 PRESSURE_FAULT_AFTER_S = 1.0
@@ -88,6 +91,13 @@ class Truth:
                 "spool_angles": self.spool_angles, "released_m": self.released_m,
                 "pressure_pa": self.pressure_pa, "braced": self.braced,
                 "blocked": self.blocked, "route": list(self.route)}
+
+
+_NO_FAULTS: frozenset[P.Fault] = frozenset()
+
+
+def _dot(a, b) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def default_start(network: PipeNetwork) -> str:
@@ -163,7 +173,11 @@ class VineSim:
         self._pipe_obstructions = tuple(obstructions)
         for o in self._pipe_obstructions:
             self.network.pipes[o.pipe]  # unknown pipe: UnknownIdError now, not later
-        self._pending = sorted(faults, key=lambda f: (math.inf if f.at_t is None else f.at_t))
+        self.faults = tuple(faults)
+        for f in self.faults:
+            if not isinstance(f, FaultSpec):
+                raise InvalidInputError("faults", f, "sims.faults.FaultSpec instances")
+        self._pending = sorted(self.faults, key=lambda f: (math.inf if f.at_t is None else f.at_t))
         self.applied_faults: list[tuple[float, FaultSpec]] = []
         # state
         self._t = 0.0
@@ -175,8 +189,10 @@ class VineSim:
         self._hb_armed = False
         self._last_hb = 0.0
         self._closed = False
-        self._frame_key: tuple | None = None
-        self._frame: np.ndarray = np.eye(3)
+        self._frames: dict[tuple, tuple] = {}
+        self._fast_key: tuple | None = None
+        self._brace_moving = False
+        self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
         self._tip_world: tuple[float, float, float] = (1.0, 0.0, 0.0)
@@ -184,20 +200,20 @@ class VineSim:
         self._roll_target = 0.0
         self._resting = False
         self._imu_same_since: float | None = None
-        self._last_imu: P.ImuSample | None = None
         self._p_bad_since: float | None = None
         self._motor_cache: dict[tuple, tuple[P.MotorState, P.MotorState, P.MotorState]] = {}
         self.growth_blocked_by_pressure = False
-        self._apply_due_faults()
-        self._update_pose(0.0)
-        # recording
         self._recorder: Recorder | None = None
+        self._owns_recorder = False
         self._truth_period = float(truth_period_s)
         self._next_truth = 0.0
         if recorder is not None:
             self._recorder = recorder if isinstance(recorder, Recorder) else Recorder(recorder)
             self._owns_recorder = not isinstance(recorder, Recorder)
             self._recorder.write("meta", 0.0, **self.meta())
+        self._apply_due_faults()
+        self._update_pose(0.0)
+        if self._recorder is not None:
             self._recorder.write("truth", 0.0, **self.truth().to_record())
             self._next_truth = self._truth_period
 
@@ -235,6 +251,7 @@ class VineSim:
                 self.feed_rate = command.rate_m_s
         elif isinstance(command, P.Brace):
             self.brace.command(command.extend)
+            self._brace_moving = True
         elif isinstance(command, P.Heartbeat):
             self._hb_armed = True
             self._last_hb = t
@@ -311,9 +328,11 @@ class VineSim:
 
         return {"source": "sims.VineSim", "robot": self.robot.name,
                 "network": self.network.name, "start": list(self.start),
-                "seed": self.seed, "sensors": self.sensors,
+                "seed": self.seed,
+                "sensors": {k: (sorted(v) if isinstance(v, frozenset) else v)
+                            for k, v in dataclasses.asdict(self.sensors).items()},
                 "heartbeat_period_s": self._caps.heartbeat_period_s,
-                "faults": [{"fault": f.name, **f.__dict__} for f in self._pending],
+                "faults": [{"fault": f.name, **dataclasses.asdict(f)} for f in self.faults],
                 "vineplan": getattr(vineplan, "__version__", "unknown")}
 
     def add_obstruction(self, from_arc: float, to_arc: float, resistance_n: float) -> None:
@@ -383,10 +402,11 @@ class VineSim:
         for f in self._pending:
             if f.due(self._t, self.world.tip_arc):
                 f.apply(self)
+                self._fast_key = None   # the fault changed an input of the pose
                 self.applied_faults.append((self._t, f))
                 if self._recorder is not None:
                     self._recorder.write("event", self._t, name="fault", fault=f.name,
-                                         **f.__dict__)
+                                         **dataclasses.asdict(f))
             else:
                 keep.append(f)
         self._pending = keep
@@ -394,7 +414,8 @@ class VineSim:
     def _physics(self, t: float, dt: float) -> None:
         self.device.advance_motors(t + dt, dt)
         self.brace.advance(dt)
-        self.pneumatics.advance(dt)
+        if not self.pneumatics.settled:
+            self.pneumatics.advance(dt)
         w = self.world
         rate = self.feed_rate
         moved = 0.0
@@ -409,16 +430,31 @@ class VineSim:
             moved = w.advance(0.5 * rate * dt, lambda: np.asarray(self._tip_world))
         if moved:
             self.encoder.update(2.0 * moved)
-        self._update_pose(dt)
+        if moved or self.device.active or self._brace_moving or self.roll != self._roll_target \
+                or self._fast_key is None:
+            self._update_pose(dt)
+        self._brace_moving = self.brace.next_event(t + dt) != math.inf
 
     def _update_pose(self, dt: float) -> None:
-        """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s."""
+        """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
+
+        Skipped when none of their inputs changed (the fast key). While the tip
+        section spans a bend the lumen's chord turns with the arc: it is taken at the
+        arc rounded to :data:`CHORD_QUANTUM_M`.
+        """
         robot, w = self.robot, self.world
+        route = w.route
         s = w.tip_arc
-        heading = w.route.tangent(s - robot.r_eff)
-        g_world = (0.0, 0.0, -models.STANDARD_GRAVITY)
-        pose = self.device.pose
+        seg_t, seg_j = route.segment_index(s), route.segment_index(s - robot.r_eff)
+        s_q = round(s / CHORD_QUANTUM_M) * CHORD_QUANTUM_M if seg_t != seg_j else None
         braced = self.brace.grips(self._device_diameter())
+        dev = self.device
+        fast = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced, self._resting,
+                dev.inputs_key(), dev.pose.theta, dev.pose.beta, self.roll)
+        if fast == self._fast_key:
+            return
+        heading = route.tangent(s - robot.r_eff)
+        pose = dev.pose
         # roll: the brace holds it; a tip resting on the wall below it has its weight
         # carried by the wall (friction holds the roll); otherwise the body rolls
         # towards the roll model's equilibrium
@@ -427,9 +463,10 @@ class VineSim:
             if rkey != self._roll_key:
                 self._roll_key = rkey
                 a0 = self._frame_for(heading, 0.0)
-                g0 = a0.T @ np.asarray(g_world)
+                g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
+                g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
                 self._roll_target = models.roll_equilibrium(
-                    robot, pose.theta, pose.beta, g0, w.route.leg_at(s).diameter, self.roll)
+                    robot, pose.theta, pose.beta, g0, route.leg_at(s).diameter, self.roll)
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -438,36 +475,42 @@ class VineSim:
         else:
             self._roll_target = self.roll
             self._roll_key = ("held", self.roll)
-        a = self._frame_for(heading, self.roll)
-        lumen = w.lumen()
-        at = a.T
-        walls = Walls(tuple(float(v) for v in at @ np.asarray(lumen.axis)), lumen.cone,
-                      (float(at[0, 2]), float(at[1, 2]), float(at[2, 2])), lumen.floor)
-        g2 = at @ np.asarray(g_world)
-        self.device.solve(g2, walls, key=(heading, round(self.roll, 9), lumen.key))
-        pose = self.device.pose
-        qkey = (pose.theta, pose.beta, self._frame_key)
+        a = self._frame_for(heading, self.roll)          # (3, 3) rows: world -> {2}
+        lumen = w.lumen(s if s_q is None else s_q)
+        ax = lumen.axis
+        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone,
+                      (a[0][2], a[1][2], a[2][2]), lumen.floor)
+        g = models.STANDARD_GRAVITY
+        g2 = (-g * a[0][2], -g * a[1][2], -g * a[2][2])
+        dev.solve(g2, walls, key=(heading, self.roll, lumen.key))
+        pose = dev.pose
+        qkey = (pose.theta, pose.beta, heading, self.roll)
         if qkey != self._q_key:
             self._q_key = qkey
-            m = a @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
+            at = np.array(a).T                               # columns: {2} axes in world
+            m = at @ joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
             self._q_true = quat_from_matrix(m.tolist())
             self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
-        self._resting = pose.contact and (lumen.floor is not None
-                                          or self._tip_world[2] < lumen.axis[2])
+        self._resting = pose.contact and (lumen.floor is not None or self._tip_world[2] < ax[2])
+        self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
+                          self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
 
-    def _frame_for(self, heading: tuple[float, float, float], roll: float) -> np.ndarray:
-        key = (heading, roll)
-        if key == self._frame_key:
-            return self._frame
-        a = models.device_frame(np.asarray(heading))
-        if roll:
-            c, sn = math.cos(roll), math.sin(roll)
-            x, y = a[:, 0].copy(), a[:, 1].copy()
-            # right-handed roll about the heading z; {2} is left-handed: z x x = -y
-            a[:, 0] = x * c - y * sn
-            a[:, 1] = y * c + x * sn
-        self._frame_key, self._frame = key, a
-        return a
+    def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
+        """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
+        as world row vectors (so ``a @ v_world`` gives {2} components)."""
+        base = self._frames.get(heading)
+        if base is None:
+            a = models.device_frame(np.asarray(heading))
+            base = tuple(tuple(float(v) for v in a[:, i]) for i in range(3))
+            if len(self._frames) < 4096:
+                self._frames[heading] = base
+        if not roll:
+            return base
+        x, y, z = base
+        c, sn = math.cos(roll), math.sin(roll)
+        # right-handed roll about the heading z; {2} is left-handed, so z cross x = -y
+        return ((x[0] * c - y[0] * sn, x[1] * c - y[1] * sn, x[2] * c - y[2] * sn),
+                (y[0] * c + x[0] * sn, y[1] * c + x[1] * sn, y[2] * c + x[2] * sn), z)
 
     def _report(self) -> P.Telemetry:
         t = self._t
@@ -480,17 +523,19 @@ class VineSim:
             faults.add(P.Fault.ESTOP)
         if self._hb_lost:
             faults.add(P.Fault.HEARTBEAT_LOST)
-        if not imu.is_finite():
+        o, r_, a_, m_ = imu.orientation, imu.angular_rate, imu.linear_acceleration, imu.magnetic_field
+        if not math.isfinite(o[0] + o[1] + o[2] + o[3] + r_[0] + r_[1] + r_[2] + a_[0] + a_[1]
+                             + a_[2] + m_[0] + m_[1] + m_[2]):
             faults.add(P.Fault.IMU_STALE)
             self._imu_same_since = None
-        elif imu == self._last_imu:
+        elif self.imu.stale:
+            # the BNO055 reports no new fusion frame (its data registers stop updating)
             if self._imu_same_since is None:
                 self._imu_same_since = t
             if t - self._imu_same_since >= IMU_STALE_AFTER_S - 1e-9:
                 faults.add(P.Fault.IMU_STALE)
         else:
             self._imu_same_since = None
-        self._last_imu = imu
         motors = self._motor_states()
         if self.sensors.report_stall and any(m.stalled for m in motors):
             faults.add(P.Fault.MOTOR_STALL)
@@ -504,13 +549,19 @@ class VineSim:
                 faults.add(P.Fault.PRESSURE_LOW if pressure < sp else P.Fault.PRESSURE_HIGH)
         else:
             self._p_bad_since = None
-        self.dht.update(t, self.climate.at(s))
+        env = None
+        if t + 1e-9 >= self.dht.next_t:
+            # the sensing element's lag is integrated at its readings (air taken at the tip now)
+            self.dht.update(t, self.climate.at(s))
+            env = self.dht.reading(t)
+        count = self.encoder.count
         tm = P.Telemetry(
-            t=t, imu=imu, encoder_count=self.encoder.count,
-            released_length_m=self.encoder.length_m, pressure_pa=pressure,
+            t=t, imu=imu, encoder_count=count,
+            released_length_m=count / self.encoder.cpm, pressure_pa=pressure,
             brace=self.brace.state, brace_grip=None, motors=motors,
-            environment=self.dht.reading(t), link_quality=1.0,
-            faults=frozenset(faults))
+            environment=env, link_quality=1.0,
+            faults=self._faultsets.setdefault(frozenset(faults), frozenset(faults)) if faults
+            else _NO_FAULTS)
         if self._recorder is not None:
             self._recorder.telemetry(tm)
         return tm

@@ -16,7 +16,8 @@ from collections.abc import Sequence
 
 from vineplan.errors import VineplanError
 
-COMMANDS = ("demo", "workspace", "ik", "network", "plan", "ports", "serve-virtual", "teleop")
+COMMANDS = ("demo", "workspace", "ik", "network", "plan", "sim", "ports", "serve-virtual", "teleop",
+            )
 
 
 def build_parser() -> argparse.ArgumentParser:
