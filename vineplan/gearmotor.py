@@ -19,6 +19,8 @@ magnitude the gearbox friction holds the motor still.
 >>> gm = Gearmotor(stall_torque=0.013, free_speed=3.35)
 >>> round(gm.speed(1.0), 3), gm.speed(0.5, load=0.0065)
 (3.35, 0.0)
+>>> round(Gearmotor(stall_torque=0.013).speed(1.0), 4)   # 25 rpm
+2.618
 >>> duty, duration = gm.pulse_for(2.0, duty=0.8)
 >>> round(gm.turn(duty, duration), 9)
 2.0
@@ -32,14 +34,15 @@ from typing import Any
 
 from vineplan.errors import InvalidInputError
 
-#: Free-run spool speed at full duty and 3.3 V, rad/s. Estimate: Pololu's 700:1
-#: sub-micro plastic planetary gearmotor turns about 32 rpm free at 3 V (its 136:1
-#: sibling ~160 rpm, scaled by 136/700); 32 rpm = 3.35 rad/s. The paper gives no speed.
-FREE_SPEED_RAD_S = 3.35
+#: Free-run spool speed at full duty and 3.3 V, rad/s. Estimate (the simulator's, sims/
+#: device.py): Pololu's sub-micro 700:1 plastic planetary gearmotor at about 25 rpm
+#: at 3.3 V; 25 rpm = 2.618 rad/s. The paper gives no speed.
+FREE_SPEED_RAD_S = 25.0 * 2.0 * math.pi / 60.0
 
-#: Smallest |duty| that turns the motor, estimate: a 700:1 plastic gearbox's static
-#: friction and the motor's cogging need roughly 10 % of the supply to break away.
-MIN_DUTY = 0.1
+#: Smallest |duty| that turns the motor. 0 by default (the simulator's model has no
+#: break-away); a hardware calibration may set it (a 700:1 plastic gearbox's static
+#: friction and cogging need some duty to break away: estimate ~0.1).
+MIN_DUTY = 0.0
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ class Gearmotor:
         """Spool speed (rad/s, positive winding in) at ``duty`` (-1..1) against ``load``
         (N*m at the spool, >= 0: the tendon's pull resists winding in)."""
         _check_duty(duty)
-        if abs(duty) < self.min_duty:
+        if duty == 0.0 or abs(duty) < self.min_duty:
             return 0.0
         if duty < 0.0:
             return self.free_speed * duty
@@ -76,7 +79,7 @@ class Gearmotor:
 
     def stalls(self, duty: float, load: float) -> bool:
         """True if the motor cannot turn at ``duty`` against ``load`` (commanded but still)."""
-        return abs(duty) >= self.min_duty and duty > 0.0 and self.speed(duty, load) == 0.0
+        return duty > 0.0 and duty >= self.min_duty and self.speed(duty, load) == 0.0
 
     def turn(self, duty: float, duration_s: float, load: float = 0.0) -> float:
         """Spool angle (rad) one pulse turns: ``speed(duty, load) * duration_s``."""

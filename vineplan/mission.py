@@ -19,10 +19,13 @@ from typing import Any
 import numpy as np
 
 from vineplan import port as P
+from vineplan.errors import InfeasibleRouteError
 from vineplan.kinematics import device_frame
 from vineplan.recording import Recorder
 from vineplan.supervisor import Leg, Supervisor, SupervisorConfig
 
+#: a leg releases at least this far (m of tip arc) before the next leg's steer start
+RELEASE_MARGIN_M = 0.01
 #: how often ground truth is logged when the port has it (s of port time)
 TRUTH_PERIOD_S = 0.1
 
@@ -37,46 +40,74 @@ def route_arcs(plan: Any, network: Any) -> np.ndarray:
 
 
 def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
-    """One :class:`~vineplan.supervisor.Leg` per interior node of the route: the plan's
-    decisions where it steers, passive passes elsewhere.
+    """The supervisor's :class:`~vineplan.supervisor.Leg` list for a plan, in route order:
+    one per decision (each change of heading: steers and passive passes), plus a passive
+    pass at every junction the route goes straight through (so a wrong branch there is
+    seen too).
 
-    Where a decision does not carry them, the steer start is the node's arc minus
-    ``r_eff`` (the tip stops one tip-section short of the node, so the joint swings it
-    into the branch) and the release the node's arc plus ``r_eff`` (the rigid tip section
-    has passed the node)."""
+    Arc lengths, headings, brace, spool angles and pressures are the plan's
+    (``segment_pressures_pa``: a leg grows on at the pressure of the stretch after it).
+    """
     arcs = route_arcs(plan, network)
-    decisions = {(d.junction, d.from_pipe): d for d in plan.decisions}
-    pressures = getattr(plan, "segment_pressures_pa", None)
-    legs: list[Leg] = []
-    pressure = float(robot.operating_pressure)
-    for i in range(1, len(plan.nodes) - 1):
-        node, p_in, p_out = plan.nodes[i], plan.pipes[i - 1], plan.pipes[i]
-        d = decisions.get((node, p_in))
+    pressures = list(getattr(plan, "segment_pressures_pa", ()) or ())
+    legs: list[tuple[float, dict[str, Any]]] = []
+    seen_nodes = set()
+    for i, d in enumerate(plan.decisions):
+        site = getattr(d, "site", "node")
+        node = d.junction
+        others: tuple = ()
+        if site == "node":
+            seen_nodes.add((node, d.from_pipe))
+            others = tuple((p, tuple(float(v) for v in network.heading_leaving(p, node)))
+                           for p in network.pipes_at(node) if p not in (d.from_pipe, d.to_pipe))
+        h_in = np.asarray(d.heading_in, dtype=float)
+        target = device_frame(h_in) @ np.asarray(d.tip_direction, dtype=float)
+        pressure = pressures[i + 1] if i + 1 < len(pressures) else d.growth_pressure_pa
+        legs.append((float(d.distance_m), dict(
+            junction=node, from_pipe=d.from_pipe, to_pipe=d.to_pipe, kind=str(d.kind),
+            steer_start_m=float(d.steer_start_m), junction_m=float(d.distance_m),
+            release_m=float(d.release_m), heading_in=_vec(h_in), heading_out=_vec(d.heading_out),
+            target=_vec(target / np.linalg.norm(target)), tip_direction=_vec(d.tip_direction),
+            spool_angles=None if d.spool_angles is None or d.kind == "passive"
+            else _vec(d.spool_angles),
+            brace=bool(d.brace), pressure_pa=float(pressure), alternatives=others)))
+    for k in range(1, len(plan.nodes) - 1):
+        node, p_in, p_out = plan.nodes[k], plan.pipes[k - 1], plan.pipes[k]
+        if (node, p_in) in seen_nodes or network.degree(node) < 3:
+            continue
         h_in = network.heading_entering(p_in, node)
-        h_out = network.heading_leaving(p_out, node)
+        stretch = sum(1 for arc, _ in legs if arc < arcs[k])
+        pressure = pressures[stretch] if stretch < len(pressures) else robot.operating_pressure
         others = tuple((p, tuple(float(v) for v in network.heading_leaving(p, node)))
                        for p in network.pipes_at(node) if p not in (p_in, p_out))
-        junction_m = float(arcs[i])
-        if pressures is not None and i < len(pressures):
-            pressure = float(pressures[i])
-        elif d is not None:
-            pressure = float(d.growth_pressure_pa)
-        kind = "passive" if d is None else str(getattr(d, "kind", "active"))
-        spools = None if d is None or kind == "passive" else d.spool_angles
-        direction = (0.0, 0.0, 1.0) if d is None else tuple(float(v) for v in d.tip_direction)
-        target = device_frame(h_in) @ np.asarray(direction)
-        legs.append(Leg(
-            index=len(legs), junction=node, from_pipe=p_in, to_pipe=p_out, kind=kind,
-            steer_start_m=float(getattr(d, "steer_start_m", junction_m - robot.r_eff)),
-            junction_m=junction_m,
-            release_m=float(getattr(d, "release_m", junction_m + robot.r_eff)),
-            heading_in=tuple(float(v) for v in h_in), heading_out=tuple(float(v) for v in h_out),
-            target=tuple(float(v) for v in target / np.linalg.norm(target)),
-            tip_direction=direction,
-            spool_angles=None if spools is None else tuple(float(v) for v in spools),
-            brace=bool(d.brace) if d is not None else False, pressure_pa=pressure,
-            alternatives=others))
-    return legs
+        legs.append((float(arcs[k]), dict(
+            junction=node, from_pipe=p_in, to_pipe=p_out, kind="passive",
+            steer_start_m=float(arcs[k] - network.pipes[p_in].diameter / 2.0), junction_m=float(arcs[k]), release_m=float(arcs[k]),
+            heading_in=_vec(h_in), heading_out=_vec(network.heading_leaving(p_out, node)),
+            target=_vec(h_in), tip_direction=(0.0, 0.0, 1.0), spool_angles=None, brace=False,
+            pressure_pa=float(pressure), alternatives=others)))
+    legs.sort(key=lambda item: item[0])
+    # release before the tip reaches the next junction's opening: a still-steered tip
+    # would take the next junction's side branch (15 cm maze pipes are shorter than the
+    # plan's release distance)
+    for (_, here), (_, ahead) in zip(legs, legs[1:]):
+        here["release_m"] = max(here["steer_start_m"],
+                                min(here["release_m"], ahead["steer_start_m"] - RELEASE_MARGIN_M))
+    if legs:  # the last release comes before the route ends (a dead end stops the tip)
+        last = legs[-1][1]
+        last["release_m"] = max(last["steer_start_m"],
+                                min(last["release_m"], float(plan.length_m) - RELEASE_MARGIN_M))
+    return [Leg(index=i, **fields) for i, (_, fields) in enumerate(legs)]
+
+
+def _vec(v: Any) -> tuple[float, float, float]:
+    return tuple(float(x) for x in v)  # type: ignore[return-value]
+
+
+def unsteerable(plan: Any) -> list[tuple[str, str]]:
+    """(junction, why) for each decision that must steer but has no IK command."""
+    return [(d.junction, f"no reachable IK answer for its steer ({d.ik_status or 'IK not run'})")
+            for d in plan.decisions if d.kind != "passive" and d.spool_angles is None]
 
 
 @dataclass
@@ -128,6 +159,9 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
     wall0 = time.perf_counter()
     try:
         legs = legs_from_plan(plan, robot, network)
+        blocked = unsteerable(plan)
+        if blocked:
+            raise InfeasibleRouteError(plan.start, plan.goal, blocked)
         rec.write("meta", port.now(), robot=robot.name, network=network.name,
                   start=plan.start, goal=plan.goal, pipes=list(plan.pipes),
                   nodes=list(plan.nodes), length_m=plan.length_m,
@@ -143,6 +177,7 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             if truth is not None and port.now() - last_truth[0] >= TRUTH_PERIOD_S:
                 last_truth[0] = port.now()
                 t = truth()
+                t = t.to_record() if hasattr(t, "to_record") else dict(t)
                 if not taken or taken[-1] != t.get("pipe"):
                     taken.append(str(t.get("pipe")))
                 rec.write("truth", port.now(), **t)
@@ -154,7 +189,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             tick(sup)
         if truth is not None:
             pipes = taken
-            arc = float(truth().get("arc_m", sup.arc_m))
+            t_end = truth()
+            arc = float(t_end.arc_m if hasattr(t_end, "arc_m") else t_end.get("arc_m", sup.arc_m))
         else:
             pipes = list(plan.pipes[: res.legs_done + 1])
             arc = sup.arc_m
@@ -179,4 +215,4 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             rec.close()
 
 
-__all__ = ["MissionResult", "legs_from_plan", "route_arcs", "run_mission"]
+__all__ = ["MissionResult", "legs_from_plan", "route_arcs", "run_mission", "unsteerable"]

@@ -194,8 +194,9 @@ class SupervisorConfig:
     grow_feed_m_s: float = 0.04
     approach_feed_m_s: float = 0.01
     slow_zone_m: float = 0.05
+    goal_tolerance_m: float = 0.005
     steer_duty: float = 0.8
-    verify_tol: float = math.radians(8.0)
+    verify_tol: float = math.radians(12.0)
     verify_settle_s: float = 0.5
     max_resteers: int = 3
     max_stall_retries: int = 2
@@ -209,6 +210,9 @@ class SupervisorConfig:
     fixed_timeouts: dict[str, float] = field(default_factory=lambda: {
         "preflight": 15.0, "hold": 30.0, "brace": 8.0, "verify": 5.0})
     ik_backend: str = "fast"
+    #: spool angles (rad, right/left/up) at power-on from the straight taut pose: how the
+    #: tendons were installed (calibration data; 0 = tied taut, as the paper's, Sec. V-B)
+    spool_start: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass
@@ -280,6 +284,7 @@ class Supervisor:
         self.rec = recorder
         self.gm = gearmotor or Gearmotor.of(robot)
         self.spools = _Spools(self.gm)
+        self.spools.angle[:] = self.cfg.spool_start
         self.state = S.IDLE
         self.k = 0                        # current leg
         self.entered = port.now()
@@ -491,9 +496,9 @@ class Supervisor:
         self._send(P.Brace(True))
 
     def _on_steer(self, event: str) -> None:
-        self._feed_to(0.0)
         leg = self._leg()
         assert leg is not None and leg.spool_angles is not None
+        self._feed_to(0.0)  # at the junction's opening: steer, then grow through
         if event in ("at_steer_start", "braced", "released"):
             self._resteers = 0
             self._goal = np.asarray(leg.spool_angles, dtype=float)
@@ -531,7 +536,8 @@ class Supervisor:
         elif event != "sensors_ok":  # a resumed release keeps its purpose
             self._after_release = "abort"
         self._feed_to(0.0)
-        self._goal = np.full(3, -self.cfg.release_slack)
+        self._goal = np.minimum(np.asarray(self.cfg.spool_start, dtype=float),
+                                -self.cfg.release_slack)
         self._loads = np.zeros(3)
         if self._brace:
             self._send(P.Brace(False))
@@ -571,16 +577,15 @@ class Supervisor:
             elif op == "abort" and self.state in ACTIVE:
                 self.fire("abort", by="operator")
         now = self.port.now()
-        if now - self._last_hb >= self.cfg.heartbeat_period_s and self.state is not S.IDLE:
+        if self.state is S.SAFE:
+            self._keep_latched()
+        elif now - self._last_hb >= self.cfg.heartbeat_period_s and self.state is not S.IDLE:
             self._last_hb = now
-            if self.state is S.SAFE:
-                self._keep_latched()
-            else:
-                try:
-                    self.port.send(P.Heartbeat())
-                except LinkError:
-                    if self.state in ACTIVE:
-                        self.fire("link_lost")
+            try:
+                self.port.send(P.Heartbeat())
+            except LinkError:
+                if self.state in ACTIVE:
+                    self.fire("link_lost")
         try:
             tm = self.port.poll(self.cfg.tick_s)
         except LinkError as exc:
@@ -643,8 +648,10 @@ class Supervisor:
             return "imu_stale"
         if not math.isfinite(tm.pressure_pa) or not math.isfinite(tm.released_length_m):
             return "sensor_nan"
-        flagged = tm.faults & {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH, P.Fault.IMU_STALE,
-                               P.Fault.ENCODER_FAULT}
+        watched = {P.Fault.IMU_STALE, P.Fault.ENCODER_FAULT}
+        if tm.t - self._setpoint_t > self.cfg.pressure_settle_s:  # not while it settles
+            watched |= {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH}
+        flagged = tm.faults & watched
         if flagged:
             return sorted(f.value for f in flagged)[0]
         if (tm.t - self._setpoint_t > self.cfg.pressure_settle_s
@@ -676,12 +683,16 @@ class Supervisor:
     def _progress_preflight(self) -> str | None:
         tm = self.tm
         if tm is None or tm.faults or tm.imu is None or self._sensor_problem(tm):
+            self._ok_since = None
             return None
         if min(tm.imu.calibration[1:3]) < 1 or any(m.running for m in tm.motors):
             return None
-        if abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa:
+        if abs(tm.pressure_pa - self._setpoint) > max(300.0, 0.05 * self._setpoint):
+            self._ok_since = None
             return None
-        return "ready"
+        now = self.port.now()
+        self._ok_since = now if self._ok_since is None else self._ok_since
+        return "ready" if now - self._ok_since >= self.cfg.sensors_ok_s else None
 
     def _progress_passive(self) -> str | None:
         wrong = self._check_branch()
@@ -689,7 +700,7 @@ class Supervisor:
             return wrong
         leg = self._leg()
         if leg is None:
-            return "at_goal" if self.arc_m >= self.length_m else None
+            return "at_goal" if self.arc_m >= self.length_m - self.cfg.goal_tolerance_m else None
         if not leg.steers:  # a passive pass: grow through and count it
             if self.arc_m >= leg.junction_m:
                 self.k += 1
@@ -746,7 +757,7 @@ class Supervisor:
         measured = imu_heading(tm.imu.orientation)
         error = heading_error(measured, leg.target)
         self._log("event", name="verify", error_deg=math.degrees(error), resteers=self._resteers)
-        if error <= self.cfg.verify_tol:
+        if error <= self._tolerance(leg):
             return "on_target"
         self._resteer = self._resteers < self.cfg.max_resteers
         if self._resteer:
@@ -756,6 +767,13 @@ class Supervisor:
             self.faults.append((self.port.now(), "verify_failed"))
             self._reason = "verify_failed"
         return "off_target"
+
+    def _tolerance(self, leg: Leg) -> float:
+        """Verify tolerance (rad): ``verify_tol``, tighter where another way on lies
+        closer to the target than 2.5 times it (the tip must still pick the planned one)."""
+        gaps = [heading_error(np.asarray(d), np.asarray(leg.heading_out))
+                for _, d in leg.alternatives]
+        return min([self.cfg.verify_tol] + [0.4 * g for g in gaps])
 
     def _correct(self, leg: Leg, measured: np.ndarray) -> None:
         """New spool goal from the IK for a target pushed past the miss."""

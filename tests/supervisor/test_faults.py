@@ -40,11 +40,14 @@ def test_each_fault_ends_in_its_documented_state(robot, planned, tmp_path, kind)
 
 @pytest.mark.parametrize("kind", ["link-drop", "heartbeat-stop"])
 def test_latched_faults_stop_everything(robot, planned, tmp_path, kind):
-    summary, records, sup = fly(robot, planned, tmp_path, faults={kind: 20.0})
+    # wait in safe long enough for the device's dead man (1 s without a heartbeat)
+    summary, records, sup = fly(robot, planned, tmp_path, faults={kind: 20.0}, safe_wait_s=2.0)
     safe_at = next(r["t"] for r in records if r["type"] == "state" and r["name"] == "safe")
     after = [c for t, c, why, _ in sup.sent if t >= safe_at and isinstance(c, ACTUATOR_COMMANDS)]
     assert after == []
-    assert sup.port.inner._feed == 0.0 or sup.port.inner._hb_lost or sup.port.inner._estop
+    device = sup.port.inner
+    assert device._hb_lost or device._estop
+    assert device._feed == 0.0 and all(p is None for p in device._pulse)
 
 
 def test_operator_estop_is_sent_within_100_ms(robot, planned, tmp_path):

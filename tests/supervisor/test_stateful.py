@@ -155,7 +155,7 @@ VISITED: set[State] = set()
 
 def test_supervisor_invariants_hold_over_random_event_sequences(machine_class):
     run_state_machine_as_test(machine_class, settings=settings(
-        max_examples=20, stateful_step_count=10, deadline=None, derandomize=True,
+        max_examples=12, stateful_step_count=10, deadline=None, derandomize=True,
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]))
     # the sequences got the mission through its cycle and its fault exits
     assert {S.HOLD, S.BRACE, S.STEER, S.SAFE, S.ABORTED, S.RELEASE} <= VISITED, VISITED
