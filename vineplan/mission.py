@@ -146,12 +146,15 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                 log: Recorder | str | Path, *, config: SupervisorConfig | None = None,
                 meta: dict[str, Any] | None = None,
                 on_tick: Callable[[Supervisor], None] | None = None,
+                truth: Callable[[], dict[str, Any]] | None = None,
                 safe_wait_s: float = 0.0, max_time_s: float | None = None) -> MissionResult:
     """Run ``plan`` over ``port`` with the supervisor; write the log; return the summary.
 
     ``log`` : a :class:`~vineplan.recording.Recorder` or a path for ``log.jsonl``.
     ``on_tick`` is called after every supervisor tick (a live view; an operator may call
-    the supervisor's ``estop``/``rearm`` from it or from another thread). ``safe_wait_s``
+    the supervisor's ``estop``/``rearm`` from it or from another thread). ``truth``: ground
+    truth as a recording's truth fields (default: the port's own ``truth()`` when its
+    capabilities say it has one), logged every TRUTH_PERIOD_S. ``safe_wait_s``
     : port time to wait in the latched safe state for a re-arm before ending.
     """
     rec = log if isinstance(log, Recorder) else Recorder(log)
@@ -169,7 +172,7 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                          "release_m": g.release_m, "brace": g.brace} for g in legs],
                   port=port.capabilities.name, **(meta or {}))
         sup = Supervisor(port, robot, legs, plan.length_m, config=config, recorder=rec)
-        truth = _truth_of(port)
+        truth = truth if truth is not None else _truth_of(port)
         taken: list[str] = []
         last_truth = [-math.inf]
 
@@ -190,7 +193,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
         if truth is not None:
             pipes = taken
             t_end = truth()
-            arc = float(t_end.arc_m if hasattr(t_end, "arc_m") else t_end.get("arc_m", sup.arc_m))
+            t_end = t_end.to_record() if hasattr(t_end, "to_record") else t_end
+            arc = float(t_end.get("arc_m", sup.arc_m))
         else:
             pipes = list(plan.pipes[: res.legs_done + 1])
             arc = sup.arc_m

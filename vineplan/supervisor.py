@@ -318,6 +318,10 @@ class Supervisor:
         self._info: dict[str, Any] = {}
         self._last_imu: P.ImuSample | None = None
         self._safe_t = -math.inf
+        device_hb = port.capabilities.heartbeat_period_s
+        #: the host's heartbeat: at least twice per device period (its dead man trips at 2.5+)
+        self._hb_period = min(self.cfg.heartbeat_period_s,
+                              device_hb / 2.0 if device_hb else math.inf)
         self._grace_until = -math.inf
 
     # --- operator ------------------------------------------------------------------
@@ -579,7 +583,7 @@ class Supervisor:
         now = self.port.now()
         if self.state is S.SAFE:
             self._keep_latched()
-        elif now - self._last_hb >= self.cfg.heartbeat_period_s and self.state is not S.IDLE:
+        elif now - self._last_hb >= self._hb_period and self.state is not S.IDLE:
             self._last_hb = now
             try:
                 self.port.send(P.Heartbeat())
@@ -626,7 +630,7 @@ class Supervisor:
 
     def _observe(self, tm: P.Telemetry) -> None:
         self.tm = tm
-        self._last_tm_t = tm.t
+        self._last_tm_t = self.port.now()  # arrival on the host's clock (a link may lag)
         fresh = tm.imu is not None and tm.imu.is_finite() and P.Fault.IMU_STALE not in tm.faults
         if fresh and self.cfg.imu_repeat_is_stale and tm.imu == self._last_imu:
             fresh = False  # a frozen BNO055 repeats its last sample to the last bit
