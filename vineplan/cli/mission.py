@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import math
 import sys
@@ -28,6 +29,9 @@ VIRTUAL_HEARTBEAT_S = 0.5
 #: the link declares the virtual device lost after this many silent heartbeat periods
 #: (the simulator behind it may take a while over a braced steer's joint equilibrium)
 VIRTUAL_DEVICE_TIMEOUT_PERIODS = 10.0
+#: the supervisor's link silence limit through the virtual device (s, port clock): the
+#: wall-paced link sees the host's scheduling jitter multiplied by the time scale
+VIRTUAL_LINK_TIMEOUT_S = 2.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -139,6 +143,7 @@ def build_port(args: argparse.Namespace, robot: Any, network: Any, start: str):
 
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise InvalidInputError("--speed", args.speed, "a time scale > 0")
+    config = dataclasses.replace(config, link_timeout_s=VIRTUAL_LINK_TIMEOUT_S)
     # the firmware's dead man at 0.5 s periods (1.25 s to trip): at x10 that is still
     # 125 ms of wall time for the host's jitter
     with VirtualDevice(sim, speed=args.speed, heartbeat_period_s=VIRTUAL_HEARTBEAT_S) as dev:
