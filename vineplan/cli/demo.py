@@ -1,8 +1,11 @@
-"""`vineplan demo`: a dry tour of the whole chain on the bundled robot (no hardware needed).
+"""`vineplan demo`: the autonomous missions of the paper, dry-run (no hardware needed).
 
-Robot model -> steering workspace -> inverse kinematics at a junction -> the paper's
-2D branching maze and anti-gravity branch planned end to end, with the IK spool angles
-the supervisor would send at each junction. Pictures go to ``--out`` (default ``out/``).
+The main job: the 2D branching maze (Sec. VII-B) to its farthest feasible goal, planned,
+then run by the supervisor through the virtual serial device and the real link code
+(the simulator behind it, on a x10 clock); then the anti-gravity branch (Sec. VII-C)
+with the brace, run against the simulator in-process. Each mission's plan, log and
+pictures go to a folder under ``--out`` (default ``out/demo``). ``--tour`` adds the
+earlier tour (robot model, workspace, IK, planned routes with pictures) first.
 """
 
 from __future__ import annotations
@@ -27,9 +30,19 @@ from vineplan.workspace import plot_workspace, workspace_summary
 DEMO_ROUTES = (("maze2d", "IN", "GOAL"), ("antigravity", "IN", "UP_END"))
 
 
+#: (bundled network, goal or None for the farthest feasible end point, mode) the demo flies
+DEMO_MISSIONS = (("maze2d", None, "virtual"), ("antigravity", "UP_END", "sim"))
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="dry tour: robot model, workspace, IK, planned routes with pictures")
-    p.add_argument("--out", metavar="DIR", default="out", help="folder for the pictures (default: out/)")
+    p = sub.add_parser("demo", help="the paper's autonomous missions, dry-run: maze through the "
+                       "virtual device, anti-gravity branch with the brace")
+    p.add_argument("--out", metavar="DIR", default="out/demo",
+                   help="folder for the missions' files (default: out/demo)")
+    p.add_argument("--speed", type=float, default=10.0, metavar="X",
+                   help="time scale of the virtual device (default: 10)")
+    p.add_argument("--tour", action="store_true",
+                   help="first the tour: robot model, workspace, IK, planned routes")
     p.set_defaults(func=run)
 
 
@@ -39,9 +52,33 @@ def _heading(text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    robot = load_robot(args.robot)
+    import time
+
+    from vineplan.cli import mission
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    if args.tour:
+        tour(args, out)
+    failures = 0
+    for name, goal, mode in DEMO_MISSIONS:
+        folder = out / name
+        _heading(f"Mission through '{name}' ({'virtual serial device, x%g' % args.speed if mode == 'virtual' else 'simulator in-process'})")
+        margs = argparse.Namespace(
+            network=name, start=None, goal=goal, sim=mode == "sim", virtual=mode == "virtual",
+            port=None, inject=[], out=str(folder), json=False, seed=0, speed=args.speed,
+            no_brace_grip=False, robot=args.robot)
+        failures += mission.run(margs) != 0
+        print(f"  pictures in {folder}")
+    print(f"\ndemo: {len(DEMO_MISSIONS) - failures} of {len(DEMO_MISSIONS)} missions reached "
+          f"their goal; {time.perf_counter() - t0:.1f} s wall; files in {out}")
+    return 1 if failures else 0
+
+
+def tour(args: argparse.Namespace, out: Path) -> None:
+    """The earlier dry tour: robot model, workspace, IK, planned routes with pictures."""
+    robot = load_robot(args.robot)
 
     _heading(f"Robot model: {robot.name} ({robot.source_path})")
     for name, value, source in robot_summary(robot):
@@ -66,4 +103,3 @@ def run(args: argparse.Namespace) -> int:
         path = plot_network(network, out / f"plan_{name}.png", route_pipes=plan.pipes,
                             markers=plan_markers(plan), title=f"{name}: {start} -> {goal}")
         print(f"  picture : {path}")
-    return 0
