@@ -33,8 +33,17 @@ from vineplan.errors import ModelFileError
 _COMMANDS = {t.__name__: t for t in P.COMMAND_TYPES}
 
 
+#: dataclass type -> its field names (dataclasses.fields is slow on every call)
+_FIELD_NAMES: dict[type, tuple[str, ...]] = {}
+
+
 def _clean(value: Any) -> Any:
     """JSON-safe: tuples to lists, enums to values, non-finite floats to None."""
+    kind = type(value)
+    if kind is float:
+        return value if math.isfinite(value) else None
+    if kind is int or kind is str or kind is bool or value is None:
+        return value
     if isinstance(value, (P.BraceState, P.Fault)):
         return value.value
     if isinstance(value, float):
@@ -43,8 +52,11 @@ def _clean(value: Any) -> Any:
         return [_clean(v) for v in value]
     if isinstance(value, (set, frozenset)):
         return sorted(_clean(v) for v in value)
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _clean(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    names = _FIELD_NAMES.get(kind)
+    if names is None and dataclasses.is_dataclass(value) and not isinstance(value, type):
+        names = _FIELD_NAMES[kind] = tuple(f.name for f in dataclasses.fields(value))
+    if names is not None:
+        return {name: _clean(getattr(value, name)) for name in names}
     return value
 
 
