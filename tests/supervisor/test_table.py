@@ -82,3 +82,11 @@ def test_mermaid_draws_every_state():
     for s in State:
         assert s.value in text
     assert "verify --> steer: off_target [re-steers left]" in text
+
+
+def test_the_documented_diagram_is_the_generated_one():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "supervisor.md").read_text()
+    block = doc.split("```mermaid\n", 1)[1].split("```", 1)[0]
+    assert block.strip() == sv.mermaid().strip()
