@@ -16,9 +16,8 @@ from collections.abc import Sequence
 
 from vineplan.errors import VineplanError
 
-#: sub-command modules (``mission`` also registers ``replay``)
 COMMANDS = ("demo", "workspace", "ik", "network", "plan", "sim", "ports", "serve-virtual", "teleop",
-            "mission")
+            "mission", "replay")
 
 
 def build_parser() -> argparse.ArgumentParser:

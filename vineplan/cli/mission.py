@@ -1,5 +1,5 @@
 """`vineplan mission NETWORK [--goal ID] [--start ID] (--sim | --virtual | --port PORT)
-[--inject KIND@SECONDS] [--out DIR] [--json]`, and `vineplan replay DIR`.
+[--inject KIND@SECONDS] [--out DIR] [--json]`.
 
 Plans the route, then runs the supervisor over a port built here, the only place that
 builds one from the argument (``sims`` and ``hardware_io`` are imported inside the
@@ -55,11 +55,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-brace-grip", action="store_true",
                    help="simulate a robot whose brace cannot grip (bracing disabled)")
     p.set_defaults(func=run)
-
-    r = sub.add_parser("replay", help="redraw a mission's pictures and print its summary from its log")
-    r.add_argument("dir", metavar="DIR", help="a mission's output folder (with log.jsonl)")
-    r.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    r.set_defaults(func=run_replay)
 
 
 # ----------------------------------------------------------------------------- defaults
@@ -258,29 +253,3 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None,
         print(f"  output             : {folder} (plan.json, log.jsonl, "
               f"{', '.join(p.name for p in pictures)})", file=out)
     return 0 if summary.success else 1
-
-
-def run_replay(args: argparse.Namespace, out: TextIO | None = None) -> int:
-    from vineplan.errors import ModelFileError
-    from vineplan.mission_plot import plot_mission, summary_of
-    from vineplan.network.io import load_network
-    from vineplan.recording import read_recording
-
-    out = sys.stdout if out is None else out
-    folder = Path(args.dir)
-    log = folder / "log.jsonl"
-    if not log.is_file():
-        raise ModelFileError(log, None, "file not found (expected a mission folder with log.jsonl)")
-    records = list(read_recording(log))
-    meta = next((r for r in records if r["type"] == "meta"), None)
-    if meta is None:
-        raise ModelFileError(log, "line 1", "a meta line naming the network")
-    network = load_network(meta.get("network_source") or meta["network"])
-    summary = summary_of(records)
-    pictures = plot_mission(records, network, folder)
-    if args.json:
-        print(json.dumps({**summary, "pictures": [str(p) for p in pictures]}), file=out)
-    else:
-        print(format_summary(summary), file=out)
-        print(f"  pictures           : {', '.join(str(p) for p in pictures)}", file=out)
-    return 0
