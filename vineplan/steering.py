@@ -4,7 +4,7 @@ Functions of arrays and the robot model, no state: the supervisor composes them.
 
 >>> import numpy as np
 >>> q = quaternion_from_axes(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]))
->>> [round(v, 9) + 0.0 for v in imu_heading(q)]
+>>> [float(round(v, 9)) + 0.0 for v in imu_heading(q)]
 [1.0, 0.0, 0.0]
 """
 
