@@ -106,3 +106,18 @@ def test_stalls_retry_a_bounded_number_of_times(robot, planned, tmp_path):
     stalls = [r for r in records if r["type"] == "event" and r["name"] == "motor_stall"]
     assert len(stalls) == 2  # one retry, the second stall aborts
     assert summary.final_state == "aborted"
+
+
+def test_a_wrong_branch_stops_and_reports_where(robot, planned, tmp_path):
+    # the tendons break after verify passed at J2 and before the tip reaches the node:
+    # the straightened tip takes J2's straight-on dead end S2 instead of M3
+    summary, records, sup = fly(robot, planned, tmp_path, faults={"tendon-snap": 29.0})
+    assert summary.final_state == "aborted" and summary.reason == "wrong_branch"
+    assert summary.wrong_branch == ["J2", "M3", "S2"]
+    assert summary.pipes_taken[-1] == "S2"
+    seen = [r for r in records if r["type"] == "event" and r["name"] == "wrong_branch_seen"]
+    assert seen and seen[0]["expected"] == "M3" and seen[0]["seen"] == "S2"
+    # stopped: nothing grows after the report
+    t_seen = seen[0]["t"]
+    feeds = [c.rate_m_s for t, c, _, _ in sup.sent if t >= t_seen and type(c).__name__ == "Feed"]
+    assert all(rate == 0.0 for rate in feeds)
