@@ -147,7 +147,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                 meta: dict[str, Any] | None = None,
                 on_tick: Callable[[Supervisor], None] | None = None,
                 truth: Callable[[], dict[str, Any]] | None = None,
-                safe_wait_s: float = 0.0, max_time_s: float | None = None) -> MissionResult:
+                safe_wait_s: float = 0.0, max_time_s: float | None = None,
+                replan: bool = False) -> MissionResult:
     """Run ``plan`` over ``port`` with the supervisor; write the log; return the summary.
 
     ``log`` : a :class:`~vineplan.recording.Recorder` or a path for ``log.jsonl``.
@@ -156,6 +157,9 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
     truth as a recording's truth fields (default: the port's own ``truth()`` when its
     capabilities say it has one), logged every TRUTH_PERIOD_S. ``safe_wait_s``
     : port time to wait in the latched safe state for a re-arm before ending.
+    ``replan``: after a wrong branch, plan again from the node ahead of the robot (the
+    far end of the pipe it took) to the goal; the summary's ``replan`` says whether a
+    route exists and which (the robot stays stopped: running it is the caller's call).
     """
     rec = log if isinstance(log, Recorder) else Recorder(log)
     owned = not isinstance(log, Recorder)
@@ -209,6 +213,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             planned_pipes=list(plan.pipes), wall_time_s=0.0,
             legs=len(legs), wrong_branch=None if res.wrong_branch is None else list(res.wrong_branch),
             extra={"arc_m": round(arc, 6)})
+        if replan and res.wrong_branch is not None:
+            summary.extra["replan"] = replan_from(network, robot, res.wrong_branch, plan.goal)
         logged = summary.to_json()
         logged.pop("wall_time_s")  # the log depends on nothing but the seed
         rec.write("event", res.t, name="summary", **logged)
@@ -219,4 +225,19 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             rec.close()
 
 
-__all__ = ["MissionResult", "legs_from_plan", "route_arcs", "run_mission", "unsteerable"]
+def replan_from(network: Any, robot: Any, wrong: tuple[str, str, str], goal: str) -> dict[str, Any]:
+    """A new plan from the node ahead of a wrong branch (junction, expected, seen pipe)."""
+    from vineplan.errors import VineplanError
+    from vineplan.planner import plan_route
+
+    junction, _, seen = wrong
+    ahead = network.other_end(seen, junction)
+    try:
+        new = plan_route(network, robot, ahead, goal)
+    except VineplanError as exc:
+        return {"from": ahead, "feasible": False, "reason": str(exc)}
+    return {"from": ahead, "feasible": True, "pipes": [seen, *new.pipes],
+            "length_m": new.length_m, "plan": new.to_dict()}
+
+
+__all__ = ["MissionResult", "legs_from_plan", "route_arcs", "replan_from", "run_mission", "unsteerable"]

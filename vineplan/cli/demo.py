@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         margs = argparse.Namespace(
             network=name, start=None, goal=goal, sim=mode == "sim", virtual=mode == "virtual",
             port=None, inject=[], out=str(folder), json=False, seed=0, speed=args.speed,
-            no_brace_grip=False, robot=args.robot)
+            no_brace_grip=False, replan=False, robot=args.robot)
         failures += mission.run(margs) != 0
         print(f"  pictures in {folder}")
     print(f"\ndemo: {len(DEMO_MISSIONS) - failures} of {len(DEMO_MISSIONS)} missions reached "

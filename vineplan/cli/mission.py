@@ -52,6 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="simulator seed (default: 0)")
     p.add_argument("--speed", type=float, default=10.0, metavar="X",
                    help="--virtual: simulated seconds per wall second (default: 10)")
+    p.add_argument("--replan", action="store_true",
+                   help="after a wrong branch, plan again from the node ahead (reported, not run)")
     p.add_argument("--no-brace-grip", action="store_true",
                    help="simulate a robot whose brace cannot grip (bracing disabled)")
     p.set_defaults(func=run)
@@ -239,7 +241,7 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None,
     view = Progress(sys.stderr if args.json else out, len(plan.decisions))
     with build_port(args, robot, network, start) as (port, truth, config):
         summary = run_mission(plan, robot, network, port, folder / "log.jsonl", config=config,
-                              truth=truth, on_tick=view,
+                              truth=truth, on_tick=view, replan=args.replan,
                               meta={"network_source": str(args.network),
                                     "mode": "sim" if args.sim else "virtual" if args.virtual
                                     else "port", "seed": args.seed, "inject": args.inject})
