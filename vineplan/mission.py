@@ -9,6 +9,7 @@ flushed as written; the last line is the ``summary`` event.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable
@@ -63,14 +64,15 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
         h_in = np.asarray(d.heading_in, dtype=float)
         target = device_frame(h_in) @ np.asarray(d.tip_direction, dtype=float)
         pressure = pressures[i + 1] if i + 1 < len(pressures) else d.growth_pressure_pa
-        legs.append((float(d.distance_m), dict(
-            junction=node, from_pipe=d.from_pipe, to_pipe=d.to_pipe, kind=str(d.kind),
-            steer_start_m=float(d.steer_start_m), junction_m=float(d.distance_m),
-            release_m=float(d.release_m), heading_in=_vec(h_in), heading_out=_vec(d.heading_out),
-            target=_vec(target / np.linalg.norm(target)), tip_direction=_vec(d.tip_direction),
-            spool_angles=None if d.spool_angles is None or d.kind == "passive"
+        legs.append((float(d.distance_m), {
+            "junction": node, "from_pipe": d.from_pipe, "to_pipe": d.to_pipe, "kind": str(d.kind),
+            "steer_start_m": float(d.steer_start_m), "junction_m": float(d.distance_m),
+            "release_m": float(d.release_m), "heading_in": _vec(h_in),
+            "heading_out": _vec(d.heading_out), "target": _vec(target / np.linalg.norm(target)),
+            "tip_direction": _vec(d.tip_direction),
+            "spool_angles": None if d.spool_angles is None or d.kind == "passive"
             else _vec(d.spool_angles),
-            brace=bool(d.brace), pressure_pa=float(pressure), alternatives=others)))
+            "brace": bool(d.brace), "pressure_pa": float(pressure), "alternatives": others}))
     for k in range(1, len(plan.nodes) - 1):
         node, p_in, p_out = plan.nodes[k], plan.pipes[k - 1], plan.pipes[k]
         if (node, p_in) in seen_nodes or network.degree(node) < 3:
@@ -80,17 +82,18 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
         pressure = pressures[stretch] if stretch < len(pressures) else robot.operating_pressure
         others = tuple((p, tuple(float(v) for v in network.heading_leaving(p, node)))
                        for p in network.pipes_at(node) if p not in (p_in, p_out))
-        legs.append((float(arcs[k]), dict(
-            junction=node, from_pipe=p_in, to_pipe=p_out, kind="passive",
-            steer_start_m=float(arcs[k] - network.pipes[p_in].diameter / 2.0), junction_m=float(arcs[k]), release_m=float(arcs[k]),
-            heading_in=_vec(h_in), heading_out=_vec(network.heading_leaving(p_out, node)),
-            target=_vec(h_in), tip_direction=(0.0, 0.0, 1.0), spool_angles=None, brace=False,
-            pressure_pa=float(pressure), alternatives=others)))
+        legs.append((float(arcs[k]), {
+            "junction": node, "from_pipe": p_in, "to_pipe": p_out, "kind": "passive",
+            "steer_start_m": float(arcs[k] - network.pipes[p_in].diameter / 2.0),
+            "junction_m": float(arcs[k]), "release_m": float(arcs[k]),
+            "heading_in": _vec(h_in), "heading_out": _vec(network.heading_leaving(p_out, node)),
+            "target": _vec(h_in), "tip_direction": (0.0, 0.0, 1.0), "spool_angles": None,
+            "brace": False, "pressure_pa": float(pressure), "alternatives": others}))
     legs.sort(key=lambda item: item[0])
     # release before the tip reaches the next junction's opening: a still-steered tip
     # would take the next junction's side branch (15 cm maze pipes are shorter than the
     # plan's release distance)
-    for (_, here), (_, ahead) in zip(legs, legs[1:]):
+    for (_, here), (_, ahead) in itertools.pairwise(legs):
         here["release_m"] = max(here["steer_start_m"],
                                 min(here["release_m"], ahead["steer_start_m"] - RELEASE_MARGIN_M))
     if legs:  # the last release comes before the route ends (a dead end stops the tip)
@@ -240,4 +243,4 @@ def replan_from(network: Any, robot: Any, wrong: tuple[str, str, str], goal: str
             "length_m": new.length_m, "plan": new.to_dict()}
 
 
-__all__ = ["MissionResult", "legs_from_plan", "route_arcs", "replan_from", "run_mission", "unsteerable"]
+__all__ = ["MissionResult", "legs_from_plan", "replan_from", "route_arcs", "run_mission", "unsteerable"]

@@ -88,8 +88,7 @@ def corrected_target(target: np.ndarray, measured: np.ndarray, frame: np.ndarray
     t = frame.T @ np.asarray(target, dtype=float)
     m = frame.T @ np.asarray(measured, dtype=float)
     d = t + gain * (t - m)
-    if d[2] <= 0.05:  # never ask for a target behind the joint plane
-        d[2] = 0.05
+    d[2] = max(0.05, d[2])  # never ask for a target behind the joint plane
     return d / np.linalg.norm(d)
 
 

@@ -657,7 +657,7 @@ class Supervisor:
             watched |= {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH}
         flagged = tm.faults & watched
         if flagged:
-            return sorted(f.value for f in flagged)[0]
+            return min(f.value for f in flagged)
         if (tm.t - self._setpoint_t > self.cfg.pressure_settle_s
                 and abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa):
             return "pressure_out_of_band"

@@ -29,7 +29,7 @@ def test_the_goal_is_reached_along_the_planned_branches(fly, network, start, goa
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", FAULT_KINDS)
 def test_each_fault_ends_in_its_documented_state(fly, kind):
-    summary, records, plan = fly("maze2d", "IN", "GOAL", {kind: 20.0})
+    summary, records, _ = fly("maze2d", "IN", "GOAL", {kind: 20.0})
     assert summary.final_state == EXPECTED_END[kind], summary
     if EXPECTED_END[kind] != "done":
         assert not summary.goal_reached and summary.faults
@@ -42,7 +42,7 @@ def test_each_fault_ends_in_its_documented_state(fly, kind):
 
 
 def test_the_anti_gravity_branch_braces_and_succeeds(fly):
-    summary, records, plan = fly("antigravity", "IN", "UP_END")
+    summary, records, _ = fly("antigravity", "IN", "UP_END")
     assert summary.success and summary.pipes_taken == ["FEED", "UP"]
     names = [r["name"] for r in records if r["type"] == "state"]
     i = names.index("hold")
@@ -53,7 +53,7 @@ def test_the_anti_gravity_branch_braces_and_succeeds(fly):
 
 
 def test_without_a_gripping_brace_it_fails_safely(fly):
-    summary, records, plan = fly("antigravity", "IN", "UP_END", grip=False)
+    summary, records, _ = fly("antigravity", "IN", "UP_END", grip=False)
     assert summary.final_state == "aborted" and not summary.goal_reached
     assert "UP" not in summary.pipes_taken  # never grew into the branch
     last = [r for r in records if r["type"] == "command"][-3:]

@@ -12,8 +12,14 @@ from hypothesis import strategies as st
 from vineplan.errors import InvalidInputError
 from vineplan.gearmotor import Gearmotor
 from vineplan.kinematics import device_frame
-from vineplan.steering import (corrected_target, heading_error, imu_heading,
-                               quaternion_from_axes, quaternion_matrix, steer_pulses)
+from vineplan.steering import (
+    corrected_target,
+    heading_error,
+    imu_heading,
+    quaternion_from_axes,
+    quaternion_matrix,
+    steer_pulses,
+)
 
 unit = st.lists(st.floats(-1, 1), min_size=3, max_size=3).map(np.array).filter(
     lambda v: np.linalg.norm(v) > 0.1)

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from tests.supervisor.rail_robot import RailRobot
 from vineplan.fault_injection import LINK_FAULTS, LinkFaults
 from vineplan.network.io import load_network
 from vineplan.planner import plan_route
-
-from tests.supervisor.rail_robot import RailRobot
 
 #: (network, start, goal) dry-run missions, the paper's set-ups
 MISSIONS = {"maze2d": ("IN", "GOAL"), "antigravity": ("IN", "UP_END")}

@@ -9,16 +9,20 @@ Its clock advances only in ``poll``.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from scipy.optimize import minimize
 
 from vineplan import port as P
 from vineplan.errors import LinkError
 from vineplan.gearmotor import Gearmotor
-from vineplan.kinematics import (device_frame, joint_angle_from_spool, spool_angles, spool_domain,
-                                 tip_direction, world_to_device)
+from vineplan.kinematics import (
+    device_frame,
+    joint_angle_from_spool,
+    spool_angles,
+    spool_domain,
+    tip_direction,
+    world_to_device,
+)
 from vineplan.statics import STANDARD_GRAVITY, gravity_moment
 from vineplan.steering import quaternion_from_axes
 

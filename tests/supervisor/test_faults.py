@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from vineplan import port as P
+from tests.supervisor.conftest import make_port
 from vineplan.fault_injection import EXPECTED_END, FAULT_KINDS
 from vineplan.mission import run_mission
 from vineplan.recording import command_from_dict, read_recording
 from vineplan.supervisor import ACTUATOR_COMMANDS, Supervisor, SupervisorConfig
-
-from tests.supervisor.conftest import make_port
 
 
 def fly(robot, planned, tmp_path, name="maze2d", faults=None, **kw):
@@ -41,7 +39,7 @@ def test_each_fault_ends_in_its_documented_state(robot, planned, tmp_path, kind)
 @pytest.mark.parametrize("kind", ["link-drop", "heartbeat-stop"])
 def test_latched_faults_stop_everything(robot, planned, tmp_path, kind):
     # wait in safe long enough for the device's dead man (1 s without a heartbeat)
-    summary, records, sup = fly(robot, planned, tmp_path, faults={kind: 20.0}, safe_wait_s=2.0)
+    _, records, sup = fly(robot, planned, tmp_path, faults={kind: 20.0}, safe_wait_s=2.0)
     safe_at = next(r["t"] for r in records if r["type"] == "state" and r["name"] == "safe")
     after = [c for t, c, why, _ in sup.sent if t >= safe_at and isinstance(c, ACTUATOR_COMMANDS)]
     assert after == []
@@ -93,16 +91,16 @@ def test_rearm_after_a_link_drop_resumes_to_the_goal(robot, planned, tmp_path):
 
 def test_verify_failures_re_steer_a_bounded_number_of_times(robot, planned, tmp_path):
     cfg = SupervisorConfig(max_resteers=2)
-    summary, records, sup = fly(robot, planned, tmp_path, faults={"tendon-snap": 20.0},
-                                config=cfg)
+    summary, records, _ = fly(robot, planned, tmp_path, faults={"tendon-snap": 20.0},
+                              config=cfg)
     corrections = [r for r in records if r["type"] == "event" and r["name"] == "off_target"]
     assert len(corrections) == 3  # two re-steers, then the third miss aborts
     assert summary.final_state == "aborted"
 
 
 def test_stalls_retry_a_bounded_number_of_times(robot, planned, tmp_path):
-    summary, records, sup = fly(robot, planned, tmp_path, faults={"motor-stall": 20.0},
-                                config=SupervisorConfig(max_stall_retries=1))
+    summary, records, _ = fly(robot, planned, tmp_path, faults={"motor-stall": 20.0},
+                              config=SupervisorConfig(max_stall_retries=1))
     stalls = [r for r in records if r["type"] == "event" and r["name"] == "motor_stall"]
     assert len(stalls) == 2  # one retry, the second stall aborts
     assert summary.final_state == "aborted"

@@ -12,15 +12,24 @@ import math
 import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
-from hypothesis.stateful import (RuleBasedStateMachine, initialize, invariant, rule,
-                                 run_state_machine_as_test)
-
-from vineplan import port as P
-from vineplan.mission import legs_from_plan
-from vineplan.supervisor import (ACTIVE, ACTUATOR_COMMANDS, TRANSITIONS, State, Supervisor,
-                                 SupervisorConfig)
+from hypothesis.stateful import (
+    RuleBasedStateMachine,
+    initialize,
+    invariant,
+    rule,
+    run_state_machine_as_test,
+)
 
 from tests.supervisor.conftest import make_port
+from vineplan import port as P
+from vineplan.mission import legs_from_plan
+from vineplan.supervisor import (
+    ACTUATOR_COMMANDS,
+    TRANSITIONS,
+    State,
+    Supervisor,
+    SupervisorConfig,
+)
 
 S = State
 

@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     failures = 0
     for name, goal, mode in DEMO_MISSIONS:
         folder = out / name
-        _heading(f"Mission through '{name}' ({'virtual serial device, x%g' % args.speed if mode == 'virtual' else 'simulator in-process'})")
+        _heading(f"Mission through '{name}' ({f'virtual serial device, x{args.speed:g}' if mode == 'virtual' else 'simulator in-process'})")
         margs = argparse.Namespace(
             network=name, start=None, goal=goal, sim=mode == "sim", virtual=mode == "virtual",
             port=None, inject=[], out=str(folder), json=False, seed=0, speed=args.speed,

@@ -23,7 +23,6 @@ from typing import Any, TextIO
 from vineplan.errors import InfeasibleRouteError, InvalidInputError
 from vineplan.fault_injection import FAULT_KINDS, LINK_FAULTS, parse_inject
 
-
 #: heartbeat period (s, device clock) of the virtual device's firmware
 VIRTUAL_HEARTBEAT_S = 0.5
 #: the link declares the virtual device lost after this many silent heartbeat periods
@@ -197,8 +196,9 @@ class Progress:
 
 # ----------------------------------------------------------------------------- commands
 def format_summary(summary: dict[str, Any]) -> str:
-    lines = [f"mission {summary['start']} -> {summary['goal']}: {summary['final_state']}"
-             f"{' (goal reached)' if summary['goal_reached'] else ''}, reason {summary['reason']}",
+    reached = " (goal reached)" if summary["goal_reached"] else ""
+    lines = [(f"mission {summary['start']} -> {summary['goal']}: "
+              f"{summary['final_state']}{reached}, reason {summary['reason']}"),
              f"  changes of heading : {summary['junctions']} of {summary['legs']}",
              f"  pipes taken        : {' '.join(summary['pipes_taken'])}",
              f"  planned            : {' '.join(summary['planned_pipes'])}",
