@@ -48,6 +48,7 @@ import serial.threaded
 from hardware_io import codec as C
 from hardware_io import paper as PP
 from hardware_io.firmware import check_protocol
+from hardware_io.reader import reader_thread
 from vineplan import port as P
 from vineplan.errors import (
     CommandRefusedError,
@@ -62,7 +63,13 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class LinkHealth:
-    """A snapshot of the link. Ages in port seconds, round trips in wall seconds."""
+    """A snapshot of the link. Ages in port seconds, round trips in wall seconds.
+
+    device_heartbeat_age_s: since the last valid line from the device (its heartbeat or
+    any other). rx_errors: bad lines by kind (hardware_io.codec.Decoder). seq_gaps:
+    device lines missing by their sequence numbers. late_acks: answers to no waiting
+    command (doubled or after the timeout). events: the last 200 (port time, text).
+    """
 
     connected: bool
     lost: str | None
@@ -87,18 +94,6 @@ class LinkHealth:
     events: tuple[tuple[float, str], ...] = field(default=())
 
 
-class _WireProtocol(serial.threaded.Protocol):
-    def __init__(self, link: SerialLink, generation: int):
-        self.link = link
-        self.generation = generation
-
-    def data_received(self, data: bytes) -> None:
-        self.link._on_data(data, self.generation)
-
-    def connection_lost(self, exc: BaseException | None) -> None:
-        self.link._on_connection_lost(exc, self.generation)
-
-
 PAPER_CAPABILITIES = P.Capabilities(
     name="paper-esp32", pressure_sensor=False, environment=False,
     max_pwm_duration_s=P.MAX_PWM_DURATION_S, heartbeat_period_s=None)
@@ -119,8 +114,9 @@ class SerialLink:
                  speed: float = 1.0, ack_timeout_s: float = 0.1, retries: int = 3,
                  connect_timeout_s: float = 2.0, auto_heartbeat: bool = True,
                  host_idle_periods: float = 2.0, device_timeout_periods: float = 3.0,
-                 min_device_timeout_s: float = 0.25, queue_size: int = 10_000,
+                 min_device_timeout_s: float = 0.5, queue_size: int = 10_000,
                  host: str = "vineplan", paper_full_scale: int = PP.PAPER_FULL_SCALE,
+                 paper_silence_s: float = 1.0,
                  serial_kwargs: dict | None = None):
         if not speed > 0:
             raise InvalidInputError("speed", speed, "a time scale > 0")
@@ -137,6 +133,7 @@ class SerialLink:
         self.min_device_timeout_s = min_device_timeout_s
         self.host = host
         self.full_scale = paper_full_scale
+        self.paper_silence_s = paper_silence_s
         self._serial_kwargs = dict(serial_kwargs or {})
         self._t0 = time.monotonic()
         self._lock = threading.RLock()
@@ -153,6 +150,7 @@ class SerialLink:
         self._keeper: threading.Thread | None = None
         self._stop_keeper = threading.Event()
         self._refresh: dict[int, tuple[float, float, float]] = {}  # motor -> duty, end, next
+        self._motion = threading.Lock()   # motor commands and their refreshes, one at a time
         self._paper_until = [0.0, 0.0, 0.0]
         self._paper_duty = [0.0, 0.0, 0.0]
         self._host_latch = False
@@ -185,9 +183,8 @@ class SerialLink:
             self._device_latch: str | None = None
             self._lost = None
             self._refresh.clear()
-        self._reader = serial.threaded.ReaderThread(ser, lambda: _WireProtocol(self, gen))
-        self._reader.start()
-        self._reader.connect()
+        self._reader = reader_thread(ser, lambda data: self._on_data(data, gen),
+                                     lambda exc: self._on_connection_lost(exc, gen))
         self._event(f"opened {self.url} ({self.protocol})")
         if self.protocol == "robust":
             self._handshake()
@@ -210,6 +207,11 @@ class SerialLink:
                 self._caps = reply.capabilities
                 self._event(f"handshake: {reply.board} v{reply.version}, {reply.capabilities}")
                 return
+            if isinstance(reply, C.Nak):
+                self._teardown()
+                raise LinkError(f"{self.url!r} refused the handshake ({reply.code}): "
+                                f"{reply.reason}; this host speaks protocol "
+                                f"{C.PROTOCOL_VERSION}")
         self._teardown()
         raise LinkError(f"no handshake from {self.url!r} within {self.connect_timeout_s:g} s "
                         f"({tries} HELLO sent): is it a vineplan device in robust mode?")
@@ -245,16 +247,20 @@ class SerialLink:
                 continue
             self._stats["reconnects"] += 1
             return
+        with self._cond:
+            self._lost = f"reconnect failed: {last}"      # still lost: poll and send say so
+            self._cond.notify_all()
         raise LinkError(f"reconnect to {self.url!r} failed after {attempts} attempts: {last}")
 
     def _mark_lost(self, reason: str) -> None:
         with self._cond:
-            if self._lost is None:
-                self._lost = reason
-                self._stats["losses"] += 1
-                for slot in self._pending.values():
-                    slot[1].set()
-                self._cond.notify_all()
+            if self._lost is not None:
+                return
+            self._lost = reason
+            self._stats["losses"] += 1
+            for slot in self._pending.values():
+                slot[1].set()
+            self._cond.notify_all()
         self._event(f"link lost: {reason}")
         log.error("link %s lost: %s", self.url, reason)
 
@@ -357,7 +363,7 @@ class SerialLink:
         try:
             reader.write(data)
         except (serial.SerialException, OSError) as exc:
-            self._mark_lost(f"write failed: {exc}")
+            self._mark_lost(f"serial error: {exc}")
             raise LinkLostError(self._lost or str(exc)) from None
 
     def _request(self, body: C.Body, tries: int | None = None) -> C.Body:
@@ -388,7 +394,8 @@ class SerialLink:
             with self._lock:
                 self._pending.pop(seq, None)
 
-    def _command(self, cmd: P.Command) -> None:
+    def _command(self, cmd: P.Command) -> bool:
+        """Send and wait; True if taken, False if refused for a latch (module doc)."""
         reply = self._request(cmd)
         if isinstance(reply, C.Nak):
             self._stats["naks"] += 1
@@ -396,8 +403,9 @@ class SerialLink:
                 self._event(f"{cmd!r} refused: {reply.reason}")
                 with self._lock:
                     self._refresh.clear()
-                return
+                return False
             raise CommandRefusedError(cmd, reply.code, reply.reason)
+        return True
 
     # ------------------------------------------------------------------ the port
 
@@ -431,19 +439,22 @@ class SerialLink:
             return
         cap = self.capabilities.max_pwm_duration_s
         if isinstance(command, P.MotorPWM):
-            with self._lock:
-                self._refresh.pop(command.motor, None)
-            first = P.MotorPWM(command.motor, command.duty, min(command.duration_s, cap))
-            self._command(first)
-            if command.duration_s > cap:
-                now = self.now()
+            with self._motion:            # no refresh of the old motion slips in between
                 with self._lock:
-                    self._refresh[command.motor] = (
-                        command.duty, now + command.duration_s, now + 0.5 * cap)
+                    self._refresh.pop(command.motor, None)
+                first = P.MotorPWM(command.motor, command.duty, min(command.duration_s, cap))
+                if self._command(first) and command.duration_s > cap:
+                    now = self.now()
+                    with self._lock:
+                        self._refresh[command.motor] = (
+                            command.duty, now + command.duration_s, now + 0.5 * cap)
             return
         if isinstance(command, (P.StopMotors, P.EStop, P.Rearm)):
-            with self._lock:
-                self._refresh.clear()
+            with self._motion:
+                with self._lock:
+                    self._refresh.clear()
+                self._command(command)
+            return
         self._command(command)
 
     def _send_paper(self, cmd: P.Command) -> None:
@@ -484,6 +495,8 @@ class SerialLink:
             if self._listening_since is None:
                 self._listening_since = self.now()
             while True:
+                if self._lost is None and self.protocol == "paper":
+                    self._paper_watchdog()
                 if self._lost is not None:
                     raise LinkLostError(self._lost)
                 while self._queue and self._queue[0].t < self._listening_since:
@@ -495,6 +508,13 @@ class SerialLink:
                 if left <= 0:
                     return None
                 self._cond.wait(left)
+
+    def _paper_watchdog(self) -> None:
+        """Paper mode has no heartbeat: a device silent for ``paper_silence_s`` port
+        seconds (and the wall-time floor) is a lost link."""
+        silent = self.now() - self._device_seen
+        if silent > max(self.paper_silence_s, self.min_device_timeout_s * self.speed):
+            self._mark_lost(f"no report from the device for {silent:.3f} s")
 
     def drain(self) -> list[P.Telemetry]:
         """All queued reports (also after a loss, when poll raises)."""
@@ -540,17 +560,18 @@ class SerialLink:
                     self._write(C.encode(C.Frame(next(self._seq) % C.SEQ_MODULO,
                                                  P.Heartbeat())))
                     next_hb = now + period
-                with self._lock:
-                    due = [(m, d, end) for m, (d, end, nxt) in self._refresh.items()
-                           if now >= nxt]
-                for m, duty, end in due:
-                    left = end - now
+                with self._motion:
                     with self._lock:
-                        if left <= 1e-3:
-                            self._refresh.pop(m, None)
-                            continue
-                        self._refresh[m] = (duty, end, now + 0.5 * cap)
-                    self._command(P.MotorPWM(m, duty, min(left, cap)))
+                        due = [(m, d, end) for m, (d, end, nxt) in self._refresh.items()
+                               if now >= nxt]
+                        for m, duty, end in due:
+                            if end - now <= 1e-3:
+                                self._refresh.pop(m, None)
+                            else:
+                                self._refresh[m] = (duty, end, now + 0.5 * cap)
+                    for m, duty, end in due:
+                        if end - now > 1e-3:
+                            self._command(P.MotorPWM(m, duty, min(end - now, cap)))
             except LinkError as exc:                 # reported by the next send/poll
                 self._event(f"keeper: {exc}")
 

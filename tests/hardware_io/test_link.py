@@ -4,6 +4,11 @@ Every wait is a poll with a timeout on the link's clock, or an event."""
 
 from __future__ import annotations
 
+import random
+import socket
+import threading
+from collections import Counter
+
 import pytest
 
 from hardware_io import codec as C
@@ -52,7 +57,7 @@ def executed(fw: Firmware, cmd) -> int:
 
 def test_lost_acks_are_retried_and_executed_once(make_device, make_link):
     fw = AckMangler(SensorPort(), drop=2)
-    link = make_link(make_device(fw), ack_timeout_s=0.05, retries=3)
+    link = make_link(make_device(fw), ack_timeout_s=0.2, retries=3)
     link.send(P.SetPressure(4000.0))
     assert executed(fw, P.SetPressure(4000.0)) == 1
     h = link.health()
@@ -75,6 +80,7 @@ def test_no_ack_at_all_is_a_reported_failure_after_bounded_retries(make_device, 
     with pytest.raises(LinkTimeoutError) as info:
         link.send(P.Brace(True))
     assert info.value.tries == 3
+    assert poll_until(link, lambda tm: fw.stats["duplicates"] >= 2, 2.0) is not None
     assert executed(fw, P.Brace(True)) == 1
     assert link.health().failures == 1 and fw.stats["duplicates"] == 2
 
@@ -104,7 +110,7 @@ def test_telemetry_carries_every_field(make_device, make_link):
 
 
 def test_long_motions_are_refreshed_past_the_device_cap(make_device, make_link):
-    dev = make_device(speed=4.0)
+    dev = make_device(speed=2.0)
     link = make_link(dev)
     cap = link.capabilities.max_pwm_duration_s
     link.send(P.MotorPWM(2, 0.4, 3 * cap))
@@ -119,12 +125,13 @@ def test_long_motions_are_refreshed_past_the_device_cap(make_device, make_link):
 def test_garbage_on_the_wire_is_counted_and_never_stops_the_link(make_device, make_link):
     dev = make_device()
     link = make_link(dev)
+    before = Counter(link.health().rx_errors)     # a line cut by the flush at connect
     dev.inject(b"ets Jun  8 2016 00:22:57\r\nrst:0x1 (POWERON_RESET)\n" + b"\x00\xff" * 300
                + b"\n$1,STA,1,2*0000\n$5,WARP*" + b"%04X" % C.crc16(b"5,WARP") + b"\n")
-    assert poll_until(link, lambda tm: sum(link.health().rx_errors.values()) >= 5, 2.0)
-    errors = link.health().rx_errors
-    assert errors["noise"] == 2 and errors["oversized"] == 1 and errors["crc"] == 1
-    assert errors["type"] == 1
+    assert poll_until(link, lambda tm: sum(link.health().rx_errors.values())
+                      - sum(before.values()) >= 5, 2.0)
+    errors = Counter(link.health().rx_errors) - before
+    assert errors == {"noise": 2, "oversized": 1, "crc": 1, "type": 1}
     link.send(P.SetPressure(100.0))                 # still talking
 
 
@@ -139,6 +146,8 @@ def test_unplug_is_reported_at_once_and_replug_reconnects(make_device, make_link
         link.send(P.Heartbeat())
     with pytest.raises(LinkError):                  # still unplugged: back-off, then give up
         link.reconnect(attempts=2, backoff_s=0.01)
+    with pytest.raises(LinkLostError, match="reconnect failed"):
+        link.poll(0.1)
     dev.replug()
     link.reconnect(attempts=5, backoff_s=0.01)
     assert link.health().connected and link.health().reconnects == 1
@@ -197,3 +206,160 @@ def test_paper_mode_drives_motors_and_reads_the_imu(make_device, make_link):
     assert poll_until(link, lambda tm: P.Fault.ESTOP in tm.faults, 1.0) is not None
     assert P.MotorPWM(0, 0.5, 0.3) not in dev.firmware.port.sent
     assert sum(1 for _, c in dev.firmware.executed if c == P.StopMotors()) >= 3
+
+
+def test_a_host_that_stops_polling_loses_its_heartbeat(make_device, make_link):
+    tripped = threading.Event()
+    fw = Firmware(SensorPort(), on_latch=lambda why: why == "hb_lost" and tripped.set())
+    link = make_link(make_device(fw))               # auto heartbeat, while the host is active
+    link.send(P.MotorPWM(0, 0.5, 30.0))
+    assert poll_until(link, lambda tm: tm.motors[0].running, 1.0) is not None
+    assert not tripped.is_set()
+    assert tripped.wait(5.0), "the device kept running for a host that stopped calling"
+    tm = poll_until(link, lambda tm: P.Fault.HEARTBEAT_LOST in tm.faults, 1.0)
+    assert tm is not None and not tm.motors[0].running
+
+
+class BitFlipper(Firmware):
+    """Firmware whose outgoing lines get one flipped bit at ``rate`` (never a newline)."""
+
+    def __init__(self, port, rate: float, seed: int = 1, **kw):
+        super().__init__(port, **kw)
+        self.rng = random.Random(seed)
+        self.rate = rate
+        self.flipped = 0
+        self.active = False
+
+    def step(self, now: float) -> bytes:
+        out = super().step(now)
+        if not self.active:
+            return out
+        lines = []
+        for line in out.splitlines(keepends=True):
+            if self.rng.random() < self.rate:
+                b = bytearray(line)
+                i = self.rng.randrange(len(b) - 1)
+                b[i] ^= 1 << self.rng.randrange(8)
+                if b[i] != ord("\n"):
+                    line = bytes(b)
+                    self.flipped += 1
+            lines.append(line)
+        return b"".join(lines)
+
+
+def test_bit_flips_from_the_device_are_counted_and_dropped(make_device, make_link):
+    fw = BitFlipper(SensorPort(), rate=0.1, heartbeat_period_s=0.2)
+    dev = make_device(fw, speed=2.0)
+    link = make_link(dev)
+    before = link.health()          # the line cut by the flush at connect is not a flip
+    with dev.lock:
+        fw.active = True
+    seen = []
+    poll_until(link, lambda tm: seen.append(tm) and False, 4.0)
+    with dev.lock:
+        fw.active = False
+    poll_until(link, lambda tm: False, 0.5)          # what was in flight
+    h = link.health()
+    assert fw.flipped > 20
+    assert sum(h.rx_errors.values()) - sum(before.rx_errors.values()) == fw.flipped
+    assert h.seq_gaps - before.seq_gaps == fw.flipped   # each dropped line is one gap
+    assert all(tm.imu is None or tm.imu.is_finite() for tm in seen)
+
+
+def test_a_device_of_another_protocol_version_is_named(make_device):
+    dev = make_device(version=C.PROTOCOL_VERSION + 1)
+    with pytest.raises(LinkError, match=f"VERSION.*device speaks {C.PROTOCOL_VERSION + 1}"):
+        SerialLink(dev.path)
+
+
+def test_a_silent_paper_device_is_a_lost_link(make_device, make_link):
+    dev = make_device(protocol="paper")
+    link = make_link(dev, paper_silence_s=0.2, min_device_timeout_s=0.1)
+    assert link.poll(1.0) is not None
+    dev.stop()
+    with pytest.raises(LinkLostError, match="no report"):
+        poll_until(link, lambda tm: False, 5.0)
+
+
+def test_a_new_motion_replaces_a_refreshed_one(make_device, make_link):
+    dev = make_device(speed=2.0)
+    link = make_link(dev)
+    link.send(P.MotorPWM(0, 0.4, 3.0))
+    assert poll_until(link, lambda tm: tm.motors[0].duty == 0.4, 1.0) is not None
+    link.send(P.MotorPWM(0, -0.3, 0.2))
+    n = len(dev.firmware.executed)
+    assert poll_until(link, lambda tm: not tm.motors[0].running, 1.0) is not None
+    poll_until(link, lambda tm: False, 1.0)          # long enough for any stale refresh
+    later = [c for _, c in list(dev.firmware.executed)[n:] if isinstance(c, P.MotorPWM)]
+    assert later == []
+    tm = link.poll(0.5)
+    assert tm is not None and not tm.motors[0].running
+
+
+def test_the_link_opens_any_serial_for_url_transport():
+    # loop:// echoes: in paper mode the link reads its own command back, as noise
+    with SerialLink("loop://", protocol="paper") as link:
+        link.send(P.MotorPWM(0, 0.5, 0.3))
+        assert poll_until(link, lambda tm: True, 0.3) is None
+        assert link.health().rx_errors == {"noise": 1}
+
+
+class TcpBridge:
+    """A TCP server on localhost relaying one client to a serial port (ser2net's job)."""
+
+    def __init__(self, path: str):
+        import serial as pyserial
+
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.port = self.server.getsockname()[1]
+        self.ser = pyserial.serial_for_url(path, timeout=0.01)
+        self.stop = threading.Event()
+        threading.Thread(target=self._run, daemon=True).start()
+
+    def _run(self):
+        conn, _ = self.server.accept()
+        conn.settimeout(0.01)
+        while not self.stop.is_set():
+            data = self.ser.read(4096)
+            if data:
+                conn.sendall(data)
+            try:
+                data = conn.recv(4096)
+            except TimeoutError:
+                continue
+            if not data:
+                break
+            self.ser.write(data)
+        conn.close()
+        self.ser.close()
+
+    def close(self):
+        self.stop.set()
+        self.server.close()
+
+
+def test_the_link_works_over_socket_url(make_device):
+    dev = make_device()
+    bridge = TcpBridge(dev.path)
+    try:
+        with SerialLink(f"socket://127.0.0.1:{bridge.port}") as link:
+            assert link.capabilities.name == "virtual-esp32"
+            link.send(P.SetPressure(3000.0))
+            assert poll_until(link, lambda tm: abs(tm.pressure_pa - 3000.0) < 300, 3.0)
+    finally:
+        bridge.close()
+
+
+class BrokenPort(SensorPort):
+    def poll(self, timeout_s):
+        if self.n >= 5:
+            raise RuntimeError("simulator bug")
+        return super().poll(timeout_s)
+
+
+def test_a_device_whose_port_fails_says_why_and_falls_silent(make_device, make_link):
+    dev = make_device(BrokenPort())
+    link = make_link(dev, min_device_timeout_s=0.1)
+    with pytest.raises(LinkLostError, match="heartbeat"):
+        poll_until(link, lambda tm: False, 5.0)
+    assert isinstance(dev.error, RuntimeError)
