@@ -145,3 +145,12 @@ class CommandRefusedError(LinkError):
         self.code = code
         self.reason = reason
         super().__init__(f"{command!r} refused ({code}): {reason}")
+
+
+class SupervisorError(VineplanError):
+    """The supervisor was asked for a transition its table does not have."""
+
+    def __init__(self, state: object, event: str):
+        self.state, self.event = state, event
+        name = getattr(state, "value", state)
+        super().__init__(f"no transition from state {name!r} on event {event!r}")
