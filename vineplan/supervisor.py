@@ -521,12 +521,16 @@ class Supervisor:
             return None
         return "near_steer_start" if self.arc_m >= leg.steer_start_m - self.cfg.slow_zone_m else None
 
-    def _progress_approach(self) -> str | None:
+    def _grown_to(self, arc_name: str, event: str) -> str | None:
+        """``event`` once the tip reaches the leg's ``arc_name`` arc; a wrong branch first."""
         wrong = self._check_branch()
         if wrong:
             return wrong
         leg = self._leg()
-        return "at_steer_start" if leg is not None and self.arc_m >= leg.steer_start_m else None
+        return event if leg is not None and self.arc_m >= getattr(leg, arc_name) else None
+
+    def _progress_approach(self) -> str | None:
+        return self._grown_to("steer_start_m", "at_steer_start")
 
     def _progress_hold(self) -> str | None:
         tm = self.tm
@@ -608,11 +612,7 @@ class Supervisor:
                   spool_angles=[float(v) for v in self._goal])
 
     def _progress_grow_through(self) -> str | None:
-        wrong = self._check_branch()
-        if wrong:
-            return wrong
-        leg = self._leg()
-        return "tip_passed" if leg is not None and self.arc_m >= leg.release_m else None
+        return self._grown_to("release_m", "tip_passed")
 
     def _progress_release(self) -> str | None:
         now = self.port.now()
