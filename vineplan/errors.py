@@ -180,3 +180,12 @@ class PlanFileError(VineplanError):
         self.path = None if path is None else Path(path)
         self.problem = problem
         super().__init__(f"{self.path if self.path is not None else '<plan>'}: {problem}")
+
+
+class SupervisorError(VineplanError):
+    """The supervisor was asked for a transition its table does not have."""
+
+    def __init__(self, state: object, event: str):
+        self.state, self.event = state, event
+        name = getattr(state, "value", state)
+        super().__init__(f"no transition from state {name!r} on event {event!r}")

@@ -39,6 +39,8 @@ COMMANDS = (
     "ports",
     "serve-virtual",
     "teleop",
+    "mission",
+    "replay",
 )
 #: sub-commands that do not use a robot model (so take no --robot)
 NO_ROBOT = (
