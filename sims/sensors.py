@@ -184,6 +184,13 @@ class Imu:
         # white noise per 100 Hz frame: density * sqrt(bandwidth), bandwidth = rate / 2
         self._gs = c.gyro_noise_density * math.sqrt(0.5 / c.imu_period_s)
         self._sa = c.accel_noise_density * math.sqrt(0.5 / c.imu_period_s)
+        # the steel pipes' field and the heading offset the fusion takes from it
+        # (functions of the configuration only: computed once)
+        d = c.steel_disturbance_t
+        e = c.earth_field_t
+        self._steel_field = (e[0] + d[0], e[1] + d[1], e[2] + d[2])
+        self._steel_yaw = math.atan2(e[0], e[1]) - math.atan2(self._steel_field[0],
+                                                             self._steel_field[1])
         self._t: float | None = None
         self._q_prev: Quat | None = None
         self._last: ImuSample | None = None
@@ -205,10 +212,9 @@ class Imu:
         field = c.earth_field_t
         yaw = self.heading_error
         if steel:
-            d = c.steel_disturbance_t
-            field = (field[0] + d[0], field[1] + d[1], field[2] + d[2])
             # the fusion turns the heading to the disturbed field's horizontal direction
-            yaw += math.atan2(c.earth_field_t[0], c.earth_field_t[1]) - math.atan2(field[0], field[1])
+            field = self._steel_field
+            yaw += self._steel_yaw
         tilt = c.imu_tilt_noise_rad
         q = quat_mul(small_rotation(tilt * n[1], tilt * n[2], yaw), q_true)
         if q[0] < 0:
