@@ -195,6 +195,13 @@ class Imu:
         self._q_prev: Quat | None = None
         self._last: ImuSample | None = None
         self._last_key: tuple | None = None
+        # pure functions of their inputs, kept for the next frame (they rarely change):
+        # the heading drift's decay over a frame interval, the field in {imu} per
+        # orientation
+        self._decay_dt: float | None = None
+        self._decay = (1.0, 0.0)
+        self._field_key: tuple | None = None
+        self._field_imu: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
         """The fusion output of the 100 Hz frame at or before ``t``."""
@@ -206,9 +213,11 @@ class Imu:
         n = self.n.row()   # 12 standard normals for this frame
         dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
         if dt > 0 and c.imu_heading_drift_rad > 0:
-            a = math.exp(-dt / c.imu_heading_tau_s)
-            self.heading_error = (self.heading_error * a
-                                  + c.imu_heading_drift_rad * math.sqrt(1 - a * a) * n[0])
+            if dt != self._decay_dt:
+                a = math.exp(-dt / c.imu_heading_tau_s)
+                self._decay_dt, self._decay = dt, (a, c.imu_heading_drift_rad * math.sqrt(1 - a * a))
+            a, spread = self._decay
+            self.heading_error = self.heading_error * a + spread * n[0]
         field = c.earth_field_t
         yaw = self.heading_error
         if steel:
@@ -234,7 +243,10 @@ class Imu:
         sa = self._sa
         acc = (round(sa * n[6] * 100.0) / 100.0, round(sa * n[7] * 100.0) / 100.0,
                round(sa * n[8] * 100.0) / 100.0)
-        bf = quat_rotate(quat_conj(q_true), field)
+        if (q_true, steel) != self._field_key:
+            self._field_key = (q_true, steel)
+            self._field_imu = quat_rotate(quat_conj(q_true), field)
+        bf = self._field_imu
         mn = c.mag_noise_t
         mag = (round((bf[0] + mn * n[9]) * 16e6) / 16e6, round((bf[1] + mn * n[10]) * 16e6) / 16e6,
                round((bf[2] + mn * n[11]) * 16e6) / 16e6)
