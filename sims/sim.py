@@ -440,7 +440,8 @@ class VineSim:
         s_q = round(s / CHORD_QUANTUM_M) * CHORD_QUANTUM_M if seg_t != seg_j else None
         braced = self.brace.grips(self._device_diameter())
         dev = self.device
-        fast = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced, self._resting,
+        opening = w.at_opening(s)
+        fast = (seg_t, seg_j, s_q, opening, len(route.legs), braced, self._resting,
                 dev.inputs_key(), dev.pose.theta, dev.pose.beta, self.roll)
         if fast == self._fast_key:
             return
@@ -494,7 +495,7 @@ class VineSim:
             self._q_true = quat_from_matrix(m.tolist())
             self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
         self._resting = pose.contact and self._tip_world[2] < ax[2]
-        self._fast_key = (seg_t, seg_j, s_q, w.at_opening(s), len(route.legs), braced,
+        self._fast_key = (seg_t, seg_j, s_q, opening, len(route.legs), braced,
                           self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
         # growing on from here changes nothing of the pose until the tip or the joint
         # reaches a vertex, or the tip the junction window ahead (the quiet zone)
@@ -533,8 +534,8 @@ class VineSim:
     def _report(self) -> P.Telemetry:
         t = self._t
         s = self.world.tip_arc
-        leg = self.world.route.leg_at(s)
-        steel = leg.pipe in self.sensors.steel_pipes
+        steel_pipes = self.sensors.steel_pipes
+        steel = bool(steel_pipes) and self.world.route.leg_at(s).pipe in steel_pipes
         imu = self.imu.sample(t, self._q_true, steel)
         faults: set[P.Fault] = set()
         if self._estop:
