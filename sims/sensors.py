@@ -184,10 +184,24 @@ class Imu:
         # white noise per 100 Hz frame: density * sqrt(bandwidth), bandwidth = rate / 2
         self._gs = c.gyro_noise_density * math.sqrt(0.5 / c.imu_period_s)
         self._sa = c.accel_noise_density * math.sqrt(0.5 / c.imu_period_s)
+        # the steel pipes' field and the heading offset the fusion takes from it
+        # (functions of the configuration only: computed once)
+        d = c.steel_disturbance_t
+        e = c.earth_field_t
+        self._steel_field = (e[0] + d[0], e[1] + d[1], e[2] + d[2])
+        self._steel_yaw = math.atan2(e[0], e[1]) - math.atan2(self._steel_field[0],
+                                                             self._steel_field[1])
         self._t: float | None = None
         self._q_prev: Quat | None = None
         self._last: ImuSample | None = None
         self._last_key: tuple | None = None
+        # pure functions of their inputs, kept for the next frame (they rarely change):
+        # the heading drift's decay over a frame interval, the field in {imu} per
+        # orientation
+        self._decay_dt: float | None = None
+        self._decay = (1.0, 0.0)
+        self._field_key: tuple | None = None
+        self._field_imu: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
         """The fusion output of the 100 Hz frame at or before ``t``."""
@@ -199,16 +213,17 @@ class Imu:
         n = self.n.row()   # 12 standard normals for this frame
         dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
         if dt > 0 and c.imu_heading_drift_rad > 0:
-            a = math.exp(-dt / c.imu_heading_tau_s)
-            self.heading_error = (self.heading_error * a
-                                  + c.imu_heading_drift_rad * math.sqrt(1 - a * a) * n[0])
+            if dt != self._decay_dt:
+                a = math.exp(-dt / c.imu_heading_tau_s)
+                self._decay_dt, self._decay = dt, (a, c.imu_heading_drift_rad * math.sqrt(1 - a * a))
+            a, spread = self._decay
+            self.heading_error = self.heading_error * a + spread * n[0]
         field = c.earth_field_t
         yaw = self.heading_error
         if steel:
-            d = c.steel_disturbance_t
-            field = (field[0] + d[0], field[1] + d[1], field[2] + d[2])
             # the fusion turns the heading to the disturbed field's horizontal direction
-            yaw += math.atan2(c.earth_field_t[0], c.earth_field_t[1]) - math.atan2(field[0], field[1])
+            field = self._steel_field
+            yaw += self._steel_yaw
         tilt = c.imu_tilt_noise_rad
         q = quat_mul(small_rotation(tilt * n[1], tilt * n[2], yaw), q_true)
         if q[0] < 0:
@@ -228,7 +243,10 @@ class Imu:
         sa = self._sa
         acc = (round(sa * n[6] * 100.0) / 100.0, round(sa * n[7] * 100.0) / 100.0,
                round(sa * n[8] * 100.0) / 100.0)
-        bf = quat_rotate(quat_conj(q_true), field)
+        if (q_true, steel) != self._field_key:
+            self._field_key = (q_true, steel)
+            self._field_imu = quat_rotate(quat_conj(q_true), field)
+        bf = self._field_imu
         mn = c.mag_noise_t
         mag = (round((bf[0] + mn * n[9]) * 16e6) / 16e6, round((bf[1] + mn * n[10]) * 16e6) / 16e6,
                round((bf[2] + mn * n[11]) * 16e6) / 16e6)
