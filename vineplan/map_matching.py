@@ -22,13 +22,15 @@ import numpy as np
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.network.model import PipeNetwork
+from vineplan.robot import Robot, load_robot
 from vineplan.route_geometry import default_route, route_start
-from vineplan.tip_sensors import ADVANCE_RATIO, Estimate, Flag, SensorFront
+from vineplan.tip_sensors import ADVANCE_RATIO, Estimate, Flag, SensorFront, section_heading
 from vineplan.tolerances import tol
+from vineplan.transitions import tip_play
 
-#: length of the tip section carrying the IMU, m, for ``tip_chord_m``: from the distal
-#: soft joint to the tip, r_eff = h + L2 + r = 88.3 mm (paper Sec. VI-A); the section
-#: spans a corner over that length, so its heading is the chord of the path there
+#: the paper device's tip section length, m, r_eff = h + L2 + r = 88.3 mm (paper Sec.
+#: VI-A), for reference: the matcher takes ``tip_chord_m`` from its robot model
+#: (:attr:`vineplan.robot.Robot.r_eff`), of which this is the bundled default's value
 TIP_CHORD_M = 0.0883
 
 
@@ -59,7 +61,25 @@ class _Table:
     soff: np.ndarray
 
 
-def _table(network: PipeNetwork) -> _Table:
+def _split(pts: np.ndarray, chord: float) -> np.ndarray:
+    """(k, 3) polyline ``pts`` with a vertex added where the tip is ``chord`` m past each
+    vertex but the last (where the tip section's joint passes one: the expected heading
+    is then the same over each piece)."""
+    if chord <= 0 or len(pts) < 3:
+        return pts
+    n = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate(([0.0], np.cumsum(n)))
+    extra = cum[:-1] + chord
+    extra = extra[(extra > tol.length) & (extra < cum[-1] - tol.length)]
+    if not len(extra):
+        return pts
+    arcs = np.union1d(cum, extra)
+    return np.column_stack([np.interp(arcs, cum, pts[:, i]) for i in range(3)])
+
+
+def _table(network: PipeNetwork, chord: float = 0.0) -> _Table:
+    """The directed pipes as segments; polylines split where the joint ``chord`` m behind
+    the tip passes a vertex (:func:`_split`)."""
     arr = network.arrays
     points, off = arr.centrelines()
     seg_a, seg_dir, seg_len, seg_lo, seg_state = [], [], [], [], []
@@ -67,7 +87,7 @@ def _table(network: PipeNetwork) -> _Table:
     for i in range(len(arr.pipe_ids)):
         line = points[off[i]:off[i + 1]]
         for rev in (False, True):
-            pts = line[::-1] if rev else line
+            pts = _split(line[::-1] if rev else line, chord)
             d = np.diff(pts, axis=0)
             n = np.linalg.norm(d, axis=1)
             keep = n > tol.length
@@ -108,10 +128,14 @@ def _table(network: PipeNetwork) -> _Table:
                   np.array(soff, dtype=np.intp))
 
 
-def _chord_directions(tb: _Table, chord: float) -> np.ndarray:
-    """(S, 3) the expected IMU heading on each segment: the chord of its state's polyline
-    over ``chord`` m ending at the segment's middle (the segment's own direction where the
-    chord would reach back past the state's start: the corner blend covers that)."""
+def _chord_directions(tb: _Table, chord: float, play: np.ndarray) -> np.ndarray:
+    """(S, 3) the expected heading of the body's tip section on each segment: held within
+    its state's ``play`` (rad, per state) of the chord of its state's polyline over
+    ``chord`` m ending at the segment's middle, as near as it can to the direction at the
+    chord's start (:func:`section_heading`). Where the chord reaches back past the
+    state's start, the path behind it is taken straight along its first segment (the
+    body came in straight; after a corner :meth:`MapMatcher._likelihood` models the
+    previous pipe)."""
     out = tb.seg_dir.copy()
     for d in range(len(tb.length)):
         lo, hi = int(tb.first[d]), int(tb.last[d])
@@ -119,11 +143,13 @@ def _chord_directions(tb: _Table, chord: float) -> np.ndarray:
             continue
         a, u, ln, s0 = tb.seg_a[lo:hi + 1], tb.seg_dir[lo:hi + 1], tb.seg_len[lo:hi + 1], tb.seg_lo[lo:hi + 1]
         mid = s0 + ln / 2
-        for k in np.flatnonzero(mid >= chord):
-            back = mid[k] - chord
+        for k in range(len(mid)):
+            back = mid[k] - chord   # < 0: behind the start, where the body came in straight
             j = max(int(np.searchsorted(s0, back, side="right")) - 1, 0)
             v = (a[k] + ln[k] / 2 * u[k]) - (a[j] + (back - s0[j]) * u[j])
-            out[lo + k] = v / max(np.linalg.norm(v), 1e-12)
+            v = v / max(np.linalg.norm(v), 1e-12)
+            out[lo + k] = section_heading(v[None], u[j][None], np.cos(play[d:d + 1]),
+                                          np.sin(play[d:d + 1]))[0]
     return out
 
 
@@ -165,8 +191,10 @@ class MapMatcher:
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
                  ahrs_gain: float = 0.033, dead_end_sigma_m: float = 0.01,
-                 tip_chord_m: float = 0.0, outlier_probability: float = 0.0,
-                 pitch_offset_deg: float = 0.0):
+                 tip_chord_m: float | None = None, outlier_probability: float = 0.0,
+                 pitch_offset_deg: float = 0.0, robot: Robot | None = None,
+                 droop_estimation: bool = True, droop_window_m: float = 0.05,
+                 droop_max_deg: float = 20.0):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
         if not (0 < heading_sigma_deg < 90):
@@ -180,23 +208,39 @@ class MapMatcher:
                                   max_step_m=max_step_m, ahrs_gain=ahrs_gain,
                                   pitch_offset_deg=pitch_offset_deg)
         self.rng = np.random.default_rng(seed)
-        self.table = _table(network)
         self.n = n_particles
         sigma = math.radians(heading_sigma_deg)
         self.kappa = 1.0 / sigma ** 2
         self.lost_lik = math.exp(-self.kappa * (1.0 - math.cos(3.0 * sigma)))
         self.scale_sigma, self.walk = float(scale_sigma), float(walk_m_per_sqrt_m)
         self.dead_end_sigma = float(dead_end_sigma_m)
-        if not (0.0 <= tip_chord_m < 1.0):
+        robot = robot if robot is not None else load_robot()
+        if tip_chord_m is None:
+            tip_chord_m = robot.r_eff
+        if not (isinstance(tip_chord_m, (int, float)) and 0.0 <= tip_chord_m < 1.0):
             raise InvalidInputError("tip_chord_m", tip_chord_m, "a length in [0, 1) m")
         if not (0.0 <= outlier_probability < 1.0):
             raise InvalidInputError("outlier_probability", outlier_probability, "in [0, 1)")
         self.chord, self.outlier = float(tip_chord_m), float(outlier_probability)
-        self._dir = self.table.seg_dir if self.chord == 0 else _chord_directions(self.table,
-                                                                                self.chord)
+        self.table = _table(network, self.chord)
+        if not (math.isfinite(droop_window_m) and droop_window_m > 0):
+            raise InvalidInputError("droop_window_m", droop_window_m, "a travel > 0, m")
+        if not (0 < droop_max_deg < 90):
+            raise InvalidInputError("droop_max_deg", droop_max_deg, "degrees in (0, 90)")
+        self.droop_estimation = bool(droop_estimation)
+        self.droop_window, self.droop_max = float(droop_window_m), math.radians(droop_max_deg)
+        self.droop = 0.0            # estimated pitch of the IMU below the body's axis, rad
+        self.droop_travel = 0.0     # travel over which the droop was observed, m
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
         self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
         arr = network.arrays
+        # the tip section's play in each directed pipe (the cone its heading keeps about
+        # the lumen's chord while it spans a corner), rad, from the robot and the pipe
+        play = np.asarray(tip_play(robot, arr.diameter), dtype=float)
+        play = play[np.arange(2 * len(arr.pipe_ids)) >> 1]
+        self._play_cos, self._play_sin = np.cos(play), np.sin(play)
+        self._dir = self.table.seg_dir if self.chord == 0 else _chord_directions(
+            self.table, self.chord, play)
         try:
             route = tuple(route) if route is not None else default_route(network, start)
         except InvalidInputError:
@@ -230,6 +274,7 @@ class MapMatcher:
         self._ref_arc = 0.0
         self._slip_until = -1.0
         self.estimate: Estimate | None = None
+        self._est_seg = -1
         self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
         self._partner = np.arange(len(self.table.length)) ^ 1
         self._open = np.diff(self.table.soff) > 0     # states with a way on at their end
@@ -254,8 +299,10 @@ class MapMatcher:
         self.route_base = np.full(len(tb.length), np.nan)
         self.route_base[directed] = np.concatenate(([0.0], np.cumsum(tb.length[directed])[:-1])) \
             if directed else []
+        self.route_prev = np.full(len(tb.length), -1, dtype=np.intp)  # -1: none known
         for a, b in itertools.pairwise(directed):
             route_next[a] = b
+            self.route_prev[b] = a
         choices = {}
         for d in range(len(tb.length)):
             nxt = tb.succ[tb.soff[d]:tb.soff[d + 1]]
@@ -296,15 +343,23 @@ class MapMatcher:
                 self.state[idx] = nxt[np.minimum(pick, len(nxt) - 1)]
         np.maximum(self.s, 0.0, out=self.s)
 
-    def _likelihood(self, seg: np.ndarray, heading: np.ndarray) -> np.ndarray:
-        """(n,) likelihood of ``heading`` for each particle: von Mises-Fisher about the
+    def _likelihood(self, seg: np.ndarray, heading: np.ndarray,
+                    measured: np.ndarray | None = None) -> np.ndarray:
+        """(n,) likelihood of the heading for each particle: von Mises-Fisher about the
         expected direction, mixed with ``outlier_probability`` of anything.
 
-        The expected direction is the particle's segment's, except within ``tip_chord_m``
-        after a node, where the IMU's rigid tip section still spans the corner: the chord
-        from the point ``tip_chord_m`` back along the particle's path to the tip. Per
-        segment and gathered when the network has fewer segments than 4n.
+        ``heading`` (3,) is the IMU's heading raised by the estimated droop (the body's),
+        ``measured`` (3,) the IMU's own (default ``heading``). Away from corners the
+        body's heading is compared with the particle's segment's direction (per segment
+        and gathered when the network has fewer segments than 4n). Within
+        ``tip_chord_m`` after a node the IMU's rigid tip section still spans the corner:
+        the lumen's chord runs from the joint, ``tip_chord_m`` back along the particle's
+        path, to the tip, and the section keeps within its play (the cone of
+        :func:`vineplan.transitions.tip_play` about the chord) as near as it can to where
+        it would rest free, the body's axis at the joint drooped by the estimated droop;
+        the measured heading is compared with that point of the cone.
         """
+        measured = heading if measured is None else measured
         tb = self.table
         if len(tb.seg_len) <= 4 * self.n:
             cos = (self._dir @ heading)[seg]
@@ -315,10 +370,23 @@ class MapMatcher:
             inside = np.flatnonzero((self.s < chord) & (self.prev >= 0))
             if len(inside):
                 sc = np.maximum(self.s[inside], 0.0)
-                back = tb.seg_dir[tb.last[self.prev[inside]]]
-                u = tb.seg_dir[seg[inside]] * sc[:, None] + back * (chord - sc)[:, None]
+                pv, sg = self.prev[inside], seg[inside]
+                if self._straight:
+                    j = tb.last[pv]
+                else:   # the previous pipe's segment holding the joint, chord - sc before its end
+                    j = np.searchsorted(tb.seg_g, tb.base[pv] + tb.length[pv] - (chord - sc),
+                                        side="right") - 1
+                    j = np.clip(j, tb.first[pv], tb.last[pv])
+                back = tb.seg_dir[j]
+                # the chord from the joint to the tip (the joint's point on the previous
+                # pipe's polyline, extended straight back past its start)
+                u = (tb.seg_a[sg] + (sc - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg]) - (
+                    tb.seg_a[j] + (tb.length[pv] - (chord - sc) - tb.seg_lo[j])[:, None] * back)
                 u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]
-                cos[inside] = u @ heading
+                free = _pitched_rows(back, -self.droop) if self.droop else back
+                st = self.state[inside]
+                held = section_heading(u, free, self._play_cos[st], self._play_sin[st])
+                cos[inside] = held @ measured
         vmf = np.exp(np.maximum(self.kappa * (cos - 1.0), -50.0))
         return vmf if self.outlier == 0 else (1.0 - self.outlier) * vmf + self.outlier
 
@@ -358,12 +426,28 @@ class MapMatcher:
         seg = self.rng.choice(len(prior), m, p=prior / prior.sum())
         # half near the closest point to the estimate, half just past the segment's start
         # (a lost filter has most often missed a corner: the tip has just turned)
-        u = np.where(self.rng.random(m) < 0.5, f[seg] + self.rng.normal(0.0, radius, m) / ln[seg],
+        near = self.rng.random(m) < 0.5
+        u = np.where(near, f[seg] + self.rng.normal(0.0, radius, m) / ln[seg],
                      np.abs(self.rng.normal(0.0, radius, m)) / ln[seg])
         u = np.clip(u, 0.0, 1.0)
         self.state[k] = tb.seg_state[seg]
-        self.prev[k] = -1
         self.s[k] = tb.seg_lo[seg] + u * tb.seg_len[seg]
+        # those near the estimate go where the odometry puts the tip along the route
+        # instead, if its pipe there explains the heading (a wrong initial belief: the
+        # odometry was right all along; a slip: the ones past a segment's start)
+        odo, rb = self.odometry_arc, self.route_base
+        on_arc = np.flatnonzero(np.isfinite(rb) & (rb <= odo) & (odo < rb + tb.length))
+        if len(on_arc):
+            r = int(on_arc[0])
+            lo, hi = int(tb.first[r]), int(tb.last[r])
+            j = lo + max(int(np.searchsorted(tb.seg_lo[lo:hi + 1], odo - rb[r], side="right")) - 1, 0)
+            if like[min(j, hi)] >= self.lost_lik:
+                k3 = k[near]
+                self.state[k3] = r
+                self.s[k3] = np.clip(odo - rb[r] + self.rng.normal(0.0, 0.005, len(k3)),
+                                     0.0, tb.length[r])
+        self.prev[k] = self.route_prev[self.state[k]]   # came in along the route (if on it)
+        seg = self._segments()[k]
         # arc from the start: along the route where the new place is on it, else the old
         # arc plus the signed distance from the old estimate to the new place
         old = self.estimate.arc_m if self.estimate is not None else 0.0
@@ -376,13 +460,14 @@ class MapMatcher:
     def update(self, tm: P.Telemetry) -> Estimate:
         """Advance by one sample and return the estimate (bounded work: n_particles)."""
         dl, rot, flags, fresh = self.front.step(tm)
-        heading = rot[:, 1].copy()
+        measured = rot[:, 1]
+        heading = _pitched(measured, self.droop) if self.droop else measured.copy()
         self.odometry_arc += dl
         self._advance(dl)
         tb = self.table
         seg = self._segments()
         if fresh:
-            lik = self._likelihood(seg, heading)
+            lik = self._likelihood(seg, heading, measured)
             predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
             # a particle pushed past a dead end claims the tip grows into the wall
             if self._dead_ends:
@@ -398,7 +483,7 @@ class MapMatcher:
                 moved = max(self.odometry_arc - self._lost_at, 0.0)
                 self._reseed(heading, centre, 0.02 + moved)
                 seg = self._segments()
-                self.w = self._likelihood(seg, heading)
+                self.w = self._likelihood(seg, heading, measured)
                 self.bad = 0
             else:
                 if self.bad == 0:
@@ -407,10 +492,43 @@ class MapMatcher:
             self.w /= self.w.sum()
         w = self.w
         est = self._estimate(tm.t, w, seg, heading, flags, dl)
+        if self.droop_estimation and fresh and dl != 0.0:
+            self._observe_droop(est, measured, abs(dl))
         if 1.0 / (w @ w) < self.n / 2:
             self._resample(w)
         self.estimate = est
         return est
+
+    def _observe_droop(self, est: Estimate, measured: np.ndarray, step: float) -> None:
+        """Update the droop from the IMU's elevation against the pipe's known slope.
+
+        Observable where the whole tip section lies in one straight stretch of a pipe
+        the filter is sure of: at least ``tip_chord_m`` past the node it entered by (the
+        section no longer spans the corner), a segment's worth from the node ahead (where
+        a free tip starts to point into the next pipe), the segment straight under it.
+        The droop is then the pipe's elevation minus the IMU's (the tip section's pitch
+        below the body; it also takes up a constant IMU pitch bias); it is averaged over
+        ``droop_window_m`` of travel (a running mean at first, then exponential)."""
+        if est.confidence is None or est.confidence < 0.95 or self._est_seg < 0:
+            return
+        tb = self.table
+        j = self._est_seg
+        s = est.pipe_arc_m
+        margin = max(self.chord, 0.02)
+        if s - float(tb.seg_lo[j]) < margin or est.remaining_m < margin \
+                or float(tb.seg_lo[j] + tb.seg_len[j]) - s < margin:
+            return
+        u = tb.seg_dir[j]
+        hm = math.hypot(float(measured[0]), float(measured[1]))
+        hu = math.hypot(float(u[0]), float(u[1]))
+        if hm < 1e-3 or hu < 1e-3:
+            return   # a vertical pipe or tip: the droop is not a pitch there
+        residual = math.atan2(float(u[2]), hu) - math.atan2(float(measured[2]), hm)
+        if abs(residual) > self.droop_max:
+            return
+        self.droop_travel += step
+        a = step / min(self.droop_travel, self.droop_window)
+        self.droop += min(a, 1.0) * (residual - self.droop)
 
     def _resample(self, w: np.ndarray) -> None:
         """Systematic resampling, with a little jitter on the odometry scale."""
@@ -418,7 +536,7 @@ class MapMatcher:
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), self.n - 1)
         self.state, self.s, self.travel = self.state[idx], self.s[idx], self.travel[idx]
         self.prev = self.prev[idx]
-        self.scale = self.scale[idx] + self.rng.normal(0.0, 0.1 * self.scale_sigma, self.n)
+        self.scale = self.scale[idx] + self.rng.normal(0.0, 0.02 * self.scale_sigma, self.n)
         self.w = np.full(self.n, 1.0 / self.n)
 
     def _estimate(self, t: float, w: np.ndarray, seg: np.ndarray, heading: np.ndarray,
@@ -467,6 +585,9 @@ class MapMatcher:
             position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
             in_d = st == d
             s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
+        lo, hi = int(tb.first[d]), int(tb.last[d])
+        self._est_seg = lo if lo == hi else lo + max(
+            int(np.searchsorted(tb.seg_lo[lo:hi + 1], s_mean, side="right")) - 1, 0)
         arc = float(ws @ travel)
         spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
         # odometry check: when the cloud is tight, the gap between the map's arc and the
@@ -474,20 +595,48 @@ class MapMatcher:
         # slip_window of travel: before, the initial belief settles)
         gap = arc - self.odometry_arc
         if spread < self.slip_tol and self.odometry_arc > self.slip_window:
-            if self._gap_ref is not None:
+            # the reference is kept for slip_window of travel, so that a gap the tip
+            # section's heading moves gradually (it pins the arc all along a corner it
+            # spans) adds up as a jump would
+            if self._gap_ref is None:
+                self._gap_ref, self._ref_arc = gap, self.odometry_arc
+            else:
                 allowed = self.slip_tol + 3.0 * self.scale_sigma * (self.odometry_arc - self._ref_arc)
                 if abs(gap - self._gap_ref) > allowed:
                     self._slip_until = self.odometry_arc + self.slip_hold
-            self._gap_ref, self._ref_arc = gap, self.odometry_arc
+                    self._gap_ref, self._ref_arc = gap, self.odometry_arc
+                elif self.odometry_arc - self._ref_arc > self.slip_window:
+                    self._gap_ref, self._ref_arc = gap, self.odometry_arc
         if self.odometry_arc <= self._slip_until:
             flags.add(Flag.ENCODER_SLIP)
         pid = d >> 1
-        if len(self.route) and not self.on_route[pid] and mass > 0.5:
-            flags.add(Flag.OFF_ROUTE)
+        if len(self.route):   # most of the weight off the route (in one pipe or several)
+            on = self.on_route[(np.arange(n_states) if states is None else states) >> 1]
+            if float(mass_state[~on].sum()) > 0.5:
+                flags.add(Flag.OFF_ROUTE)
         return Estimate(t, position, heading, arc, pipe=self._pipe_ids[pid],
                         confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],
                         remaining_m=max(float(tb.length[d]) - s_mean, 0.0), pipe_arc_m=s_mean,
                         flags=frozenset(flags))
+
+
+def _pitched(v: np.ndarray, angle: float) -> np.ndarray:
+    """(3,) unit ``v`` raised by ``angle`` rad in its vertical plane (v itself if vertical)."""
+    h = math.hypot(float(v[0]), float(v[1]))
+    if h < 1e-9:
+        return v.copy()
+    el = math.atan2(float(v[2]), h) + angle
+    c = math.cos(el) / h
+    return np.array([v[0] * c, v[1] * c, math.sin(el)])
+
+
+def _pitched_rows(v: np.ndarray, angle: float) -> np.ndarray:
+    """(m, 3) unit rows of ``v`` (m, 3) raised by ``angle`` rad in their vertical planes
+    (vertical rows unchanged)."""
+    h = np.hypot(v[:, 0], v[:, 1])
+    el = np.arctan2(v[:, 2], h) + angle
+    c = np.where(h > 1e-9, np.cos(el) / np.maximum(h, 1e-9), 1.0)
+    return np.column_stack((v[:, 0] * c, v[:, 1] * c, np.where(h > 1e-9, np.sin(el), v[:, 2])))
 
 
 __all__ = ["TIP_CHORD_M", "MapMatcher"]

@@ -37,7 +37,10 @@ from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.network.model import PipeNetwork
 from vineplan.recording import Recorder
+from vineplan.robot import Robot, load_robot
 from vineplan.route_geometry import RoutePath, frame_from_heading, route_path
+from vineplan.tip_sensors import section_heading
+from vineplan.transitions import tip_play
 
 #: standard gravity, m/s^2
 G = 9.80665
@@ -122,15 +125,21 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
                      = default_environment, environment_period_s: float = 2.0,
                      imu_freeze: tuple[float, float] | None = None,
                      encoder_slip: tuple[float, float] | None = None,
-                     tip_chord_m: float = 0.0) -> SyntheticStream:
+                     tip_chord_m: float | None = None,
+                     robot: Robot | None = None) -> SyntheticStream:
     """A tip moving from the route's start to its end at ``speed_m_s`` (m/s of tip),
     sampled at ``rate_hz``; ``noise`` defaults to :class:`SensorNoise` (BNO055-like);
     ``environment(arc_m, t)`` gives the DHT22's (degC, RH 0..1), read every
     ``environment_period_s`` and rounded to its 0.1 degC / 0.1 % resolution (None: no
-    DHT22). ``tip_chord_m``: the IMU's heading is the chord of the path over this length
-    behind the tip (its rigid tip section spans a corner; 0: the centreline tangent,
-    turning at the node). Deterministic for a given ``seed``."""
-    if not (0.0 <= tip_chord_m < 1.0):
+    DHT22). ``tip_chord_m``: the IMU's rigid tip section spans this length behind the tip
+    (default ``robot``'s r_eff, the bundled paper device's 88.3 mm): its heading is that of
+    :func:`vineplan.tip_sensors.section_heading`, within ``robot``'s tip play of the
+    path's chord over that length, as near as it can to the path's direction at the
+    section's joint (0: the centreline tangent, turning at the node). Deterministic for a
+    given ``seed``."""
+    robot = robot if robot is not None else load_robot()
+    tip_chord_m = robot.r_eff if tip_chord_m is None else tip_chord_m
+    if not (isinstance(tip_chord_m, (int, float)) and 0.0 <= tip_chord_m < 1.0):
         raise InvalidInputError("tip_chord_m", tip_chord_m, "a length in [0, 1) m")
     if not (math.isfinite(speed_m_s) and speed_m_s > 0):
         raise InvalidInputError("speed_m_s", speed_m_s, "a tip speed > 0 m/s")
@@ -151,7 +160,12 @@ def synthetic_stream(network: PipeNetwork, route: Sequence[str] | None = None, *
         tail = np.where((back >= 0)[:, None], path.position_at(np.maximum(back, 0.0)),
                         path.points[0] + back[:, None] * path.heading_at(0.0))
         chord = pos - tail
-        heading = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+        chord /= np.maximum(np.linalg.norm(chord, axis=1, keepdims=True), 1e-12)
+        chord = np.where((np.abs(arc) > 1e-9)[:, None], chord, path.heading_at(arc))
+        play = np.asarray(tip_play(robot, network.arrays.diameter), dtype=float)
+        play = play[[network.pipe_index(p) for p in path.pipes]][path.pipe_at(arc)]
+        heading = section_heading(chord, path.heading_at(np.maximum(back, 0.0)),
+                                  np.cos(play), np.sin(play))
     else:
         heading = path.heading_at(arc)
     pipe = path.pipe_at(arc)

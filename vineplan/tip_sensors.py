@@ -226,6 +226,25 @@ class SensorFront:
         self.correction = _rot_z(target - az)
 
 
+def section_heading(chord: np.ndarray, free: np.ndarray, play_cos: np.ndarray,
+                    play_sin: np.ndarray) -> np.ndarray:
+    """(m, 3) unit heading of the rigid tip section (carrying the IMU) in a pipe.
+
+    The section keeps within its play of the lumen's chord (the cone of half-angle
+    :func:`vineplan.transitions.tip_play` about ``chord``), as near as it can to where it
+    would rest free (``free``, e.g. the body's axis at the joint, drooped): ``free``
+    itself inside the cone, else the cone's edge towards it. ``chord``, ``free`` (m, 3)
+    unit; ``play_cos``, ``play_sin`` (m,) the cosine and sine of the play. The one model
+    of the tip's heading the map matcher and the synthetic streams share (the simulator
+    holds its tip the same way: sims.world's lumen cone).
+    """
+    t = np.einsum("ij,ij->i", chord, free)
+    w = free - t[:, None] * chord
+    w /= np.maximum(np.linalg.norm(w, axis=1), 1e-12)[:, None]
+    edge = play_cos[:, None] * chord + play_sin[:, None] * w
+    return np.where((t >= play_cos)[:, None], free, edge)
+
+
 def _finite_imu(imu: P.ImuSample) -> bool:
     """Every number finite (a sum is NaN or infinite if any term is; faster than a loop)."""
     total = (sum(imu.orientation) + sum(imu.angular_rate) + sum(imu.linear_acceleration)
@@ -248,4 +267,5 @@ def _q_from_matrix(r: np.ndarray) -> np.ndarray:
 
 
 
-__all__ = ["ADVANCE_RATIO", "Estimate", "Flag", "SensorFront", "quaternion_matrix"]
+__all__ = ["ADVANCE_RATIO", "Estimate", "Flag", "SensorFront", "quaternion_matrix",
+           "section_heading"]

@@ -59,13 +59,23 @@ def test_recovers_after_a_wrong_initial_pipe(lab3d, lab3d_noisy):
     assert err[first_corner:].mean() < 0.01
 
 
-def test_wrong_branch_is_detected(maze2d):
+# the tip's heading model: "centreline" turns at the node (no tip section), "robot" the
+# default, the paper device's 88.3 mm tip section within its 6.1 deg play: it looks
+# straight on for the first 13 mm past a 45 deg branch, so the branch is told later and
+# the right-pipe fraction on the maze (a branch at every node) is lower
+TIP_MODELS = {"centreline": {"tip_chord_m": 0.0}, "robot": {}}
+
+
+@pytest.mark.parametrize("model, right, flagged_from", [
+    ("centreline", 0.98, 0.17), ("robot", 0.90, 0.19)])
+def test_wrong_branch_is_detected(maze2d, model, right, flagged_from):
     """The plan says turn into the dead end S1 at J1; the tip went straight on (M2)."""
-    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=4)
-    est = run(MapMatcher(maze2d, ("M1", "S1"), start="IN", seed=0), s.telemetry)
+    tip = TIP_MODELS[model]
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=4, **tip)
+    est = run(MapMatcher(maze2d, ("M1", "S1"), start="IN", seed=0, **tip), s.telemetry)
     ok = right_pipe(est, s)
-    assert ok.mean() > 0.98
-    past_j1 = [e for e, r in zip(est, s.truth) if r["arc_m"] > 0.17]
+    assert ok.mean() > right
+    past_j1 = [e for e, r in zip(est, s.truth) if r["arc_m"] > flagged_from]
     assert all(Flag.OFF_ROUTE in e.flags for e in past_j1[10:])
     assert not any(Flag.OFF_ROUTE in e.flags for e, r in zip(est, s.truth) if r["arc_m"] < 0.14)
 
@@ -79,19 +89,23 @@ def test_right_branch_on_the_planned_route(maze2d):
     assert err.mean() < 0.01
 
 
-def test_no_route_still_picks_the_branch(maze2d):
+@pytest.mark.parametrize("model, right", [("centreline", 0.97), ("robot", 0.90)])
+def test_no_route_still_picks_the_branch(maze2d, model, right):
     """Without a plan every branch is equally likely a priori: headings decide."""
-    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=6)
-    est = run(MapMatcher(maze2d, start="IN", seed=3), s.telemetry)
-    assert right_pipe(est, s).mean() >= 0.97
+    tip = TIP_MODELS[model]
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=6, **tip)
+    est = run(MapMatcher(maze2d, start="IN", seed=3, **tip), s.telemetry)
+    assert right_pipe(est, s).mean() >= right
 
 
 def test_encoder_slip_is_flagged(lab3d):
-    """The encoder misses 50 mm of tip travel in P2; the next corner gives it away."""
+    """The encoder misses 50 mm of tip travel in P2 (arc 0.24-0.29 m, within the tip
+    section's 88 mm past C1): the heading of the section still spanning C1 gives it
+    away as the slip ends (before, 20-21 s at C2, with a tip turning at the node)."""
     s = synthetic_stream(lab3d, seed=9, encoder_slip=(12.0, 14.5))
     est = run(make_estimator("map", lab3d, seed=0), s.telemetry)
     slip = [e.t for e in est if Flag.ENCODER_SLIP in e.flags]
-    assert slip and 20.0 <= slip[0] <= 21.0          # at C2 (arc 0.4 m, t = 20 s)
+    assert slip and 14.5 <= slip[0] <= 15.0          # as the slip ends (t = 14.5 s)
     err = np.linalg.norm(positions(est) - truth_positions(s), axis=1)
     assert err[2200:].mean() < 0.01                   # and the arc is right again after
     dr = run(make_estimator("dead-reckoning", lab3d), s.telemetry)

@@ -44,7 +44,6 @@ COMMANDS = (
 NO_ROBOT = (
     "network",
     "robots",
-    "localize",
     "ports",
     "teleop",
 )

@@ -31,13 +31,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", choices=METHODS, default=None,
                    help="estimator (default: map with a network, else dead-reckoning)")
     p.add_argument("--seed", type=int, default=0, help="map matcher's random seed (default 0)")
-    p.add_argument("--tip-chord", type=float, default=0.0, metavar="M",
+    p.add_argument("--tip-chord", type=float, default=None, metavar="M",
                    help="map matcher: length of the tip section carrying the IMU, m; its "
-                        "heading is the chord across corners (0: the pipe's direction; "
-                        f"the paper's device: {TIP_CHORD_M})")
+                        "heading follows the chord across corners within the section's "
+                        "play (default: the robot's r_eff, the paper's device "
+                        f"{TIP_CHORD_M}; 0: the pipe's direction)")
     p.add_argument("--pitch-offset", type=float, default=0.0, metavar="DEG",
                    help="the tip section droops this far below the body's axis, deg "
-                        "(both methods; default 0)")
+                        "(both methods; default 0; the map matcher also estimates the "
+                        "droop online)")
+    p.add_argument("--no-droop-estimation", dest="droop_estimation", action="store_false",
+                   help="map matcher: do not estimate the tip's droop online")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object (SI)")
     p.add_argument("--plot", metavar="FILE", help="draw estimated vs reference path in 3D "
                    "(.png, .svg or .pdf)")
@@ -78,7 +82,11 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
     stream = read_stream(args.log)
     options: dict[str, Any] = {"pitch_offset_deg": args.pitch_offset}
     if method == "map":
-        options.update(seed=args.seed, tip_chord_m=args.tip_chord)
+        from vineplan.robot import load_robot
+
+        options.update(seed=args.seed, tip_chord_m=args.tip_chord,
+                       robot=load_robot(getattr(args, "robot", None)),
+                       droop_estimation=args.droop_estimation)
     result = localize(stream, method, network, route, **options)
     ev = result.evaluation
     picture = str(plot_localization(result, args.plot, network=network)) if args.plot else None
