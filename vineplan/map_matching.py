@@ -32,6 +32,8 @@ from vineplan.transitions import tip_play
 #: VI-A), for reference: the matcher takes ``tip_chord_m`` from its robot model
 #: (:attr:`vineplan.robot.Robot.r_eff`), of which this is the bundled default's value
 TIP_CHORD_M = 0.0883
+#: resolution of the droop in the expected headings, rad (0.06 deg: far below the IMU's noise)
+DROOP_QUANTUM_RAD = 1e-3
 
 
 @dataclass(frozen=True)
@@ -231,6 +233,8 @@ class MapMatcher:
         self.droop_window, self.droop_max = float(droop_window_m), math.radians(droop_max_deg)
         self.droop = 0.0            # estimated pitch of the IMU below the body's axis, rad
         self.droop_travel = 0.0     # travel over which the droop was observed, m
+        self._drooped_key: int | None = None
+        self._drooped = np.zeros((0, 3))
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
         self.slip_window, self.slip_hold = float(slip_window_m), float(slip_hold_m)
         arr = network.arrays
@@ -274,9 +278,10 @@ class MapMatcher:
         self._ref_arc = 0.0
         self._slip_until = -1.0
         self.estimate: Estimate | None = None
-        self._est_seg = -1
+        self._est_state = -1
         self._pipe_ids, self._node_ids = arr.pipe_ids, arr.node_ids
         self._partner = np.arange(len(self.table.length)) ^ 1
+        self._off_state = ~self.on_route[np.arange(len(self.table.length)) >> 1]
         self._open = np.diff(self.table.soff) > 0     # states with a way on at their end
         self._dead_ends = not self._open.all()
         self._straight = bool(np.array_equal(self.table.first, self.table.last))
@@ -371,24 +376,40 @@ class MapMatcher:
             if len(inside):
                 sc = np.maximum(self.s[inside], 0.0)
                 pv, sg = self.prev[inside], seg[inside]
-                if self._straight:
+                if self._straight:   # straight pipes: from the node, back and on
                     j = tb.last[pv]
+                    back = tb.seg_dir[j]
+                    u = tb.seg_dir[sg] * sc[:, None] + back * (chord - sc)[:, None]
                 else:   # the previous pipe's segment holding the joint, chord - sc before its end
                     j = np.searchsorted(tb.seg_g, tb.base[pv] + tb.length[pv] - (chord - sc),
                                         side="right") - 1
                     j = np.clip(j, tb.first[pv], tb.last[pv])
-                back = tb.seg_dir[j]
-                # the chord from the joint to the tip (the joint's point on the previous
-                # pipe's polyline, extended straight back past its start)
-                u = (tb.seg_a[sg] + (sc - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg]) - (
-                    tb.seg_a[j] + (tb.length[pv] - (chord - sc) - tb.seg_lo[j])[:, None] * back)
-                u /= np.maximum(np.linalg.norm(u, axis=1), 1e-12)[:, None]
-                free = _pitched_rows(back, -self.droop) if self.droop else back
+                    back = tb.seg_dir[j]
+                    # the chord from the joint to the tip (the joint's point on the previous
+                    # pipe's polyline, extended straight back past its start)
+                    u = (tb.seg_a[sg] + (sc - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg]) - (
+                        tb.seg_a[j] + (tb.length[pv] - (chord - sc) - tb.seg_lo[j])[:, None] * back)
+                u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-12)[:, None]
+                if not self.droop:
+                    free = back
+                elif len(tb.seg_len) <= 4 * self.n:
+                    free = self._drooped_dirs()[j]
+                else:
+                    free = _pitched_rows(back, -self.droop)
                 st = self.state[inside]
                 held = section_heading(u, free, self._play_cos[st], self._play_sin[st])
                 cos[inside] = held @ measured
         vmf = np.exp(np.maximum(self.kappa * (cos - 1.0), -50.0))
         return vmf if self.outlier == 0 else (1.0 - self.outlier) * vmf + self.outlier
+
+    def _drooped_dirs(self) -> np.ndarray:
+        """(S, 3) the segments' directions drooped by the estimated droop (rounded to
+        :data:`DROOP_QUANTUM_RAD`, kept until it changes by that)."""
+        q = round(self.droop / DROOP_QUANTUM_RAD)
+        if q != self._drooped_key:
+            self._drooped_key = q
+            self._drooped = _pitched_rows(self.table.seg_dir, -q * DROOP_QUANTUM_RAD)
+        return self._drooped
 
     def _normal(self) -> np.ndarray:
         """(n,) standard normal draws, from blocks drawn ahead (one draw per 64 samples)."""
@@ -509,12 +530,17 @@ class MapMatcher:
         The droop is then the pipe's elevation minus the IMU's (the tip section's pitch
         below the body; it also takes up a constant IMU pitch bias); it is averaged over
         ``droop_window_m`` of travel (a running mean at first, then exponential)."""
-        if est.confidence is None or est.confidence < 0.95 or self._est_seg < 0:
+        d = self._est_state
+        if est.confidence is None or est.confidence < 0.95 or d < 0:
             return
         tb = self.table
-        j = self._est_seg
         s = est.pipe_arc_m
         margin = max(self.chord, 0.02)
+        if s < margin or est.remaining_m < margin:
+            return
+        lo, hi = int(tb.first[d]), int(tb.last[d])
+        j = lo if lo == hi else lo + max(
+            int(np.searchsorted(tb.seg_lo[lo:hi + 1], s, side="right")) - 1, 0)
         if s - float(tb.seg_lo[j]) < margin or est.remaining_m < margin \
                 or float(tb.seg_lo[j] + tb.seg_len[j]) - s < margin:
             return
@@ -585,9 +611,7 @@ class MapMatcher:
             position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
             in_d = st == d
             s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
-        lo, hi = int(tb.first[d]), int(tb.last[d])
-        self._est_seg = lo if lo == hi else lo + max(
-            int(np.searchsorted(tb.seg_lo[lo:hi + 1], s_mean, side="right")) - 1, 0)
+        self._est_state = d
         arc = float(ws @ travel)
         spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
         # odometry check: when the cloud is tight, the gap between the map's arc and the
@@ -611,8 +635,8 @@ class MapMatcher:
             flags.add(Flag.ENCODER_SLIP)
         pid = d >> 1
         if len(self.route):   # most of the weight off the route (in one pipe or several)
-            on = self.on_route[(np.arange(n_states) if states is None else states) >> 1]
-            if float(mass_state[~on].sum()) > 0.5:
+            off = self._off_state if states is None else ~self.on_route[states >> 1]
+            if float(mass_state[off].sum()) > 0.5:
                 flags.add(Flag.OFF_ROUTE)
         return Estimate(t, position, heading, arc, pipe=self._pipe_ids[pid],
                         confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],

@@ -238,10 +238,10 @@ def section_heading(chord: np.ndarray, free: np.ndarray, play_cos: np.ndarray,
     of the tip's heading the map matcher and the synthetic streams share (the simulator
     holds its tip the same way: sims.world's lumen cone).
     """
-    t = np.einsum("ij,ij->i", chord, free)
+    t = (chord * free).sum(axis=1)
     w = free - t[:, None] * chord
-    w /= np.maximum(np.linalg.norm(w, axis=1), 1e-12)[:, None]
-    edge = play_cos[:, None] * chord + play_sin[:, None] * w
+    scale = play_sin / np.maximum(np.sqrt((w * w).sum(axis=1)), 1e-12)
+    edge = play_cos[:, None] * chord + scale[:, None] * w
     return np.where((t >= play_cos)[:, None], free, edge)
 
 
