@@ -172,9 +172,14 @@ class MapMatcher:
     arcs agree within the tolerance, after the first ``slip_window_m`` of travel, where
     the initial belief settles). ``dead_end_sigma_m``: a particle whose odometry pushes
     it this far past a dead end has lost most of its weight (a real tip there stops and
-    the body buckles; the estimate stays at the end). ``tip_chord_m``: within this
-    length after a node the expected heading is the chord across the corner (the rigid
-    tip section carrying the IMU spans it; 0: the pipe's direction at once);
+    the body buckles; the estimate stays at the end). ``tip_chord_m``: the length of
+    the rigid tip section carrying the IMU (default ``robot``'s r_eff; ``robot`` default the bundled paper device, 88.3 mm; 0: the pipe's
+    direction at once): while it spans a corner or a bend, the expected heading is held
+    within the section's play (``vineplan.transitions.tip_play``) of the lumen's chord
+    (:func:`vineplan.tip_sensors.section_heading`); ``droop_estimation``: estimate the
+    section's droop below the body online from the IMU's pitch against the known slope
+    of straight pipes (over ``droop_window_m`` of travel, samples off by more than
+    ``droop_max_deg`` ignored; ``droop`` holds it, rad);
     ``outlier_probability``: the chance a heading sample is unrelated to the pipe
     (heavier tails for a tip that wobbles or a sensor that glitches). Sensor
     options as :class:`DeadReckoning` (always in the world frame).
