@@ -46,7 +46,6 @@ COMMANDS = (
 NO_ROBOT = (
     "network",
     "robots",
-    "localize",
     "ports",
     "teleop",
 )
