@@ -251,7 +251,7 @@ def _raw_threshold(geometry: tuple, m: int, budget: int, floor: int, known: int)
     lo, hi = -1, len(grid)          # grid[lo] fits (or none), grid[hi] does not (or none)
     while hi - lo > 1:
         mid = (lo + hi) // 2
-        if _search(geometry, grid[mid], m, m, budget)[0]:
+        if junction_search(geometry, grid[mid], m, m, budget)[0]:
             lo = mid
         else:
             hi = mid
@@ -270,10 +270,16 @@ def seed_is_ours() -> bool:
         return ou.RNG.getSeed() == FIT_SEED
 
 
-def _search(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int, budget: int
-            ) -> tuple[bool, tuple]:
-    """One deterministic RRTConnect search; in this process when OMPL's seed generator is
-    ours, else in a fresh interpreter (see the module docstring)."""
+def junction_search(geometry: tuple, turn_deg: int, d_in_mm: int, d_out_mm: int, budget: int
+                    ) -> tuple[bool, tuple]:
+    """One deterministic RRTConnect search through one junction shape: ``(solved, path)``.
+
+    ``geometry`` as :func:`robot_geometry` gives it (SI), ``turn_deg`` the turn (deg),
+    ``d_in_mm``/``d_out_mm`` the pipes' diameters (mm), ``budget`` the validity checks
+    the search may make (a count). ``path`` is a tuple of configurations (s, e, a1, a2)
+    (m, m, rad, rad), empty when not solved. Runs in this process when OMPL's seed
+    generator is ours, else in a fresh interpreter (see the module docstring): the same
+    answer either way. :func:`fit_threshold` bisects with it."""
     if seed_is_ours():
         return _rrt_connect(geometry, turn_deg, d_in_mm, d_out_mm, budget)
     code = ("import json,sys; from vineplan.manoeuvre import _rrt_connect; "
@@ -432,6 +438,7 @@ __all__ = [
     "fit_cache_dir",
     "fit_threshold",
     "junction_fits",
+    "junction_search",
     "robot_geometry",
     "seed_is_ours",
     "trivial_fit_diameter",

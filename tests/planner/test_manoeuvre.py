@@ -37,10 +37,10 @@ def test_geometry_settles_narrow_and_wide_pipes_without_a_search(robot):
 
 def test_one_search_is_reproducible_here_and_in_a_fresh_interpreter(robot, monkeypatch):
     g = mv.robot_geometry(robot)
-    here = mv._search(g, 90, 80, 80, 4000)
-    assert here == mv._search(g, 90, 80, 80, 4000)
+    here = mv.junction_search(g, 90, 80, 80, 4000)
+    assert here == mv.junction_search(g, 90, 80, 80, 4000)
     monkeypatch.setattr(mv, "seed_is_ours", lambda: False)
-    fresh = mv._search(g, 90, 80, 80, 4000)
+    fresh = mv.junction_search(g, 90, 80, 80, 4000)
     assert fresh[0] == here[0] and fresh[1] == pytest.approx(here[1], abs=1e-12)
 
 
