@@ -630,16 +630,28 @@ class Supervisor:
             self._stall_retries = 0
         return "released"
 
+    def check_arc(self, j: int) -> float:
+        """Tip arc (m) at which leg ``j``'s branch is checked: the IMU measures the tip
+        section, from the distal joint ``r_eff`` behind the tip end to the tip end, so
+        its heading is the outgoing pipe's only once the joint too is inside that pipe,
+        ``wrong_branch_check_m`` past the junction (the wall aligns it). Not past the
+        next leg's steer start (the tip still straight in this junction's pipe; beyond
+        it a steer for the next junction bends it) nor the route's end."""
+        leg = self.legs[j]
+        arc = leg.junction_m + float(self.robot.r_eff) + self.cfg.wrong_branch_check_m
+        if j + 1 < len(self.legs):
+            arc = min(arc, self.legs[j + 1].steer_start_m)
+        return min(arc, self.length_m - self.cfg.goal_tolerance_m)
+
     def _check_branch(self) -> str | None:
-        """Wrong branch: once the tip is ``wrong_branch_check_m`` past a junction (inside
-        the next pipe, whose wall aligns it), its IMU heading is off the planned pipe and
-        nearer one of the junction's others."""
+        """Wrong branch: once the tip section lies in the next pipe (:meth:`check_arc`),
+        its IMU heading is off the planned pipe and nearer one of the junction's others."""
         tm = self.tm
         j = self._checked_leg + 1
         if j >= len(self.legs) or j > self.k:
             return None
         leg = self.legs[j]
-        if self.arc_m < leg.junction_m + self.cfg.wrong_branch_check_m:
+        if self.arc_m < self.check_arc(j):
             return None
         if tm is None or tm.imu is None or not tm.imu.is_finite():
             return None

@@ -17,24 +17,33 @@ SIM_FAULTS = {"motor-stall": "MotorStall", "tendon-snap": "TendonSnap",
 
 @pytest.fixture(scope="session")
 def plans(robot):
+    """plans(network, start, goal, model=default robot) -> (network, plan), each planned once."""
     cache = {}
 
-    def get(name, start, goal):
-        if (name, goal) not in cache:
+    def get(name, start, goal, model=None):
+        model = model or robot
+        key = (name, start, goal, model)
+        if key not in cache:
             net = load_network(name)
-            cache[name, goal] = (net, plan_route(net, robot, start, goal))
-        return cache[name, goal]
+            cache[key] = (net, plan_route(net, model, start, goal))
+        return cache[key]
     return get
 
 
 @pytest.fixture
 def fly(robot, plans, tmp_path):
-    """fly(network, start, goal, faults={kind: t}, seed=0, grip=True) -> (summary, records)."""
+    """fly(network, start, goal, faults={kind: t}, seed=0, grip=True, robot=default,
+    edit=None) -> (summary, records, plan); ``edit(plan) -> plan`` changes the plan flown."""
     import sims
     from sims.device import installed_spool_angles
 
-    def run(name, start, goal, faults=None, *, seed=0, grip=True, log=None, **kw):
-        net, plan = plans(name, start, goal)
+    default = robot
+
+    def run(name, start, goal, faults=None, *, seed=0, grip=True, log=None, robot=None,
+            edit=None, **kw):
+        robot = robot or default
+        net, plan = plans(name, start, goal, robot)
+        plan = edit(plan) if edit is not None else plan
         faults = dict(faults or {})
         world = []
         for kind, t in faults.items():

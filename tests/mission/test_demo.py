@@ -8,7 +8,7 @@ from vineplan.cli import main
 
 
 @pytest.mark.slow
-def test_demo_flies_the_maze_through_the_virtual_device_and_the_braced_branch(tmp_path, capsys):
+def test_demo_flies_the_maze_through_the_virtual_device_and_the_anti_gravity_branch(tmp_path, capsys):
     assert main(["demo", "--out", str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "2 of 2 missions reached their goal" in text

@@ -23,6 +23,17 @@ def planned(robot):
     return out
 
 
+@pytest.fixture(scope="session")
+def braced(soft_roll):
+    """(network, plan) of the anti-gravity branch for the body soft in torsion: its up
+    steer needs the brace, so the plan holds, braces, steers, grows through, releases
+    (the default body holds that steer unbraced and its plan never braces)."""
+    net = load_network("antigravity")
+    plan = plan_route(net, soft_roll, *MISSIONS["antigravity"])
+    assert any(d.brace for d in plan.decisions), "the soft-roll plan no longer braces"
+    return net, plan
+
+
 def make_port(robot, network, start, faults=None, *, brace_works=True, seed=0):
     """The rail double with robot faults, wrapped for link faults (kind -> port time)."""
     faults = dict(faults or {})

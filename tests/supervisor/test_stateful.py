@@ -35,8 +35,9 @@ S = State
 
 
 @pytest.fixture(scope="module")
-def machine_class(robot, planned):
-    net, plan = planned["antigravity"]  # it holds, braces, steers, grows through, releases
+def machine_class(soft_roll, braced):
+    robot = soft_roll
+    net, plan = braced  # it holds, braces, steers, grows through, releases
     legs = legs_from_plan(plan, robot, net)
     cfg = SupervisorConfig()
 

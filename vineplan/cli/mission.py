@@ -25,6 +25,11 @@ from vineplan.fault_injection import FAULT_KINDS, LINK_FAULTS, parse_inject
 
 #: heartbeat period (s, device clock) of the virtual device's firmware
 VIRTUAL_HEARTBEAT_S = 0.5
+#: the virtual firmware's dead man trips after this many periods without the host (the
+#: hardware default is 2.5): at x10 its 2.5 s of device time leave the host's heartbeats
+#: 250 ms of wall-time jitter on a loaded machine (125 ms tripped it now and then, the
+#: simulator behind the device thread being busy over a steer's joint equilibrium)
+VIRTUAL_DEAD_MAN_PERIODS = 5.0
 #: the link declares the virtual device lost after this many silent heartbeat periods
 #: (the simulator behind it may take a while over a braced steer's joint equilibrium)
 VIRTUAL_DEVICE_TIMEOUT_PERIODS = 10.0
@@ -140,9 +145,9 @@ def build_port(args: argparse.Namespace, robot: Any, network: Any, start: str):
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise InvalidInputError("--speed", args.speed, "a time scale > 0")
     config = dataclasses.replace(config, link_timeout_s=VIRTUAL_LINK_TIMEOUT_S)
-    # the firmware's dead man at 0.5 s periods (1.25 s to trip): at x10 that is still
-    # 125 ms of wall time for the host's jitter
-    with VirtualDevice(sim, speed=args.speed, heartbeat_period_s=VIRTUAL_HEARTBEAT_S) as dev:
+    # the firmware's dead man at 0.5 s periods (VIRTUAL_DEAD_MAN_PERIODS, 2.5 s to trip)
+    with VirtualDevice(sim, speed=args.speed, heartbeat_period_s=VIRTUAL_HEARTBEAT_S,
+                       heartbeat_timeout_periods=VIRTUAL_DEAD_MAN_PERIODS) as dev:
         port = SerialLink(dev.path, speed=args.speed, auto_heartbeat=False,
                           device_timeout_periods=VIRTUAL_DEVICE_TIMEOUT_PERIODS)
 
