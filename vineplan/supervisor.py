@@ -134,6 +134,16 @@ class Supervisor:
         self._grace_until = -math.inf
 
     # --- operator ------------------------------------------------------------------
+    @property
+    def safe_since(self) -> float:
+        """Port time (s) at which the supervisor last entered the latched safe state."""
+        return self._safe_t
+
+    @property
+    def grace_until(self) -> float:
+        """Port time (s) until which a re-armed device may still report its old latch."""
+        return self._grace_until
+
     def estop(self) -> None:
         """Operator e-stop: the supervisor sends EStop at its next tick (<= tick_s)."""
         with self._lock:

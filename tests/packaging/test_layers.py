@@ -33,18 +33,9 @@ PACKAGES = ("vineplan", "hardware_io", "sims", "benchmarks", "tests")
 WIRING = ("vineplan.cli", "vineplan.mission")
 #: underscore names that are public API by convention (namedtuple's methods)
 PUBLIC_UNDERSCORE = frozenset(("_replace", "_asdict", "_fields", "_field_defaults", "_make"))
-#: who removes the supervisor tests' uses of their fakes' and the supervisor's private state
-_SUPERVISOR = "supervisor work (tests/supervisor, in progress at the merge of device-ik and planner)"
 #: private uses known and owned by another branch: (module, name) -> who removes it. Each
 #: one is reported as a warning, and an entry that no longer matches fails the test.
-KNOWN_ELSEWHERE: dict[tuple[str, str], str] = {
-    **{("tests.supervisor.test_faults", f"device.{n}"): _SUPERVISOR
-       for n in ("_estop", "_feed", "_hb_lost", "_pulse")},
-    **{("tests.supervisor.test_stateful", f"world.{n}"): _SUPERVISOR
-       for n in ("_estop", "_feed", "_hb_lost", "_pulse")},
-    **{("tests.supervisor.test_stateful", f"self.sup.{n}"): _SUPERVISOR
-       for n in ("_grace_until", "_safe_t")},
-}
+KNOWN_ELSEWHERE: dict[tuple[str, str], str] = {}
 
 
 @dataclass(frozen=True)

@@ -44,12 +44,12 @@ class RailRobot:
         self._t = 0.0
         self._closed = False
         self.phi = np.zeros(3)
-        self._pulse = [None, None, None]  # (duty, until)
-        self._estop = False
-        self._hb_lost = False
+        self.pulses = [None, None, None]  # (duty, until)
+        self.estop_latched = False
+        self.heartbeat_lost = False
         self._last_hb = 0.0
         self._sp, self._p = 0.0, 0.0
-        self._feed = 0.0
+        self.feed_rate = 0.0
         self._brace, self._brace_t = P.BraceState.RETRACTED, 0.0
         self._brace_cmd = False
         self.arc = 0.0
@@ -92,40 +92,40 @@ class RailRobot:
             self._last_hb = self._t
             return
         if isinstance(command, P.Rearm):
-            self._estop = self._hb_lost = False
+            self.estop_latched = self.heartbeat_lost = False
             self._last_hb = self._t
             return
         if isinstance(command, (P.EStop, P.StopMotors)):
             self._settle(stop=True)
             if isinstance(command, P.EStop):
-                self._estop, self._feed = True, 0.0
+                self.estop_latched, self.feed_rate = True, 0.0
             return
-        latched = self._estop or self._hb_lost
+        latched = self.estop_latched or self.heartbeat_lost
         if isinstance(command, P.MotorPWM) and not latched:
             self._settle()
-            self._pulse[command.motor] = (command.duty, self._t + command.duration_s)
+            self.pulses[command.motor] = (command.duty, self._t + command.duration_s)
         elif isinstance(command, P.SetPressure):
             self._sp = command.pa
         elif isinstance(command, P.Feed) and not latched:
-            self._feed = command.rate_m_s
+            self.feed_rate = command.rate_m_s
         elif isinstance(command, P.Brace) and not latched:
             self._brace_cmd, self._brace_t = command.extend, self._t
             self._brace = P.BraceState.EXTENDING if command.extend else P.BraceState.RETRACTING
 
     def _settle(self, stop: bool = False, dt: float | None = None) -> None:
-        for m, p in enumerate(self._pulse):
+        for m, p in enumerate(self.pulses):
             if p is None:
                 continue
             duty, until = p
             if self._stalled(m, duty):
                 if stop or self._t >= until:
-                    self._pulse[m] = None
+                    self.pulses[m] = None
                 continue
             if dt is not None:
                 run = max(0.0, min(dt, until - (self._t - dt)))
                 self.phi[m] += self.gm.turn(duty, run)
             if stop or self._t >= until:
-                self._pulse[m] = None
+                self.pulses[m] = None
 
     def _stalled(self, motor: int, duty: float) -> bool:
         return self._fault_on("motor-stall") and duty > 0
@@ -142,10 +142,10 @@ class RailRobot:
 
     # --- world ---------------------------------------------------------------------
     def _step(self, dt: float) -> None:
-        if self._t - self._last_hb > self.heartbeat_timeout_s and not self._hb_lost:
-            self._hb_lost = True
+        if self._t - self._last_hb > self.heartbeat_timeout_s and not self.heartbeat_lost:
+            self.heartbeat_lost = True
             self._settle(stop=True)
-            self._feed = 0.0
+            self.feed_rate = 0.0
         self._settle(dt=dt)
         if self._fault_on("tendon-snap"):  # the right and the up tendon break
             self._snapped = {0, 2}
@@ -157,10 +157,10 @@ class RailRobot:
         if not self._brace_cmd and self._brace is P.BraceState.RETRACTING \
                 and self._t - self._brace_t >= self.brace_time_s:
             self._brace = P.BraceState.RETRACTED
-        grows = (self._p >= self.robot.yield_pressure + 500.0 and not self._estop
-                 and not self._hb_lost and self._feed > 0 and not self._blocked)
+        grows = (self._p >= self.robot.yield_pressure + 500.0 and not self.estop_latched
+                 and not self.heartbeat_lost and self.feed_rate > 0 and not self._blocked)
         if grows:
-            self._advance(self._feed * dt / 2.0)
+            self._advance(self.feed_rate * dt / 2.0)
 
     def _pipe_length(self, pid: str) -> float:
         length = self.net.pipes[pid].length
@@ -244,12 +244,12 @@ class RailRobot:
 
     def _telemetry(self) -> P.Telemetry:
         faults = set()
-        if self._estop:
+        if self.estop_latched:
             faults.add(P.Fault.ESTOP)
-        if self._hb_lost:
+        if self.heartbeat_lost:
             faults.add(P.Fault.HEARTBEAT_LOST)
         motors = []
-        for m, p in enumerate(self._pulse):
+        for m, p in enumerate(self.pulses):
             stalled = p is not None and self._stalled(m, p[0])
             if stalled:
                 faults.add(P.Fault.MOTOR_STALL)

@@ -44,8 +44,8 @@ def test_latched_faults_stop_everything(robot, planned, tmp_path, kind):
     after = [c for t, c, why, _ in sup.sent if t >= safe_at and isinstance(c, ACTUATOR_COMMANDS)]
     assert after == []
     device = sup.port.inner
-    assert device._hb_lost or device._estop
-    assert device._feed == 0.0 and all(p is None for p in device._pulse)
+    assert device.heartbeat_lost or device.estop_latched
+    assert device.feed_rate == 0.0 and all(p is None for p in device.pulses)
 
 
 def test_operator_estop_is_sent_within_100_ms(robot, planned, tmp_path):

@@ -124,10 +124,10 @@ def machine_class(soft_roll, braced):
                     latched = False
                 elif latched and isinstance(command, ACTUATOR_COMMANDS):
                     assert reason == "safe" and command == P.SetPressure(0.0), command
-            if self.sup.state is S.SAFE and self.port.now() - self.sup._safe_t > 2 * cfg.tick_s:
+            if self.sup.state is S.SAFE and self.port.now() - self.sup.safe_since > 2 * cfg.tick_s:
                 world = self.port.inner  # the device behind the link is latched too
-                assert world._estop or world._hb_lost
-                assert world._feed == 0.0 and all(p is None for p in world._pulse)
+                assert world.estop_latched or world.heartbeat_lost
+                assert world.feed_rate == 0.0 and all(p is None for p in world.pulses)
 
         @invariant()
         def every_command_is_asked_for(self):
@@ -155,7 +155,7 @@ def machine_class(soft_roll, braced):
             if self.sup.state is S.SAFE or (self.sup.tm is not None and (
                     P.Fault.ESTOP in self.sup.tm.faults or P.Fault.HEARTBEAT_LOST in self.sup.tm.faults)):
                 assert self.sup.state not in (S.PASSIVE, S.APPROACH, S.GROW_THROUGH) \
-                    or self.sup.tm.t <= self.sup._grace_until
+                    or self.sup.tm.t <= self.sup.grace_until
 
     return SupervisorMachine
 
