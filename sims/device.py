@@ -1,14 +1,14 @@
 """The steering device: three spool gearmotors, their tendons, the tip's joint angles.
 
-* **Gearmotors** (:class:`Gearmotor`). Pololu 700:1 plastic planetary gearmotors driven
-  by PWM (DRV8838) from the tip board's 3.3 V: at duty ``d`` the effective voltage is
-  ``d V``, so the torque-speed line is ``omega = omega_nl (d - tau / tau_stall)`` at the
-  spool. Stall torque 13.0 N*mm (paper Sec. VI-B, at 3.3 V), gear ratio 700:1 (paper
-  Sec. V-A); no-load speed 25 rpm at the spool (estimate: Pololu's sub-micro 700:1
-  plastic planetary family at 3 V; the paper gives none). The gearbox is not
-  back-drivable (a stopped motor holds its spool). The plastic gearbox's wear (the
-  decaying blocked force of Sec. VI-B) is an optional loss of stall torque per hour
-  run. A motor whose load reaches its torque at the commanded duty stalls.
+* **Gearmotors** (:class:`SpoolMotor`): the project's one gearmotor model,
+  :class:`vineplan.gearmotor.Gearmotor` (the supervisor's too): Pololu 700:1 plastic
+  planetary gearmotors on PWM at 3.3 V, the torque-speed line ``omega = omega_nl (d -
+  tau / tau_stall)`` at the spool, stall torque 13.0 N*mm (paper Sec. VI-B), no-load
+  speed 25 rpm (estimate), not back-drivable, optional gearbox wear per hour run (its
+  docstring has the sources). Here each motor adds its state: the command, the spool
+  angle, the hours run (wear), a jammed gearbox (fault) and a snapped tendon. A
+  motor whose load reaches its torque at the commanded duty stalls; a load past
+  :data:`BACKDRIVE_FACTOR` times the stall torque back-drives the stopped gearbox.
 * **Tendons** wind on the spools (radius r_m): tendon j is taut when the length wound
   in, ``r_m phi_j``, exceeds the shortening its path needs at the joint angles
   (:func:`sims.models.tendon_shortening`, the project's tendon-path function); its
@@ -32,6 +32,7 @@ import numpy as np
 
 from sims import models
 from sims.floatmath import FLOAT
+from vineplan.gearmotor import Gearmotor
 from vineplan.robot import Robot
 
 #: tendon axial stiffness (N/m). Estimate: braided line, EA ~ 450 N over ~0.15 m.
@@ -51,30 +52,12 @@ MAX_NEWTON_STEP = 0.1
 RESIDUAL_TOLERANCE = 1e-5
 
 
-@dataclass(frozen=True)
-class GearmotorSpec:
-    """One spool gearmotor at the supply voltage (see module docstring for sources).
-
-    ``stall_torque`` N*m and ``no_load_speed`` rad/s at the spool; ``wear_per_hour``:
-    fraction of stall torque the plastic gearbox loses per hour of running (0: none).
-    """
-
-    stall_torque: float
-    no_load_speed: float = 25.0 * 2.0 * math.pi / 60.0
-    gear_ratio: float = 700.0
-    supply_voltage: float = 3.3
-    wear_per_hour: float = 0.0
-
-    @classmethod
-    def for_robot(cls, robot: Robot, **changes: float) -> GearmotorSpec:
-        return cls(stall_torque=robot.stall_torque, gear_ratio=robot.gear_ratio, **changes)
-
-
 @dataclass
-class Gearmotor:
-    """State of one spool motor: command, spool angle (rad), load, wear, faults."""
+class SpoolMotor:
+    """State of one spool motor (its physics: ``model``, :class:`vineplan.gearmotor.
+    Gearmotor`): command, spool angle (rad), stalled, run time (s, for wear), faults."""
 
-    spec: GearmotorSpec
+    model: Gearmotor
     phi: float = 0.0
     duty: float = 0.0
     until: float = 0.0
@@ -87,21 +70,14 @@ class Gearmotor:
     @property
     def available_torque(self) -> float:
         """Stall torque now (N*m at the spool), after wear and faults."""
-        wear = min(0.9, self.spec.wear_per_hour * self.run_time_s / 3600.0)
-        return self.spec.stall_torque * (1.0 - wear) * self.torque_scale
+        return self.model.available_torque(self.run_time_s) * self.torque_scale
 
     def speed(self, load: float) -> float:
         """Spool speed (rad/s, + winds in) at the commanded duty against tension torque
         ``load`` (N*m). Zero when stopped or stalled (the gearbox does not back-drive)."""
         if not self.running:
             return 0.0
-        d = self.duty
-        if d > 0:
-            tau_s = self.available_torque
-            if tau_s <= 0.0:
-                return 0.0
-            return max(0.0, self.spec.no_load_speed * (d - load / tau_s))
-        return self.spec.no_load_speed * d
+        return self.model.speed(self.duty, load, torque=self.available_torque)
 
 
 @dataclass
@@ -161,10 +137,10 @@ def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
 class Device:
     """The three motors and the tip's equilibrium (module docstring)."""
 
-    def __init__(self, robot: Robot, spec: GearmotorSpec | None = None):
+    def __init__(self, robot: Robot, gearmotor: Gearmotor | None = None):
         self.robot = robot
-        spec = GearmotorSpec.for_robot(robot) if spec is None else spec
-        self.motors = [Gearmotor(spec, phi=p) for p in installed_spool_angles(robot)]
+        gm = Gearmotor.of(robot) if gearmotor is None else gearmotor
+        self.motors = [SpoolMotor(gm, phi=p) for p in installed_spool_angles(robot)]
         self.pose = DevicePose()
         # the spool pays out at most twice the installed slack beyond it (estimate: the
         # tendon's spare length on the spool); winding in is stopped by the joint cone
@@ -236,7 +212,7 @@ class Device:
             phi = m.phi + w * dt
             phi = max(self.phi_min, phi)
             m.phi = phi
-            stalled = m.duty > 0 and w <= 1e-3 * m.spec.no_load_speed
+            stalled = m.duty > 0 and w <= 1e-3 * m.model.free_speed
             if stalled != m.stalled:
                 m.stalled, changed = stalled, True
             if t + 1e-12 >= m.until:
@@ -352,7 +328,7 @@ class Device:
         # until the tension is at the limit (next solve)
         rm = robot.r_m
         for j, m in enumerate(self.motors):
-            limit_n = BACKDRIVE_FACTOR * m.spec.stall_torque / rm
+            limit_n = BACKDRIVE_FACTOR * m.model.stall_torque / rm
             if self.pose.tensions[j] > limit_n:
                 m.phi -= (self.pose.tensions[j] - limit_n) / (TENDON_STIFFNESS * rm)
         self.pose.iterations = it

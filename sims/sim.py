@@ -31,7 +31,7 @@ import numpy as np
 
 from sims import models
 from sims.brace import Brace
-from sims.device import Device, GearmotorSpec, Walls
+from sims.device import Device, Walls
 from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
 from sims.pneumatics import Pneumatics
@@ -40,6 +40,7 @@ from sims.truth import Truth
 from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
+from vineplan.gearmotor import Gearmotor
 from vineplan.network import PipeNetwork
 from vineplan.recording import Recorder
 from vineplan.robot import Robot
@@ -91,6 +92,8 @@ class VineSim:
     noise) comes from it: same seed, same commands, same recording. ``sensors`` :
     :class:`SensorConfig`. ``faults`` : :class:`sims.faults.FaultSpec` list.
     ``climate``, ``obstructions`` : the environment (:mod:`sims.environment`).
+    ``motor`` : the spool gearmotors' :class:`vineplan.gearmotor.Gearmotor` (default
+    ``Gearmotor.of(robot)``; e.g. with ``wear_per_hour``).
     ``recorder`` : a path, a text stream or a :class:`vineplan.recording.Recorder`:
     telemetry, commands and truth (every ``truth_period_s``) as JSON lines.
     """
@@ -99,7 +102,7 @@ class VineSim:
                  *, start: str | tuple[str, str] | None = None, start_arc: float = 0.0,
                  seed: int = 0, sensors: SensorConfig | None = None,
                  faults: Iterable[FaultSpec] = (), climate: Climate | None = None,
-                 obstructions: Iterable[Obstruction] = (), motor: GearmotorSpec | None = None,
+                 obstructions: Iterable[Obstruction] = (), motor: Gearmotor | None = None,
                  brace: Brace | None = None, heartbeat_period_s: float = 0.5,
                  max_step_s: float = 0.02, name: str = "vinesim",
                  recorder: str | Path | IO[str] | Recorder | None = None,

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vineplan.errors import InvalidInputError
-from vineplan.gearmotor import FREE_SPEED_RAD_S, Gearmotor
+from vineplan.gearmotor import FREE_SPEED_RAD_S, MAX_WEAR, Gearmotor
 
 
 @pytest.fixture
@@ -60,3 +60,21 @@ def test_bad_parameters(field, value):
     kwargs = {"stall_torque": 0.013, field: value}
     with pytest.raises(InvalidInputError, match=field):
         Gearmotor(**kwargs)
+
+
+def test_wear_lowers_the_stall_torque_to_a_floor(robot):
+    gm = Gearmotor.of(robot, wear_per_hour=0.2)
+    assert gm.available_torque() == gm.stall_torque
+    assert gm.available_torque(1800.0) == pytest.approx(0.9 * gm.stall_torque)
+    assert gm.available_torque(100 * 3600.0) == pytest.approx((1 - MAX_WEAR) * gm.stall_torque)
+    worn = gm.available_torque(3600.0)
+    assert gm.speed(0.5, load=0.45 * gm.stall_torque, torque=worn) == 0.0   # worn: stalls
+    assert gm.speed(0.5, load=0.45 * gm.stall_torque) > 0.0                 # new: turns
+    assert gm.speed(0.5, torque=0.0) == 0.0                                 # jammed
+    assert gm.speed(-0.5, torque=0.0) == pytest.approx(-0.5 * gm.free_speed)
+
+
+@pytest.mark.parametrize("bad", [-0.1, math.nan])
+def test_bad_wear(bad):
+    with pytest.raises(InvalidInputError, match="wear_per_hour"):
+        Gearmotor(stall_torque=0.013, wear_per_hour=bad)

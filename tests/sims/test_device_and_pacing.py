@@ -5,35 +5,49 @@ from __future__ import annotations
 import pytest
 
 from sims import VineSim
-from sims.device import Device, Gearmotor, GearmotorSpec, installed_spool_angles
+from sims.device import Device, SpoolMotor, installed_spool_angles
 from sims.pacing import Paced
 from tests.port.contract import PortContract
 from tests.sims.conftest import keep_alive
 from vineplan import kinematics
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
+from vineplan.gearmotor import Gearmotor
 
 
 @pytest.fixture
-def spec(robot):
-    return GearmotorSpec.for_robot(robot)
+def gm(robot):
+    return Gearmotor.of(robot)
 
 
-def test_torque_speed_line(spec):
-    m = Gearmotor(spec, running=True, duty=0.8)
-    assert m.speed(0.0) == pytest.approx(0.8 * spec.no_load_speed)
-    half = 0.4 * spec.stall_torque
-    assert m.speed(half) == pytest.approx(0.4 * spec.no_load_speed)
-    assert m.speed(0.8 * spec.stall_torque) == 0.0               # stalls at duty x stall torque
-    assert Gearmotor(spec).speed(0.0) == 0.0                      # stopped: holds (no back-drive)
-    assert spec.stall_torque == pytest.approx(13.0e-3) and spec.gear_ratio == 700
+def test_torque_speed_line(gm):
+    m = SpoolMotor(gm, running=True, duty=0.8)
+    assert m.speed(0.0) == pytest.approx(0.8 * gm.free_speed)
+    half = 0.4 * gm.stall_torque
+    assert m.speed(half) == pytest.approx(0.4 * gm.free_speed)
+    assert m.speed(0.8 * gm.stall_torque) == 0.0                 # stalls at duty x stall torque
+    assert SpoolMotor(gm).speed(0.0) == 0.0                       # stopped: holds (no back-drive)
+    paying_out = SpoolMotor(gm, running=True, duty=-0.5)
+    assert paying_out.speed(0.01) == pytest.approx(-0.5 * gm.free_speed)
+    assert gm.stall_torque == pytest.approx(13.0e-3)
+
+
+def test_the_device_uses_the_supervisors_gearmotor_model(robot):
+    """One model: the simulator's spool speed is vineplan.gearmotor's, bit for bit."""
+    gm = Gearmotor.of(robot)
+    for duty in (-1.0, -0.3, 0.2, 0.8, 1.0):
+        for load in (0.0, 0.002, 0.006, 0.02):
+            assert SpoolMotor(gm, running=True, duty=duty).speed(load) == gm.speed(duty, load)
+    assert Device(robot).motors[0].model == gm
 
 
 def test_gearbox_wear_lowers_the_stall_torque(robot):
-    worn = Gearmotor(GearmotorSpec.for_robot(robot, wear_per_hour=0.1), running=True, duty=1.0,
-                     run_time_s=3600.0)
+    worn = SpoolMotor(Gearmotor.of(robot, wear_per_hour=0.1), running=True, duty=1.0,
+                      run_time_s=3600.0)
     assert worn.available_torque == pytest.approx(0.9 * robot.stall_torque)
     assert worn.speed(0.95 * robot.stall_torque) == 0.0
+    jammed = SpoolMotor(Gearmotor.of(robot), running=True, duty=1.0, torque_scale=0.0)
+    assert jammed.speed(0.0) == 0.0                               # a jammed gearbox cannot wind in
 
 
 def test_a_motor_pulling_the_tip_into_the_wall_stalls_at_its_blocked_force(make_sim, robot):
@@ -41,7 +55,7 @@ def test_a_motor_pulling_the_tip_into_the_wall_stalls_at_its_blocked_force(make_
     reaches the stall torque (7.4 N blocked force), less what the worn gearbox lost."""
     def stall_tension(wear):
         sim = make_sim("maze2d", start_arc=0.05,
-                       motor=GearmotorSpec.for_robot(robot, wear_per_hour=wear))
+                       motor=Gearmotor.of(robot, wear_per_hour=wear))
         sim.device.motors[0].run_time_s = 3600.0                   # an hour of use behind it
         sim.send(P.MotorPWM(0, 1.0, 30.0))
         tm = keep_alive(sim, 20.0)
