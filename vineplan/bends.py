@@ -82,18 +82,8 @@ def split_at_vertices(network: Any) -> SplitNetwork:
     end_ids = [node_ids[i] for i in a.end]
     kind_names = PIPE_KINDS
     for i, pid in enumerate(pipe_ids):
-        if i not in split_set:
-            seg_ids.append(pid)
-            seg_start.append(start_ids[i])
-            seg_end.append(end_ids[i])
-            seg_d.append(a.diameter[i])
-            seg_len.append(a.length[i])
-            seg_f.append(a.friction[i])
-            seg_kind.append(kind_names[int(kinds[i])])
-            seg_vert.append(points[off[i] + 1:off[i + 1] - 1])
-            continue
-        line = _distinct(points[off[i]:off[i + 1]])
-        if len(line) == 2:                                   # only repeated points inside
+        line = _distinct(points[off[i]:off[i + 1]]) if i in split_set else None
+        if line is None or len(line) == 2:        # kept whole (or only repeated points inside)
             split_set.discard(i)
             seg_ids.append(pid)
             seg_start.append(start_ids[i])

@@ -561,10 +561,13 @@ class Supervisor:
             return "braced"
         return None
 
+    def _spools_busy(self) -> bool:
+        """Settle the spools to the port's clock; True while a pulse is still running."""
+        self.spools.settle(self.port.now())
+        return any(p is not None for p in self.spools.pulse)
+
     def _progress_steer(self) -> str | None:
-        now = self.port.now()
-        self.spools.settle(now)
-        if any(p is not None for p in self.spools.pulse):
+        if self._spools_busy():
             return None
         if np.max(np.abs(self._goal - self.spools.angle)) >= 0.01:
             self._pulse_towards()
@@ -625,9 +628,7 @@ class Supervisor:
         return self._grown_to("release_m", "tip_passed")
 
     def _progress_release(self) -> str | None:
-        now = self.port.now()
-        self.spools.settle(now)
-        if any(p is not None for p in self.spools.pulse):
+        if self._spools_busy():
             return None
         if np.max(np.abs(self._goal - self.spools.angle)) >= 0.01:
             self._pulse_towards()
