@@ -94,9 +94,11 @@ def transition_table(network: Any, robot: Robot) -> Any:
     return table(network, robot)
 
 
-def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int) -> bool:
-    """Whether the rigid sections get through a junction of that shape: the planner's
+def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int,
+                  radius_mm: int = 0) -> bool:
+    """Whether the rigid sections get through a junction of that shape (``radius_mm``:
+    the bend's centreline radius, 0 sharp): the planner's
     :func:`vineplan.manoeuvre.junction_fits` (imported when first needed: OMPL, fcl)."""
     from vineplan.manoeuvre import junction_fits as fits
 
-    return bool(fits(robot, turn_deg, d_in_mm, d_out_mm).fits)
+    return bool(fits(robot, turn_deg, d_in_mm, d_out_mm, radius_mm).fits)

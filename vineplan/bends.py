@@ -6,7 +6,9 @@ junction fit, brace: :mod:`vineplan.feasibility`), the planner searches the *spl
 network: pipe ``P`` with vertices ``v1 .. vk`` becomes the segments ``P#0 .. P#k``
 between its start node, the vertex nodes ``P@1 .. P@k`` and its end node. A segment keeps
 the pipe's diameter, friction and kind, and takes the share of the pipe's real length
-that its drawn length has of the drawn polyline. Pipes without vertices, and pumps and
+that its drawn length has of the drawn polyline; a vertex node carries the vertex's
+``bend_radius`` (none given: the default of a node joining two pipes, which is the
+vertex default too, :mod:`vineplan.network.bend_radius`). Pipes without vertices, and pumps and
 valves (blocked anyway), are kept as they are, so a network without interior vertices is
 searched unchanged.
 
@@ -72,9 +74,11 @@ def split_at_vertices(network: Any) -> SplitNetwork:
     pipe_ids = list(a.pipe_ids)
     taken = set(node_ids) | set(pipe_ids)
     positions = [a.positions]
+    radii = [a.node_bend_radius]
     node_kinds = [NODE_KINDS[int(k)] for k in a.node_kind]
     new_nodes: list[str] = []
     seg_ids, seg_start, seg_end, seg_d, seg_len, seg_f, seg_kind, seg_vert = [], [], [], [], [], [], [], []
+    seg_vr: list = []
     segment_pipe: dict[str, str] = {}
     vertex_node: dict[str, tuple[str, int]] = {}
     split_set = set(split.tolist())
@@ -82,7 +86,8 @@ def split_at_vertices(network: Any) -> SplitNetwork:
     end_ids = [node_ids[i] for i in a.end]
     kind_names = PIPE_KINDS
     for i, pid in enumerate(pipe_ids):
-        line = _distinct(points[off[i]:off[i + 1]]) if i in split_set else None
+        keep = _distinct(points[off[i]:off[i + 1]]) if i in split_set else None
+        line = None if keep is None else points[off[i]:off[i + 1]][keep]
         if line is None or len(line) == 2:        # kept whole (or only repeated points inside)
             split_set.discard(i)
             seg_ids.append(pid)
@@ -93,6 +98,7 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_f.append(a.friction[i])
             seg_kind.append(kind_names[int(kinds[i])])
             seg_vert.append(points[off[i] + 1:off[i + 1] - 1])
+            seg_vr.append(a.pipe_bend_radii(i))
             continue
         drawn = np.linalg.norm(np.diff(line, axis=0), axis=1)
         total = float(drawn.sum())
@@ -105,6 +111,7 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             vertex_node[vid] = (pid, k)
         ends.append(end_ids[i])
         positions.append(line[1:-1])
+        radii.append(a.pipe_bend_radii(i)[keep[1:-1] - 1])
         for k in range(len(line) - 1):
             sid = _fresh(f"{pid}{SEGMENT_SEPARATOR}{k}", taken)
             segment_pipe[sid] = pid
@@ -116,24 +123,27 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_f.append(a.friction[i])
             seg_kind.append("pipe")
             seg_vert.append(np.zeros((0, 3)))
+            seg_vr.append(None)
     out = PipeNetwork.from_arrays(
         network.name, node_ids + new_nodes, np.vstack(positions), seg_ids, seg_start, seg_end,
         np.array(seg_d), length=np.array(seg_len), friction=np.array(seg_f), vertices=seg_vert,
         node_kinds=node_kinds + ["junction"] * len(new_nodes), pipe_kinds=seg_kind,
-        description=network.description)
+        description=network.description, node_bend_radius=np.concatenate(radii),
+        vertex_bend_radius=seg_vr)
     out.xy_scale = network.xy_scale
     return SplitNetwork(out, network, segment_pipe, vertex_node)
 
 
 def _distinct(line: np.ndarray) -> np.ndarray:
-    """The polyline without interior points repeating their predecessor or the end."""
+    """Indices of the polyline's points without interior points repeating their
+    predecessor or the end."""
     keep = [0]
     for k in range(1, len(line) - 1):
         if np.linalg.norm(line[k] - line[keep[-1]]) > tol.length and \
                 np.linalg.norm(line[k] - line[-1]) > tol.length:
             keep.append(k)
     keep.append(len(line) - 1)
-    return line[keep]
+    return np.array(keep, dtype=np.intp)
 
 
 def _fresh(name: str, taken: set[str]) -> str:

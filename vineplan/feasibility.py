@@ -114,8 +114,8 @@ class TransitionTable:
     steer command: clipped to the workspace edge for a compliant move); ``theta``,
     ``beta`` (T,) its joint angles (rad); ``brace`` (T,) bool; ``capstan`` (T,) the
     capstan exponent ``mu phi`` the turn adds; ``geometry_key`` (T,) int index into
-    ``keys`` (turn deg, incoming mm, outgoing mm) of the junction-fit check, -1 where the
-    fit is trivial; ``blocked`` (T,) reason code (0: feasible by the closed-form rules,
+    ``keys`` (turn deg, incoming mm, outgoing mm, bend radius mm) of the junction-fit
+    check, -1 where the fit is trivial; ``blocked`` (T,) reason code (0: feasible by the closed-form rules,
     the geometry check still to come).
     """
 
@@ -130,7 +130,7 @@ class TransitionTable:
     brace: np.ndarray
     capstan: np.ndarray
     geometry_key: np.ndarray
-    keys: tuple[tuple[int, int, int], ...]
+    keys: tuple[tuple[int, int, int, int], ...]
     blocked: np.ndarray
 
     def __len__(self) -> int:
@@ -272,6 +272,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
     """
     from vineplan.manoeuvre import trivial_fit_diameter
+    from vineplan.network.bend_radius import node_bend_radii
 
     pipes = pipe_table(network, robot) if pipes is None else pipes
     a = network_arrays(network)
@@ -367,19 +368,21 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
     # capstan exponent of the bend at the node: the larger friction of the two pipes
     capstan = np.maximum(pipes.friction[p_in], pipes.friction[p_out]) * turn
-    # geometry keys (turn deg, incoming mm, outgoing mm); trivially wide junctions skip it
+    # geometry keys (turn deg, incoming mm, outgoing mm, bend radius mm, rounded down:
+    # a smaller radius never fits better); every turn is checked, at nodes and at
+    # vertices alike, except in junctions wide enough for every turn
     wide = trivial_fit_diameter(robot) if trivial_fit is None else trivial_fit
     d_in_mm = np.rint(pipes.diameter[p_in] * 1e3).astype(np.int64)
     d_out_mm = np.rint(pipes.diameter[p_out] * 1e3).astype(np.int64)
     turn_deg = np.rint(np.degrees(turn)).astype(np.int64)
-    # turns within the active joint limit are the paper's demonstrated cases (45 deg
-    # connectors in 50 mm pipes, 45 deg branches in 53 mm pipes) and are taken as fitting
+    radius_mm = np.floor(node_bend_radii(network)[node] * 1e3 + 1e-6).astype(np.int64)
     needs = (np.minimum(pipes.diameter[p_in], pipes.diameter[p_out]) < wide) & (blocked == OK) \
-        & (turn > robot.joint_limit + tol.angle)
+        & (turn_deg > 0)
     geometry_key = np.full(t, -1, dtype=np.int64)
-    keys: tuple[tuple[int, int, int], ...] = ()
+    keys: tuple[tuple[int, int, int, int], ...] = ()
     if needs.any():
-        triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs]))
+        triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs],
+                                  radius_mm[needs]))
         uniq, inverse = np.unique(triple, axis=0, return_inverse=True)
         geometry_key[needs] = inverse.ravel()
         keys = tuple(tuple(int(v) for v in row) for row in uniq)

@@ -1,4 +1,12 @@
-"""Does the tip fit through a junction? A small motion-planning problem, solved with OMPL.
+"""Does the tip fit through a junction? Closed-form geometry first, then a small
+motion-planning problem, solved with OMPL.
+
+Every change of heading on a route (a node or a vertex inside a pipe) has a bend
+radius (the network's ``bend_radius``, or its default by kind:
+:mod:`vineplan.network.bend_radius`). A curved bend is decided in closed form
+(:mod:`vineplan.bend_fit`: each rigid section as a chord of the bend); a sharp corner
+(radius 0, or tighter than the device's :func:`curved_bend_min_radius`) by the search
+below.
 
 Configuration ``q = (s, e, a1, a2)``: ``s`` (m) the advance of the proximal (passive)
 soft joint along the route's centreline (incoming pipe, then outgoing pipe), ``e`` (m)
@@ -11,7 +19,7 @@ of the turn. The device's rigid sections are cylinders of the robot's
 tip container (``tip_length``) beyond the distal joint, each starting ``h`` from its
 joint's centre; the everted body behind the proximal joint follows the centreline.
 
-A configuration is valid while ``|a1| <= proximal_joint_limit``,
+For a sharp corner: a configuration is valid while ``|a1| <= proximal_joint_limit``,
 ``|a2| <= joint_limit`` and neither cylinder collides (python-fcl) with the wall mesh
 of the junction. The wall mesh is the mitred elbow of the two pipes
 (:meth:`PipeNetwork.to_mesh` of a two-pipe network): other branches at a real junction
@@ -23,7 +31,9 @@ outgoing pipe.
 
 * Geometry settles most shapes without sampling: a pipe narrower than the device cannot
   hold it (reject); pipes at least :func:`trivial_fit_diameter` wide on both sides let
-  every turn pass (accept).
+  every turn pass (accept); a turn no larger than the longest rigid section's tilt in
+  the narrower pipe passes any corner (accept); a curved bend whose rigid sections pass
+  as chords passes (accept, :func:`vineplan.bend_fit.curved_bend_fit`).
 * Otherwise the answer is read from the robot's *fit threshold*: for the narrower pipe
   ``m`` (mm, the conservative stand-in for both; rounded down to :data:`DIAMETER_STEP_MM`)
   the sharpest turn ``T(m)`` (deg, on a :data:`TURN_STEP_DEG` grid) through which the
@@ -60,7 +70,9 @@ from vineplan.robot import Robot
 
 #: validity checks one RRTConnect search may make (a count, never a time), the seed of
 #: OMPL's generators, the grids of the fit threshold, and the collision-checking
-#: resolution (fraction of the space's extent)
+#: resolution (fraction of the space's extent); TABLE_VERSION is part of the cache key
+#: (2: thresholds over every turn, not only those beyond the joint limit; bend radii)
+TABLE_VERSION = 2
 STATE_BUDGET = 40000
 FIT_SEED = 1
 TURN_STEP_DEG = 5
@@ -79,6 +91,7 @@ class FitResult:
     planner: str
     detail: str
     path: tuple[tuple[float, float, float, float], ...] = ()
+    radius_mm: int = 0
 
 
 def trivial_fit_diameter(robot: Robot) -> float:
@@ -90,6 +103,15 @@ def trivial_fit_diameter(robot: Robot) -> float:
     """
     longest = max(robot.proximal_length, robot.tip_length)
     return math.hypot(longest, robot.outer_diameter)
+
+
+def curved_bend_min_radius(robot: Robot) -> float:
+    """Least bend radius (m) modelled as a curved bend: half of
+    :func:`trivial_fit_diameter`. Any pipe that needs a fit check is narrower than that
+    diameter, so such a bend is no tighter than the pipe's own radius (a proper torus
+    section); a tighter bend is taken as a sharp corner. A bound independent of the pipe
+    keeps the answer monotone in the diameter."""
+    return trivial_fit_diameter(robot) / 2.0
 
 
 def _rot_to(u: np.ndarray) -> np.ndarray:
@@ -106,26 +128,33 @@ def robot_geometry(robot: Robot) -> tuple[float, ...]:
             robot.outer_diameter, robot.joint_limit, robot.proximal_joint_limit)
 
 
-def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int, *,
-                  budget: int = STATE_BUDGET) -> FitResult:
+def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int,
+                  radius_mm: int = 0, *, budget: int = STATE_BUDGET) -> FitResult:
     """Whether the rigid sections fit through a ``turn_deg`` junction of the given pipes.
 
     ``d_in_mm`` / ``d_out_mm``: inner diameters (mm, integers: the cache key);
-    ``budget``: validity checks per search (see the module docstring for the rule).
-    Deterministic: the same robot and shape give the same answer on any machine.
+    ``radius_mm``: the bend's centreline radius (mm, a whole number, rounded down by the
+    caller: 0 for a sharp corner); ``budget``: validity checks per search (see the
+    module docstring for the rule). Deterministic: the same robot and shape give the
+    same answer on any machine; monotone: a gentler turn, wider pipes or a larger radius
+    never turn a fit into a refusal.
     """
+    from vineplan.bend_fit import curved_bend_fit, section_tilt
     from vineplan.errors import InvalidInputError
 
     for name, v in (("turn_deg", turn_deg), ("d_in_mm", d_in_mm), ("d_out_mm", d_out_mm),
-                    ("budget", budget)):
+                    ("radius_mm", radius_mm), ("budget", budget)):
         if isinstance(v, bool) or not isinstance(v, int | np.integer):
             raise InvalidInputError(name, v, "a whole number")
     if not 0 <= turn_deg <= 180:
         raise InvalidInputError("turn_deg", turn_deg, "a turn in [0, 180] deg")
+    if radius_mm < 0:
+        raise InvalidInputError("radius_mm", radius_mm, "a bend radius >= 0 mm (0: sharp)")
     if budget <= 0:
         raise InvalidInputError("budget", budget, "a positive number of validity checks")
     geometry = robot_geometry(robot)
-    common = {"turn_deg": int(turn_deg), "d_in_mm": int(d_in_mm), "d_out_mm": int(d_out_mm)}
+    common = {"turn_deg": int(turn_deg), "d_in_mm": int(d_in_mm), "d_out_mm": int(d_out_mm),
+              "radius_mm": int(radius_mm)}
     d_dev = geometry[3]
     narrow = min(d_in_mm, d_out_mm)
     if narrow * 1e-3 < d_dev - 1e-9:
@@ -134,11 +163,27 @@ def junction_fits(robot: Robot, turn_deg: int, d_in_mm: int, d_out_mm: int, *,
     if narrow * 1e-3 >= trivial_fit_diameter(robot):
         return FitResult(True, planner="geometry", detail="pipes wider than the rigid sections' "
                          "diagonal: every turn passes", **common)
+    longest = max(geometry[1], geometry[2])
+    tilt = section_tilt(longest, d_dev, narrow * 1e-3)
+    if math.radians(turn_deg) <= tilt + 1e-12:
+        return FitResult(True, planner="geometry", detail=f"the turn is within the rigid "
+                         f"sections' tilt in the {narrow} mm pipe ({math.degrees(tilt):.3g} deg)",
+                         **common)
+    bend = ""
+    if radius_mm * 1e-3 >= curved_bend_min_radius(robot) - 1e-12:
+        ok, bend = curved_bend_fit(geometry, math.radians(turn_deg), narrow * 1e-3,
+                                   radius_mm * 1e-3)
+        if ok:
+            return FitResult(True, planner="bend", detail=bend, **common)
+        bend = f"curved bend: {bend}; as a sharp corner: "
+    elif radius_mm > 0:
+        bend = (f"a {radius_mm} mm bend is tighter than "
+                f"{curved_bend_min_radius(robot) * 1e3:.3g} mm: a sharp corner; ")
     m = _grid_diameter(geometry, narrow)
     limit = fit_threshold(geometry, m, int(budget))
     fits = int(turn_deg) <= limit
-    detail = (f"sharpest turn through {m} mm pipes: {limit} deg (RRTConnect, seed {FIT_SEED}, "
-              f"{int(budget)} validity checks per search, docs/planner.md)")
+    detail = (f"{bend}sharpest turn through {m} mm pipes: {limit} deg (RRTConnect, seed "
+              f"{FIT_SEED}, {int(budget)} validity checks per search, docs/planner.md)")
     return FitResult(fits, planner="RRTConnect", detail=detail, **common)
 
 
@@ -172,7 +217,7 @@ def clear_memory_cache() -> None:
 
 def _geometry_key(geometry: tuple, budget: int) -> str:
     return json.dumps([round(float(v), 9) for v in geometry] + [budget, FIT_SEED, TURN_STEP_DEG,
-                                                                 DIAMETER_STEP_MM])
+                                                                 DIAMETER_STEP_MM, TABLE_VERSION])
 
 
 def _cache_file() -> Path:
@@ -218,8 +263,9 @@ def fit_threshold(geometry: tuple, m: int, budget: int = STATE_BUDGET) -> int:
     """Sharpest turn (deg, grid) that fits pipes of ``m`` mm, non-decreasing in ``m``.
 
     ``T(m) = max(raw(m), T(m - step))`` from the device's own diameter up; ``raw(m)``
-    bisects the turn grid above the joint limit (turns within it are the paper's
-    demonstrated cases and taken as fitting) with one deterministic search per probe.
+    bisects the whole turn grid (0 if not even the first grid turn passes) with one
+    deterministic search per probe. The threshold of a *sharp* corner: curved bends are
+    decided in closed form (:func:`junction_fits`).
     """
     key = _geometry_key(geometry, budget)
     with _LOCK:
@@ -230,7 +276,7 @@ def fit_threshold(geometry: tuple, m: int, budget: int = STATE_BUDGET) -> int:
         if str(m) in table:
             return int(table[str(m)])
         base = math.ceil(geometry[3] * 1e3 - 1e-6)
-        floor = math.floor(math.degrees(geometry[4]) + 1e-9)
+        floor = 0
         best = floor
         new: dict[str, int] = {}
         for mm in range(base, m + 1, DIAMETER_STEP_MM):

@@ -66,7 +66,9 @@ class Decision:
     run); ``ik_reachable``: its verdict (None if not run); ``spool_angles``: the IK's
     spool angles (rad, motors right/left/up, from the straight calibrated pose), the
     command the supervisor sends; None when the IK was not run or its answer is not
-    reachable (an unreachable answer is never a command).
+    reachable (an unreachable answer is never a command). ``bend_radius_m``: the
+    centreline radius (m) of the bend here that the junction fit used (the network's
+    ``bend_radius``, else its default by kind, docs/networks.md; 0: a sharp corner).
     """
 
     junction: str
@@ -94,6 +96,7 @@ class Decision:
     heading_out: Vec3 = (0.0, 0.0, 1.0)
     roll_reference: Vec3 = (0.0, 1.0, 0.0)
     ik_reachable: bool | None = None
+    bend_radius_m: float = 0.0
 
     @property
     def turn_deg(self) -> float:

@@ -42,6 +42,7 @@ from vineplan.feasibility import (
     transition_reason,
     within_limits,
 )
+from vineplan.network.bend_radius import node_bend_radii
 from vineplan.ompl_log import ompl_log_level
 from vineplan.plan import BranchPlan, Decision
 from vineplan.robot import Robot
@@ -514,6 +515,7 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
     nodes = [start] + [n for n in (node_ids[int(graph.exit_node[s])] for s in route_states)
                        if split.vertex_of(n) is None]
     positions = network.arrays.positions
+    radii = node_bend_radii(network)
     decisions = []
     segment_pressures = []
     visits: dict[str, int] = {start: 1}
@@ -532,7 +534,7 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
                 decisions.append(_decision(split, robot, table, pipes, t, node, visits[node],
-                                           distance, pressure, positions))
+                                           distance, pressure, positions, radii))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
@@ -549,8 +551,10 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
 
 
 def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
-              distance: float, pressure: float, positions: np.ndarray) -> Decision:
-    """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
+              distance: float, pressure: float, positions: np.ndarray,
+              radii: np.ndarray) -> Decision:
+    """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m);
+    ``positions`` (N, 3) m and ``radii`` (N,) m the split network's nodes and bend radii."""
     network = split.network
     from vineplan.kinematics import device_frame
     from vineplan.transitions import tip_tilt
@@ -591,7 +595,8 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
         position=tuple(float(v) for v in positions[int(table.node[t])]),
         diameter_in_m=d_in, diameter_out_m=d_out,
         heading_in=tuple(float(v) for v in h_in), heading_out=tuple(float(v) for v in h_out),
-        roll_reference=tuple(float(v) for v in frame[:, 1]))
+        roll_reference=tuple(float(v) for v in frame[:, 1]),
+        bend_radius_m=float(radii[int(table.node[t])]))
 
 
 @functools.lru_cache(maxsize=4096)

@@ -2,7 +2,10 @@
 # straight pipe section, D = 5.3 cm, with a branch turning 45 deg upward (against gravity).
 # The robot stops with its tip at the branch elbow (node ELBOW), braces, steers up and
 # grows into the upward branch. Section lengths: estimate 0.30 m each (from the photo,
-# Fig. 10; the paper gives no lengths). Units: metres, z up (gravity -z).
+# Fig. 10; the paper gives no lengths). Branch bend radius (estimate, the paper gives
+# none): 0.08 m centreline radius (1.5 D, as the maze's printed branches; the robot
+# model's rigid segment 2 needs >= 46 mm in 53 mm, docs/planner.md "Bends with a
+# radius"). Units: metres, z up (gravity -z).
 format: vineplan-network
 version: 1
 name: antigravity
@@ -14,6 +17,7 @@ nodes:
     kind: entry
   - id: ELBOW   # branch elbow: the straight section goes on, the branch rises at 45 deg (paper Sec. VII-C)
     position: [0.3, 0.0, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the branch (header)
   - id: STRAIGHT_END   # end of the straight section (length estimate 0.30 m)
     position: [0.6, 0.0, 0.0]
   - id: UP_END  # end of the upward branch, 45 deg above horizontal (paper Sec. VII-C; length estimate 0.30 m)

@@ -2,6 +2,13 @@
 # six straight pipes, 0.2 m long and 5 cm in diameter, joined by five 3D-printed 45 deg
 # connectors that turn in different planes, so the centreline is three-dimensional.
 # Connectors are modelled as points (nodes C1..C5) where two pipes meet at 45 deg.
+# Connector bend radius (estimate, the paper gives none): 0.10 m centreline radius
+# (2 D). The paper's device passed all five connectors (Sec. VII-A, Fig. 8a); with the
+# robot model's 70 mm x 44 mm rigid segment 2, a bend in a 50 mm pipe must have at
+# least 80 mm (docs/planner.md, "Bends with a radius": L^2 / (8 (d - D)) - D / 2),
+# more than a long-radius elbow's 1.5 D = 75 mm; a connector printed for the trial is
+# drawn with a sweep, so 2 D = 100 mm is taken (a mitred 45 deg corner would not let
+# the model's device pass).
 # Turn sequence (estimate, the paper gives no drawing with numbers): left, up, right,
 # down, left; each turn rotates the heading by 45 deg about an axis perpendicular to it.
 # Units: metres, z up (gravity -z). Schema: docs/networks.md.
@@ -16,14 +23,19 @@ nodes:
     kind: entry
   - id: C1    # 45 deg connector, turn left in the horizontal plane (paper: 45 deg connector; direction estimate)
     position: [0.2, 0.0, 0.0]
+    bend_radius: 0.1   # estimate: 2 D sweep of the printed connector (header)
   - id: C2    # 45 deg connector, turn up (paper: 45 deg connector; direction estimate)
     position: [0.3414214, 0.1414214, 0.0]
+    bend_radius: 0.1   # estimate: 2 D sweep of the printed connector (header)
   - id: C3    # 45 deg connector, turn right (paper: 45 deg connector; direction estimate)
     position: [0.4414214, 0.2414214, 0.1414214]
+    bend_radius: 0.1   # estimate: 2 D sweep of the printed connector (header)
   - id: C4    # 45 deg connector, turn down (paper: 45 deg connector; direction estimate)
     position: [0.612132, 0.212132, 0.2414214]
+    bend_radius: 0.1   # estimate: 2 D sweep of the printed connector (header)
   - id: C5    # 45 deg connector, turn left (paper: 45 deg connector; direction estimate)
     position: [0.8025351, 0.179464, 0.1896575]
+    bend_radius: 0.1   # estimate: 2 D sweep of the printed connector (header)
   - id: OUT    # open end of the sixth pipe (paper Fig. 8a)
     position: [0.961085, 0.295749, 0.153055]
 pipes:

@@ -7,6 +7,12 @@
 # straight on or right, and the other outlet is a 15.0 cm dead-end pipe to an end point
 # X1..X7. Route to the goal: J1 straight, J2 right, J3 straight, J4 right, J5 straight,
 # J6 straight, J7 right (four right turns of 45 deg in all, as the robot made in Fig. 9).
+# Branch bend radius (estimate, the paper gives none): each piece's 45 deg right outlet
+# sweeps with a centreline radius of 0.08 m (1.5 D, a long-radius elbow's proportion,
+# ASME B16.9). The robot took four such turns (Fig. 9); the robot model's rigid
+# segment 2 needs at least 46 mm in a 53 mm pipe (docs/planner.md, "Bends with a
+# radius"), so the estimate is not what lets it pass by a hair; a sharp (mitred)
+# branch would not let the model's device pass.
 # Units: metres, z up (gravity -z). Schema: docs/networks.md.
 format: vineplan-network
 version: 1
@@ -19,18 +25,25 @@ nodes:
     kind: entry
   - id: J1     # branching piece 1 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.15, 0.0, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J2     # branching piece 2 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.3, 0.0, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J3     # branching piece 3 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.406066, -0.106066, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J4     # branching piece 4 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.512132, -0.212132, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J5     # branching piece 5 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.512132, -0.362132, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J6     # branching piece 6 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.512132, -0.512132, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: J7     # branching piece 7 of 7: straight on or 45 deg right (paper Sec. VII-B)
     position: [0.512132, -0.662132, 0.0]
+    bend_radius: 0.08   # estimate: 1.5 D sweep of the printed branch (header)
   - id: GOAL   # end of the chain after J7's right outlet (layout estimate)
     position: [0.406066, -0.7681981, 0.0]
   - id: X1     # dead end on J1's right outlet (layout estimate)

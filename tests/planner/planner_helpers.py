@@ -42,11 +42,13 @@ def epanet_path(name: str) -> Path:
 
 def star(branches: dict[str, tuple[tuple[float, float, float], float]], *,
          feed_diameter: float = 0.053, feed: tuple[float, float, float] = (-1.0, 0.0, 0.0),
-         length: float = 0.3) -> PipeNetwork:
+         length: float = 0.3, bend_radius: float | None = None) -> PipeNetwork:
     """A junction J at the origin fed by pipe F from node IN (``feed`` direction reversed),
-    with one branch pipe per entry ``name: (direction, diameter)`` to node ``name``."""
+    with one branch pipe per entry ``name: (direction, diameter)`` to node ``name``;
+    ``bend_radius`` (m) J's, None for the default (a tee of 3+ pipes: sharp)."""
     feed_dir = np.asarray(feed, float) / np.linalg.norm(feed)
-    nodes = [Node("IN", (length * feed_dir).tolist(), "entry"), Node("J", [0.0, 0.0, 0.0])]
+    nodes = [Node("IN", (length * feed_dir).tolist(), "entry"),
+             Node("J", [0.0, 0.0, 0.0], bend_radius=bend_radius)]
     pipes = [Pipe("F", "IN", "J", (), feed_diameter)]
     for name, (direction, diameter) in branches.items():
         d = np.asarray(direction, float) / np.linalg.norm(direction)

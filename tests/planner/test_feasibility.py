@@ -88,7 +88,7 @@ def test_sharp_turns_need_compliance_and_the_geometry_check(robot):
     table, pipes, rows = from_feed(net, robot)
     t, x = rows["PT"], rows["PX"]
     assert table.kind[t] == fz.COMPLIANT and table.blocked[t] == fz.OK
-    assert table.keys[table.geometry_key[t]] == (90, 53, 53)  # junction fit still to check
+    assert table.keys[table.geometry_key[t]] == (90, 53, 53, 0)  # junction fit (a sharp tee) to check
     assert table.blocked[x] == fz.R_WORKSPACE
     assert fz.transition_reason(robot, table, pipes, x) == \
         "130 deg turn F->PX exceeds 52.5 deg + compliance 52.5 deg"

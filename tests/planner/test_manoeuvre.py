@@ -58,15 +58,26 @@ def test_bad_budget_is_refused(robot, budget):
         junction_fits(robot, 60, 80, 80, budget=budget)
 
 
-def test_monotone_over_a_grid_of_turns_and_diameters(robot):
+#: bend radii (mm) of the monotonicity grid: sharp, tighter than the curved-bend model,
+#: at its bound (41.3 mm for the paper device), the paper's set-ups, long radii
+RADII_MM = (0, 30, 41, 42, 60, 80, 100, 150, 400)
+
+
+def test_monotone_over_a_grid_of_turns_diameters_and_radii(robot):
     # monotone along each axis of the grid is monotone over it: check every neighbour
-    turns, dias = list(range(0, 181, 5)), list(range(40, 92, 2))
-    fits = {(t, a, b): junction_fits(robot, t, a, b).fits for t in turns for a in dias for b in dias}
+    turns, dias = list(range(0, 181, 5)), list(range(40, 92, 3))
+    fits = {(t, a, b, r): junction_fits(robot, t, a, b, r).fits
+            for t in turns for a in dias for b in dias for r in RADII_MM}
     assert any(fits.values()) and not all(fits.values())
-    for (t, a, b), ok in fits.items():
+    # the radius decides somewhere: the same turn and pipes fit with one radius, not another
+    assert any(fits[(t, a, b, 0)] != fits[(t, a, b, 400)] for t in turns for a in dias for b in dias)
+    larger = dict(zip(RADII_MM, RADII_MM[1:]))
+    for (t, a, b, r), ok in fits.items():
         if ok:
-            for easier in ((t - 5, a, b), (t, a + 2, b), (t, a, b + 2)):
-                assert fits.get(easier, True), f"{t} deg in {a}/{b} mm fits but {easier} does not"
+            for easier in ((t - 5, a, b, r), (t, a + 3, b, r), (t, a, b + 3, r),
+                           (t, a, b, larger.get(r, -1))):
+                assert fits.get(easier, True), f"{t} deg in {a}/{b} mm, radius {r} mm fits " \
+                    f"but {easier} does not"
 
 
 def test_thresholds_are_cached_on_disk_across_processes(robot, tmp_path, monkeypatch):
@@ -79,7 +90,8 @@ def test_thresholds_are_cached_on_disk_across_processes(robot, tmp_path, monkeyp
     assert mv.fit_threshold(mv.robot_geometry(robot), 50) == 60
     assert calls == [44, 46, 48, 50]
     data = json.loads((tmp_path / "junction_fits.json").read_text())
-    (table,) = data.values()
-    assert table == {"44": 52, "46": 52, "48": 52, "50": 60}
+    ((key, table),) = data.items()
+    assert table == {"44": 0, "46": 0, "48": 0, "50": 60}     # every turn, from 0 deg
+    assert json.loads(key)[-1] == mv.TABLE_VERSION
     monkeypatch.setattr(mv, "_MEMORY", {})          # a new process: read from disk only
     assert mv.fit_threshold(mv.robot_geometry(robot), 50) == 60 and len(calls) == 4

@@ -67,7 +67,7 @@ def test_a_junction_passed_twice_is_numbered_per_visit(robot):
 def test_a_vertical_riser_has_a_defined_roll_reference(robot):
     s2 = math.sqrt(0.5)
     net = star({"S": ((0.0, 0.0, 1.0), 0.053), "P": ((0.0, s2, s2), 0.053)},
-               feed=(0.0, 0.0, -1.0))
+               feed=(0.0, 0.0, -1.0), bend_radius=0.08)      # a swept branch (sharp: no fit)
     plan = plan_route(net, robot, "IN", "P", check_ik=False)
     (d,) = plan.decisions
     assert d.kind != "passive" and not d.brace  # gravity along the axis: no roll torque

@@ -64,9 +64,10 @@ def test_no_route_because_of_the_growth_pressure(robot):
 
 def two_ways(long_side: float) -> PipeNetwork:
     """IN -> A -> GOAL: a straight way (no steer) of length ``2 long_side`` via A, and a
-    short way with two active 45 deg steers via B, C (J: junction after the feed)."""
-    nodes = [Node("IN", [-0.2, 0, 0], "entry"), Node("J", [0, 0, 0]),
-             Node("A", [long_side, 0, 0]), Node("GOAL", [2 * long_side, 0, 0]),
+    short way with two active 45 deg steers via B, C (J: junction after the feed). The
+    branches at J and GOAL are swept (0.08 m, as the maze's): sharp, they would not fit."""
+    nodes = [Node("IN", [-0.2, 0, 0], "entry"), Node("J", [0, 0, 0], bend_radius=0.08),
+             Node("A", [long_side, 0, 0]), Node("GOAL", [2 * long_side, 0, 0], bend_radius=0.08),
              Node("B", [0.2, 0.2, 0]), Node("C", [0.5, 0.2, 0])]
     pipes = [Pipe("F", "IN", "J", (), 0.053), Pipe("S1", "J", "A", (), 0.053, length=long_side),
              Pipe("S2", "A", "GOAL", (), 0.053, length=long_side),

@@ -58,7 +58,10 @@ class NetworkArrays:
     ``start``/``end`` (M,) node indices; pipe j's interior vertices are
     ``vertices[vertex_offsets[j]:vertex_offsets[j + 1]]`` ((V, 3) m); ``length`` (real),
     ``drawn_length``, ``diameter`` (M,) m; ``friction`` (M,), NaN for none; ``pipe_kind``
-    (M,) codes into :data:`PIPE_KINDS`; the pipes at node i are
+    (M,) codes into :data:`PIPE_KINDS`; ``node_bend_radius`` (N,) and
+    ``vertex_bend_radius`` (V,) m: the centreline radius of the bend at a node or an
+    interior vertex as the file gives it, NaN where it gives none (the defaults by kind:
+    :mod:`vineplan.network.bend_radius`); the pipes at node i are
     ``adjacency[adjacency_offsets[i]:adjacency_offsets[i + 1]]`` (pipe indices, file order).
     ``node_index``/``pipe_index`` map an id to its index.
     """
@@ -78,6 +81,8 @@ class NetworkArrays:
     pipe_kind: np.ndarray
     adjacency_offsets: np.ndarray
     adjacency: np.ndarray
+    node_bend_radius: np.ndarray
+    vertex_bend_radius: np.ndarray
     node_index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
     pipe_index: dict[str, int] = field(default_factory=dict, repr=False, compare=False)
 
@@ -95,17 +100,24 @@ class NetworkArrays:
         """(k, 3) m: the interior vertices of pipe index ``j``."""
         return self.vertices[self.vertex_offsets[j]:self.vertex_offsets[j + 1]]
 
+    def pipe_bend_radii(self, j: int) -> np.ndarray:
+        """(k,) m: the bend radii given for the interior vertices of pipe ``j`` (NaN: none)."""
+        return self.vertex_bend_radius[self.vertex_offsets[j]:self.vertex_offsets[j + 1]]
+
 
 def build_arrays(node_ids: list, positions: np.ndarray, node_kinds: list | None, pipe_ids: list,
                  start: list, end: list, diameter: np.ndarray, length: np.ndarray,
                  friction: np.ndarray, vertices: list | None,
-                 pipe_kinds: list | None) -> NetworkArrays:
+                 pipe_kinds: list | None, node_bend_radius: np.ndarray | None = None,
+                 vertex_bend_radius: list | None = None) -> NetworkArrays:
     """Check a network's columns and build its store.
 
     ``node_ids`` (N) and ``pipe_ids`` (M) strings; ``positions`` (N, 3) m; ``node_kinds``
     / ``pipe_kinds`` names (None: all junctions / pipes); ``start``, ``end`` node ids per
     pipe; ``diameter``, ``length`` (NaN: the drawn length), ``friction`` (NaN: none) (M,);
-    ``vertices`` one (k, 3) array (or None) per pipe, or None for straight pipes.
+    ``vertices`` one (k, 3) array (or None) per pipe, or None for straight pipes;
+    ``node_bend_radius`` (N,) m, NaN for none (None: none given); ``vertex_bend_radius``
+    one (k,) array (NaN for none) or None per pipe, or None for none given.
     Bad content raises :class:`~vineplan.errors.NetworkValidationError` naming the element.
     """
     n, m = len(node_ids), len(pipe_ids)
@@ -135,6 +147,8 @@ def build_arrays(node_ids: list, positions: np.ndarray, node_kinds: list | None,
         raise NetworkValidationError(pipe_ids[i], f"diameter {float(diameter[i]):g} m is not positive "
                                      "(expected an inner diameter > 0 m)")
     voff, vert = _flat_vertices(vertices, pipe_ids)
+    node_r = _bend_radii(node_bend_radius, n, "node", node_ids)
+    vert_r = _flat_vertex_radii(vertex_bend_radius, voff, pipe_ids)
     pos = readonly(positions.copy())
     points, off = polyline_points(pos, start_i, end_i, voff, vert)
     drawn = polyline_lengths(points, off)
@@ -166,7 +180,47 @@ def build_arrays(node_ids: list, positions: np.ndarray, node_kinds: list | None,
         diameter=readonly(diameter.copy()), friction=readonly(friction.copy()),
         pipe_kind=pipe_kind, adjacency_offsets=readonly(np.concatenate(
             ([0], np.cumsum(np.bincount(ends, minlength=n))))),
-        adjacency=readonly(which[order]), node_index=node_index, pipe_index=pipe_index)
+        adjacency=readonly(which[order]), node_bend_radius=node_r, vertex_bend_radius=vert_r,
+        node_index=node_index, pipe_index=pipe_index)
+
+
+def _bend_radii(values: Any, count: int, kind: str, ids: list) -> np.ndarray:
+    """(count,) bend radii (m), NaN for none; a negative or infinite one raises naming
+    the element."""
+    if values is None:
+        return readonly(np.full(count, np.nan))
+    try:
+        r = np.array([np.nan if v is None else v for v in values], dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{kind} bend radii", values, "numbers (m) or None") from None
+    if r.shape != (count,):
+        raise InvalidInputError(f"{kind} bend radii", f"{r.shape[0]} values", f"one per {kind} ({count})")
+    bad = ~np.isnan(r) & ~(np.isfinite(r) & (r >= 0))
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _invalid(kind, ids[i], f"bend radius {float(r[i]):g} m is invalid (expected a "
+                                     "centreline radius >= 0 m, 0 for a sharp corner, or none)")
+    return readonly(r)
+
+
+def _flat_vertex_radii(values: list | None, voff: np.ndarray, pipe_ids: list) -> np.ndarray:
+    """Bend radii of the interior vertices, flattened like the vertices (V,), NaN none."""
+    total = int(voff[-1])
+    if values is None:
+        return readonly(np.full(total, np.nan))
+    if len(values) != len(pipe_ids):
+        raise InvalidInputError("vertex bend radii", f"{len(values)} lists", f"one per pipe ({len(pipe_ids)})")
+    out = np.full(total, np.nan)
+    for i, v in enumerate(values):
+        if v is None:
+            continue
+        k = int(voff[i + 1] - voff[i])
+        v = list(v)
+        if len(v) != k:
+            raise InvalidInputError(f"pipe {pipe_ids[i]!r} vertex bend radii", f"{len(v)} values",
+                                    f"one per interior vertex ({k})")
+        out[voff[i]:voff[i + 1]] = _bend_radii(v, k, "pipe", [pipe_ids[i]] * k)
+    return readonly(out)
 
 
 def _flat_vertices(vertices: list | None, pipe_ids: list) -> tuple[np.ndarray, np.ndarray]:

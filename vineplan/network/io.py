@@ -162,6 +162,20 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
     def scaled(values: list, key: str) -> list:
         return [None if v.get(key) is None else v[key] * scale for v in values]
 
+    def vertex_points(p: dict) -> np.ndarray | None:
+        v = p.get("vertices")
+        if not v:
+            return None
+        return np.array([q["position"] if isinstance(q, dict) else q for q in v],
+                        dtype=float) * scale
+
+    def vertex_radii(p: dict) -> list | None:
+        v = p.get("vertices")
+        if not v or not any(isinstance(q, dict) for q in v):
+            return None
+        return [q["bend_radius"] * scale if isinstance(q, dict) and "bend_radius" in q else None
+                for q in v]
+
     try:
         return PipeNetwork.from_arrays(
             name if name is not None else data.get("name", shown.stem),
@@ -173,11 +187,12 @@ def network_from_dict(data: Any, path: str | Path | None = None, *, text: str | 
             scaled(pipes, "diameter"),
             length=scaled(pipes, "length"),
             friction=[p.get("friction") for p in pipes],
-            vertices=[np.array(p["vertices"], dtype=float) * scale if p.get("vertices") else None
-                      for p in pipes],
+            vertices=[vertex_points(p) for p in pipes],
             node_kinds=[n.get("kind", "junction") for n in nodes],
             pipe_kinds=[p.get("kind", "pipe") for p in pipes],
             description=data.get("description", ""),
+            node_bend_radius=scaled(nodes, "bend_radius"),
+            vertex_bend_radius=[vertex_radii(p) for p in pipes],
         )
     except NetworkValidationError as exc:
         section = "nodes" if getattr(exc, "section", "pipes") == "nodes" else "pipes"
@@ -227,7 +242,7 @@ def _schema_error(data: Any) -> list[Any] | None:
 
 
 _TOP_KEYS = frozenset(("format", "version", "name", "description", "length_unit", "nodes", "pipes"))
-_NODE_KEYS = frozenset(("id", "position", "kind"))
+_NODE_KEYS = frozenset(("id", "position", "kind", "bend_radius"))
 _PIPE_KEYS = frozenset(("id", "start", "end", "diameter", "length", "vertices", "friction", "kind"))
 _NODE_KIND_SET = frozenset(("junction", "entry", "tank", "reservoir"))
 _PIPE_KIND_SET = frozenset(("pipe", "pump", "valve"))
@@ -268,6 +283,8 @@ def fits_schema_fast(data: Any) -> bool:
                 or not is_point(n.get("position"))):
             return False
         if "kind" in n and (type(n["kind"]) is not str or n["kind"] not in _NODE_KIND_SET):
+            return False
+        if "bend_radius" in n and (type(n["bend_radius"]) not in _NUM or not n["bend_radius"] >= 0):
             return False
     for p in pipes:
         if (type(p) is not dict or not _PIPE_KEYS.issuperset(p) or not is_id(p.get("id", None))

@@ -62,11 +62,14 @@ class Node:
 
     ``position`` : (3,) float, m, world frame (z up, gravity along -z).
     ``kind`` : one of :data:`NODE_KINDS`.
+    ``bend_radius`` : centreline radius (m) of the bend the pipes make here (0: a sharp
+    corner); None: the default by kind (:mod:`vineplan.network.bend_radius`).
     """
 
     id: str
     position: np.ndarray
     kind: str = "junction"
+    bend_radius: float | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -80,11 +83,11 @@ class Node:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Node):
             return NotImplemented
-        return (self.id, self.kind) == (other.id, other.kind) and np.array_equal(
-            self.position, other.position)
+        return (self.id, self.kind, self.bend_radius) == (other.id, other.kind, other.bend_radius) \
+            and np.array_equal(self.position, other.position)
 
     def __hash__(self) -> int:
-        return hash((self.id, self.kind, self.position.tobytes()))
+        return hash((self.id, self.kind, self.bend_radius, self.position.tobytes()))
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +98,8 @@ class Pipe:
     ``diameter`` : inner diameter, m. ``length`` : real length, m (None: the drawn length,
     filled in by :class:`PipeNetwork`). ``friction`` : wall friction coefficient of the
     vine body on this pipe (None: use the robot's default). ``kind`` : :data:`PIPE_KINDS`.
+    ``bend_radii`` : (k,) float, m, the centreline radius of the bend at each interior
+    vertex, NaN for the default (:mod:`vineplan.network.bend_radius`); None: all default.
     """
 
     id: str
@@ -105,9 +110,24 @@ class Pipe:
     length: float | None = None
     friction: float | None = None
     kind: str = "pipe"
+    bend_radii: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "vertices", vertices_array(self.vertices, f"pipe {self.id!r}"))
+        k = len(self.vertices)
+        if self.bend_radii is None:
+            radii = np.full(k, np.nan)
+        else:
+            try:
+                radii = np.array([np.nan if r is None else r for r in self.bend_radii],
+                                 dtype=float).reshape(-1)
+            except (TypeError, ValueError):
+                raise InvalidInputError(f"pipe {self.id!r} bend_radii", self.bend_radii,
+                                        "numbers (m) or None, one per vertex") from None
+            if radii.shape != (k,):
+                raise InvalidInputError(f"pipe {self.id!r} bend_radii", self.bend_radii,
+                                        f"one radius per interior vertex ({k})")
+        object.__setattr__(self, "bend_radii", readonly(radii))
 
     def _key(self) -> tuple:
         return (self.id, self.start, self.end, self.diameter, self.length, self.friction, self.kind)
@@ -115,7 +135,8 @@ class Pipe:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Pipe):
             return NotImplemented
-        return self._key() == other._key() and np.array_equal(self.vertices, other.vertices)
+        return self._key() == other._key() and np.array_equal(self.vertices, other.vertices) \
+            and np.array_equal(self.bend_radii, other.bend_radii, equal_nan=True)
 
     def __hash__(self) -> int:
         return hash((self._key(), self.vertices.tobytes()))
@@ -195,6 +216,8 @@ class PipeNetwork:
                               dtype=float),
             vertices=[p.vertices for p in pipes],
             pipe_kinds=[p.kind for p in pipes],
+            node_bend_radius=[n.bend_radius for n in nodes],
+            vertex_bend_radius=[p.bend_radii for p in pipes],
         )
 
     @classmethod
@@ -202,10 +225,14 @@ class PipeNetwork:
                     pipe_ids: Iterable[str], start: Iterable[str], end: Iterable[str],
                     diameter: Any, *, length: Any = None, friction: Any = None,
                     vertices: Iterable[Any] | None = None, node_kinds: Iterable[str] | None = None,
-                    pipe_kinds: Iterable[str] | None = None, description: str = "") -> PipeNetwork:
+                    pipe_kinds: Iterable[str] | None = None, description: str = "",
+                    node_bend_radius: Any = None,
+                    vertex_bend_radius: Iterable[Any] | None = None) -> PipeNetwork:
         """Build from columns: ``positions`` (N, 3) m; ``start``/``end`` node ids per pipe;
         ``diameter`` (M,) m; ``length`` (M,) m, NaN or None for the drawn length;
-        ``friction`` (M,), NaN or None for none; ``vertices`` one (k, 3) array per pipe."""
+        ``friction`` (M,), NaN or None for none; ``vertices`` one (k, 3) array per pipe;
+        ``node_bend_radius`` (N,) m, NaN or None for the default; ``vertex_bend_radius``
+        one (k,) array (NaN for the default) or None per pipe."""
         self = cls.__new__(cls)
         node_ids, pipe_ids = list(node_ids), list(pipe_ids)
         m = len(pipe_ids)
@@ -230,6 +257,8 @@ class PipeNetwork:
             friction=column(friction, "friction"),
             vertices=list(vertices) if vertices is not None else None,
             pipe_kinds=list(pipe_kinds) if pipe_kinds is not None else None,
+            node_bend_radius=list(node_bend_radius) if node_bend_radius is not None else None,
+            vertex_bend_radius=list(vertex_bend_radius) if vertex_bend_radius is not None else None,
         )
         return self
 
@@ -248,14 +277,17 @@ class PipeNetwork:
 
     def _node_at(self, i: int) -> Node:
         a = self._arrays
-        return Node(a.node_ids[i], a.positions[i], NODE_KINDS[a.node_kind[i]])
+        r = a.node_bend_radius[i]
+        return Node(a.node_ids[i], a.positions[i], NODE_KINDS[a.node_kind[i]],
+                    None if math.isnan(r) else float(r))
 
     def _pipe_at(self, i: int) -> Pipe:
         a = self._arrays
         f = a.friction[i]
         return Pipe(a.pipe_ids[i], a.node_ids[a.start[i]], a.node_ids[a.end[i]],
                     a.pipe_vertices(i), float(a.diameter[i]), float(a.length[i]),
-                    None if math.isnan(f) else float(f), PIPE_KINDS[a.pipe_kind[i]])
+                    None if math.isnan(f) else float(f), PIPE_KINDS[a.pipe_kind[i]],
+                    a.pipe_bend_radii(i))
 
     # --- queries ------------------------------------------------------------------
     @property
@@ -408,8 +440,10 @@ class PipeNetwork:
         if self.description:
             data["description"] = self.description
         data["nodes"] = [
-            {"id": nid, "position": pos, **({"kind": NODE_KINDS[k]} if k else {})}
-            for nid, pos, k in zip(a.node_ids, a.positions.tolist(), a.node_kind.tolist())
+            {"id": nid, "position": pos, **({"kind": NODE_KINDS[k]} if k else {}),
+             **({} if math.isnan(r) else {"bend_radius": r})}
+            for nid, pos, k, r in zip(a.node_ids, a.positions.tolist(), a.node_kind.tolist(),
+                                      a.node_bend_radius.tolist())
         ]
         pipes = []
         for i, pid in enumerate(a.pipe_ids):
@@ -417,7 +451,10 @@ class PipeNetwork:
                                  "end": a.node_ids[a.end[i]],
                                  "diameter": float(a.diameter[i]), "length": float(a.length[i])}
             if a.vertex_offsets[i + 1] > a.vertex_offsets[i]:
-                p["vertices"] = a.pipe_vertices(i).tolist()
+                # a vertex with a bend radius is written {position, bend_radius}
+                p["vertices"] = [v if math.isnan(r) else {"position": v, "bend_radius": r}
+                                 for v, r in zip(a.pipe_vertices(i).tolist(),
+                                                 a.pipe_bend_radii(i).tolist())]
             if not math.isnan(a.friction[i]):
                 p["friction"] = float(a.friction[i])
             if a.pipe_kind[i]:
@@ -454,13 +491,16 @@ class PipeNetwork:
             and np.array_equal(a.length, b.length[pperm])
             and np.array_equal(a.friction, b.friction[pperm], equal_nan=True)
             and np.array_equal(a.pipe_kind, b.pipe_kind[pperm])
+            and np.array_equal(a.node_bend_radius, b.node_bend_radius[nperm], equal_nan=True)
             and np.array_equal(np.diff(a.vertex_offsets), np.diff(b.vertex_offsets)[pperm])
         )
         if not same:
             return False
         rows = np.concatenate([np.arange(b.vertex_offsets[j], b.vertex_offsets[j + 1])
                                for j in pperm]) if len(pperm) else np.zeros(0, dtype=np.intp)
-        return np.array_equal(a.vertices, b.vertices[rows.astype(np.intp)])
+        rows = rows.astype(np.intp)
+        return np.array_equal(a.vertices, b.vertices[rows]) and np.array_equal(
+            a.vertex_bend_radius, b.vertex_bend_radius[rows], equal_nan=True)
 
     __hash__ = None  # type: ignore[assignment]
 
