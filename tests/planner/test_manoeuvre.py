@@ -3,6 +3,7 @@ deterministic, monotone by construction, cached by shape on disk."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -71,7 +72,7 @@ def test_monotone_over_a_grid_of_turns_diameters_and_radii(robot):
     assert any(fits.values()) and not all(fits.values())
     # the radius decides somewhere: the same turn and pipes fit with one radius, not another
     assert any(fits[(t, a, b, 0)] != fits[(t, a, b, 400)] for t in turns for a in dias for b in dias)
-    larger = dict(zip(RADII_MM, RADII_MM[1:]))
+    larger = dict(itertools.pairwise(RADII_MM))
     for (t, a, b, r), ok in fits.items():
         if ok:
             for easier in ((t - 5, a, b, r), (t, a + 3, b, r), (t, a, b + 3, r),
