@@ -43,16 +43,17 @@ def section_min_radius(length: float, width: float, diameter: float) -> float:
     return length * length / (8.0 * (diameter - width)) - width / 2.0
 
 
-def section_tilt(length: float, width: float, diameter: float) -> float:
+def section_tilt(length: float, width: float, diameter: float | np.ndarray) -> float | np.ndarray:
     """Largest tilt (rad) of a rigid cylinder ``length`` x ``width`` (m) in a straight
-    pipe of inner ``diameter`` (m): ``asin(d / sqrt(L^2 + D^2)) - atan(D / L)``, 0 in a
-    pipe no wider than the cylinder, pi/2 once the pipe is wider than its diagonal."""
+    pipe of inner ``diameter`` (m, a number or an (M,) array): tilted by ``a`` it spans
+    ``L sin a + D cos a`` across the pipe, so ``a = asin(d / sqrt(L^2 + D^2)) - atan(D /
+    L)``; 0 in a pipe no wider than the cylinder, pi/2 once the pipe is wider than its
+    diagonal."""
+    d = np.asarray(diameter, dtype=float)
     rho = math.hypot(length, width)
-    if diameter <= width:
-        return 0.0
-    if diameter >= rho:
-        return math.pi / 2
-    return max(0.0, math.asin(diameter / rho) - math.atan2(width, length))
+    a = np.arcsin(np.clip(d / rho, -1.0, 1.0)) - math.atan2(width, length)
+    a = np.where(d >= rho, math.pi / 2, np.where(d <= width, 0.0, np.clip(a, 0.0, math.pi / 2)))
+    return float(a) if a.ndim == 0 else a
 
 
 def chord_angle(chord: float, radius: float) -> float:

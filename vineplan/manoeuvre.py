@@ -82,7 +82,9 @@ RESOLUTION = 0.01
 
 @dataclass(frozen=True)
 class FitResult:
-    """Outcome of one junction-fit search: ``fits``, the planner, and a ``detail`` text."""
+    """Outcome of one junction-fit check: ``fits``, the deciding step (``planner``:
+    "geometry", "bend" for the closed-form curved bend, "RRTConnect" for the sharp-corner
+    search), a ``detail`` text, and the shape (turn deg, diameters mm, bend radius mm)."""
 
     fits: bool
     turn_deg: int
@@ -478,9 +480,11 @@ __all__ = [
     "DIAMETER_STEP_MM",
     "FIT_SEED",
     "STATE_BUDGET",
+    "TABLE_VERSION",
     "TURN_STEP_DEG",
     "FitResult",
     "clear_memory_cache",
+    "curved_bend_min_radius",
     "fit_cache_dir",
     "fit_threshold",
     "junction_fits",

@@ -40,6 +40,7 @@ import math
 
 import numpy as np
 
+from vineplan.bend_fit import section_tilt
 from vineplan.kinematics import as_direction, device_frames
 from vineplan.robot import Robot
 from vineplan.statics import STANDARD_GRAVITY, gravity_torque, stiffness_torque
@@ -67,12 +68,7 @@ def tip_tilt(robot: Robot, diameter: float | np.ndarray) -> float | np.ndarray:
     device, pi/2 once the pipe is wider than the section's diagonal. Example: the paper's
     44 mm x 58 mm tip in a 53 mm pipe tilts 9.5 deg. (M,) arrays are accepted.
     """
-    d = np.asarray(diameter, dtype=float)
-    length, width = robot.tip_length, robot.outer_diameter
-    rho = math.hypot(length, width)
-    a = np.arcsin(np.clip(d / rho, -1.0, 1.0)) - math.atan2(width, length)
-    a = np.where(d >= rho, math.pi / 2, np.where(d <= width, 0.0, np.clip(a, 0.0, math.pi / 2)))
-    return float(a) if a.ndim == 0 else a
+    return section_tilt(robot.tip_length, robot.outer_diameter, diameter)
 
 
 def tip_play(robot: Robot, diameter: float | np.ndarray) -> float | np.ndarray:
