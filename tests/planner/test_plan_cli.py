@@ -16,6 +16,7 @@ def test_plan_json(capsys):
     assert data["pipes"] == ["M1", "M2", "M3", "M4", "M5", "M6", "M7", "M8"]
     assert [d["junction"] for d in data["decisions"] if d["kind"] != "passive"] == ["J2", "J4", "J7"]
     assert data["planner"]["name"] == "TransitionGraphPlanner"
+    assert {d["bend_radius_m"] for d in data["decisions"]} == {0.08}
 
 
 def test_plan_text_and_plot(tmp_path, capsys):
@@ -29,6 +30,7 @@ def test_plan_text_and_plot(tmp_path, capsys):
                  "--cost", "length", "--plot", str(png)]) == 0
     out = capsys.readouterr().out
     assert "ELBOW" in out and "BRACE" in out and "length cost" in out
+    assert "turn 45.0 deg (bend radius 80 mm)" in out          # the branch's radius, shown
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

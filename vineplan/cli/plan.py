@@ -63,13 +63,14 @@ def format_plan(plan: Any) -> str:
     for d in plan.decisions:
         x, y, z = d.tip_direction
         visit = f" (visit {d.visit})" if d.visit > 1 else ""
+        bend = f" (bend radius {d.bend_radius_m * 1e3:.0f} mm)" if d.bend_radius_m > 0 else " (sharp)"
         if not d.steered:
             lines.append(f"  {d.junction:>8} at {d.distance_m:8.3f} m: {d.from_pipe} -> {d.to_pipe}, "
-                         f"turn {d.turn_deg:.1f} deg, passive{visit}, "
+                         f"turn {d.turn_deg:.1f} deg{bend}, passive{visit}, "
                          f"{d.growth_pressure_pa / 1e3:.3g} kPa")
             continue
         lines.append(f"  {d.junction:>8} at {d.distance_m:8.3f} m: {d.from_pipe} -> {d.to_pipe}, "
-                     f"turn {d.turn_deg:.1f} deg, {d.kind} steer to ({x:+.3f}, {y:+.3f}, {z:+.3f})"
+                     f"turn {d.turn_deg:.1f} deg{bend}, {d.kind} steer to ({x:+.3f}, {y:+.3f}, {z:+.3f})"
                      f"{', BRACE' if d.brace else ''}{visit}, {d.growth_pressure_pa / 1e3:.3g} kPa")
     lines.append(f"  planner : {plan.planner_name}, {plan.time_s:.4f} s")
     return "\n".join(lines)
