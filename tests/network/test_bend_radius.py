@@ -122,3 +122,21 @@ def test_epanet_networks_get_the_defaults():
     for k in two:
         pipes = a.adjacency[a.adjacency_offsets[k]:a.adjacency_offsets[k + 1]]
         assert r[k] == pytest.approx(LONG_RADIUS_FACTOR * a.diameter[pipes].min())
+
+
+@pytest.mark.parametrize("radius, valid", [(0.08, True), (0, True), (-1, False), ("x", False),
+                                           (True, False)])
+def test_fast_schema_check_agrees_with_jsonschema_on_radii(net, radius, valid):
+    import jsonschema
+
+    from vineplan.network.io import fits_schema_fast, network_schema
+
+    data = net.to_dict()
+    data["nodes"][2]["bend_radius"] = radius
+    errors = list(jsonschema.Draft202012Validator(network_schema()).iter_errors(data))
+    assert (not errors) is valid
+    # a vertex object is left to jsonschema; with plain points the fast check decides
+    assert not fits_schema_fast(data)
+    for p in data["pipes"]:
+        p["vertices"] = [v["position"] if isinstance(v, dict) else v for v in p.get("vertices", [])]
+    assert fits_schema_fast(data) is valid
