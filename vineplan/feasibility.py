@@ -264,57 +264,91 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     return tc, bc, reached, residual
 
 
-def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
-                     *, trivial_fit: float | None = None) -> TransitionTable:
-    """All transitions of ``network`` with the closed-form feasibility rules applied.
+def _rolls_unbraced(robot: Robot, theta: np.ndarray, beta: np.ndarray, gravity: np.ndarray,
+                    diameter: np.ndarray) -> np.ndarray:
+    """(T,) bool: the unbraced body would roll out of tolerance for these steers
+    (``not statics.unbraced_steer_ok``), evaluated once per distinct (theta, beta,
+    gravity, diameter) row: the rule is a function of the pose alone, elementwise.
+    ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in frame {2}; ``diameter`` (T,) m."""
+    rows = np.column_stack((theta, beta, gravity, diameter))
+    uniq, inverse = np.unique(rows, axis=0, return_inverse=True)
+    ok = unbraced_steer_ok(robot, uniq[:, 0], uniq[:, 1], uniq[:, 2:5], uniq[:, 5])
+    return ~np.asarray(ok, dtype=bool)[inverse.ravel()]
 
-    ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
-    without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+
+def _row_classes(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Classes of equal rows of an (R, C) int64 array: ``(first, inverse)``, the first row
+    of each class and each row's class (as ``np.unique(rows, axis=0, return_index=True,
+    return_inverse=True)``, in another class order). Rows are hashed into one integer, the
+    hashes sorted once, and the classes checked row for row (a collision falls back to
+    ``np.unique`` on the rows): exact, and much faster than sorting the rows."""
+    u = np.ascontiguousarray(rows).view(np.uint64)
+    h = np.full(len(u), 0xCBF29CE484222325, dtype=np.uint64)
+    for j in range(u.shape[1]):                  # FNV-1a over the columns, wrapping
+        h = (h ^ u[:, j]) * np.uint64(0x100000001B3)
+    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    if not np.array_equal(u[first][inverse], u):
+        _, first, inverse = np.unique(u, axis=0, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+    return first, inverse
+
+
+def _node_classes(counts: np.ndarray, first: np.ndarray, e_head: np.ndarray,
+                  e_dia: np.ndarray) -> np.ndarray:
+    """(N,) the representative of each node: the first node of identical geometry.
+
+    Two nodes are alike when their pipe ends, in order, have bit-identical headings and
+    diameters (compared as bit patterns, so -0.0 and 0.0 differ): every rule of
+    :func:`_steering_rules` then gives the same rows. ``counts`` (N,) ends per node,
+    ``first`` (N,) the first end of each (ends sorted by node); ``e_head`` (E, 3),
+    ``e_dia`` (E,) m.
     """
-    from vineplan.manoeuvre import trivial_fit_diameter
+    n = len(counts)
+    bits = np.column_stack((np.ascontiguousarray(e_head).view(np.int64),
+                            np.ascontiguousarray(e_dia).view(np.int64)[:, None]))
+    _, code = _row_classes(bits)
+    rep_node = np.arange(n)
+    for deg in np.unique(counts[counts > 1]).tolist():
+        at = np.flatnonzero(counts == deg)
+        index, inverse = _row_classes(code[first[at][:, None] + np.arange(deg)])
+        rep_node[at] = at[index[inverse]]
+    return rep_node
 
-    pipes = pipe_table(network, robot) if pipes is None else pipes
-    a = network_arrays(network)
-    start, end, degree = a["start"], a["end"], a["degree"]
-    m = len(start)
-    lead, tail = _end_headings(a["points"], a["off"])
-    # pipe ends: node, pipe, state leaving the node, state entering it, heading leaving
-    e_node = np.concatenate((start, end))
-    e_pipe = np.concatenate((np.arange(m), np.arange(m)))
-    e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
-    e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
-    e_head = np.concatenate((lead, tail))
-    # a pipe drawn with no extent (EPANET pumps, valves) has no heading: it is blocked
-    # anyway (pipe_table), give it a placeholder so the frames stay defined
-    flat = np.linalg.norm(e_head, axis=1) < 0.5
-    e_head[flat] = (0.0, 0.0, 1.0)
-    order = np.argsort(e_node, kind="stable")
-    e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
-    counts = np.bincount(e_node, minlength=len(degree))
-    first = np.concatenate(([0], np.cumsum(counts)))[:-1]
-    # all ordered pairs (in-end, out-end) at each node, in != out
-    d_of = counts[e_node]
-    ia = np.repeat(np.arange(len(e_node)), d_of)
-    rank = np.arange(len(ia)) - np.repeat(np.cumsum(d_of) - d_of, d_of)
+
+def _end_pairs(ends: np.ndarray, e_node: np.ndarray, counts: np.ndarray,
+               first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every ordered pair (in-end, out-end) at a node, in != out, for the in-ends ``ends``
+    (in their order; the out-ends in node order). ``e_node`` (E,) sorted node of each end."""
+    d = counts[e_node[ends]]
+    ia = np.repeat(ends, d)
+    rank = np.arange(len(ia)) - np.repeat(np.cumsum(d) - d, d)
     ib = first[e_node[ia]] + rank
     keep = ia != ib
-    ia, ib = ia[keep], ib[keep]
-    node = e_node[ia]
-    src, dst = e_enter[ia], e_leave[ib]
-    p_in, p_out = e_pipe[ia], e_pipe[ib]
-    h_in = -e_head[ia]
-    h_out = e_head[ib]
+    return ia[keep], ib[keep]
+
+
+def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count: np.ndarray,
+                    ia: np.ndarray, ib: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The passive, steer, selection and brace rules of transitions (end ``ia`` -> end ``ib``).
+
+    ``e_head`` (E, 3) unit heading leaving the node along each pipe end (world);
+    ``e_dia`` (E,) m its pipe's diameter; ``e_count`` (E,) the number of ends at its node;
+    ``ia``, ``ib`` (T,) end indices, grouped by ``ia`` (sorted). Returns ``(turn, kind,
+    direction (T, 3), theta, beta, brace, blocked)`` as in :class:`TransitionTable`
+    (``blocked``: only ``R_WORKSPACE`` and ``R_SELECT`` here).
+    """
+    t = len(ia)
+    h_in, h_out = -e_head[ia], e_head[ib]
     cosang = np.clip(np.einsum("ij,ij->i", h_in, h_out), -1.0, 1.0)
     turn = np.arctan2(np.linalg.norm(np.cross(h_in, h_out), axis=1), cosang)
-    t = len(src)
     # the way on an unsteered tip takes (vineplan.transitions, the simulator's rule too):
     # passive there, a steer elsewhere. With one way on (an elbow) the wall still guides
     # the tip and bounds its droop; at a junction it droops freely.
     kind = np.full(t, ACTIVE, dtype=np.int8)
-    d_in_end = pipes.diameter[e_pipe]
-    guided = np.where(counts[e_node] == 2, tip_tilt(robot, d_in_end), np.inf)
+    guided = np.where(e_count == 2, tip_tilt(robot, e_dia), np.inf)
     passive_tip = passive_tip_directions(robot, -e_head, None, guided)
-    taken = branches_taken(robot, passive_tip, ia, h_out, pipes.diameter[p_out])
+    taken = branches_taken(robot, passive_tip, ia, h_out, e_dia[ib])
     kind[taken[taken >= 0]] = PASSIVE
     # steering, for active transitions: target direction in frame {2} of the incoming heading
     act = np.flatnonzero(kind == ACTIVE)
@@ -346,7 +380,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
             grp = np.repeat(np.arange(len(rows)), g_count)
             cand = np.repeat(g_start, g_count) + (np.arange(g_count.sum())
                                                   - np.repeat(np.cumsum(g_count) - g_count, g_count))
-            got = branches_taken(robot, world, grp, h_out[cand], pipes.diameter[p_out][cand],
+            got = branches_taken(robot, world, grp, h_out[cand], e_dia[ib][cand],
                                  steered=True)
             hit = np.where(got >= 0, cand[np.maximum(got, 0)], -1)
             blocked[rows[hit != rows]] = R_SELECT
@@ -359,8 +393,69 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
         by_gravity = (tc > LEVEL_TOLERANCE) & (np.abs(bc) <= LEVEL_TOLERANCE)
         # ... but only where the body, left unbraced, would roll out of tolerance
         # (statics.unbraced_steer_ok: roll equilibrium against the pipe's clearance)
-        rolls = ~unbraced_steer_ok(robot, tc, bc, gravity2[act], pipes.diameter[p_in[act]])
-        brace[act] = (up | (tilted & ~by_gravity)) & rolls
+        # (asked only for the steers that would be braced, once per distinct pose: the
+        # roll scan is a (256, T) grid, far the costliest rule on a big network)
+        consider = np.flatnonzero(up | (tilted & ~by_gravity))
+        if len(consider):
+            brace[act[consider]] = _rolls_unbraced(robot, tc[consider], bc[consider],
+                                                   gravity2[act[consider]],
+                                                   e_dia[ia[act[consider]]])
+    return turn, kind, direction, theta, beta, brace, blocked
+
+
+def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
+                     *, trivial_fit: float | None = None) -> TransitionTable:
+    """All transitions of ``network`` with the closed-form feasibility rules applied.
+
+    ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
+    without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+    """
+    from vineplan.manoeuvre import trivial_fit_diameter
+
+    pipes = pipe_table(network, robot) if pipes is None else pipes
+    a = network_arrays(network)
+    start, end, degree = a["start"], a["end"], a["degree"]
+    m = len(start)
+    lead, tail = _end_headings(a["points"], a["off"])
+    # pipe ends: node, pipe, state leaving the node, state entering it, heading leaving
+    e_node = np.concatenate((start, end))
+    e_pipe = np.concatenate((np.arange(m), np.arange(m)))
+    e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
+    e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
+    e_head = np.concatenate((lead, tail))
+    # a pipe drawn with no extent (EPANET pumps, valves) has no heading: it is blocked
+    # anyway (pipe_table), give it a placeholder so the frames stay defined
+    flat = np.linalg.norm(e_head, axis=1) < 0.5
+    e_head[flat] = (0.0, 0.0, 1.0)
+    order = np.argsort(e_node, kind="stable")
+    e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
+    counts = np.bincount(e_node, minlength=len(degree))
+    first = np.concatenate(([0], np.cumsum(counts)))[:-1]
+    e_dia = pipes.diameter[e_pipe]
+    # the rules depend on a node's geometry alone (its pipe ends' headings and
+    # diameters): solved for one node of each class of identical nodes (a grid has a
+    # handful), each transition then copies its counterpart's answer
+    rep_node = _node_classes(counts, first, e_head, e_dia)
+    is_rep = rep_node == np.arange(len(counts))
+    sub = np.flatnonzero(is_rep[e_node])          # ends of the representatives, node order
+    emap = np.full(len(e_node), -1)
+    emap[sub] = np.arange(len(sub))
+    s_ia, s_ib = _end_pairs(sub, e_node, counts, first)
+    rules = _steering_rules(robot, e_head[sub], e_dia[sub], counts[e_node[sub]], emap[s_ia],
+                            emap[s_ib])
+    pairs = np.where(is_rep, counts * (counts - 1), 0)   # the representatives' transitions
+    rep_first = np.concatenate(([0], np.cumsum(pairs)))[:-1]
+    # all transitions, in-end by in-end in the order of the state entering the node (the
+    # table's order: sorted by src), out-ends in node order
+    by_src = np.empty(len(e_enter), dtype=np.int64)
+    by_src[e_enter] = np.arange(len(e_enter))
+    ia, ib = _end_pairs(by_src, e_node, counts, first)
+    node = e_node[ia]
+    src, dst = e_enter[ia], e_leave[ib]
+    p_in, p_out = e_pipe[ia], e_pipe[ib]
+    ra, rb = ia - first[node], ib - first[node]
+    rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rb - (rb > ra)
+    turn, kind, direction, theta, beta, brace, blocked = (x[rep] for x in rules)
     brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
     blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
     no_heading = flat[ia] | flat[ib]
@@ -376,16 +471,15 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     # connectors in 50 mm pipes, 45 deg branches in 53 mm pipes) and are taken as fitting
     needs = (np.minimum(pipes.diameter[p_in], pipes.diameter[p_out]) < wide) & (blocked == OK) \
         & (turn > robot.joint_limit + tol.angle)
-    geometry_key = np.full(t, -1, dtype=np.int64)
+    geometry_key = np.full(len(ia), -1, dtype=np.int64)
     keys: tuple[tuple[int, int, int], ...] = ()
     if needs.any():
         triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs]))
         uniq, inverse = np.unique(triple, axis=0, return_inverse=True)
         geometry_key[needs] = inverse.ravel()
         keys = tuple(tuple(int(v) for v in row) for row in uniq)
-    o = np.argsort(src, kind="stable")
-    return TransitionTable(node[o], src[o], dst[o], turn[o], kind[o], direction[o], theta[o],
-                           beta[o], brace[o], capstan[o], geometry_key[o], keys, blocked[o])
+    return TransitionTable(node, src, dst, turn, kind, direction, theta, beta, brace, capstan,
+                           geometry_key, keys, blocked)
 
 
 # --------------------------------------------------------------------------- along a route

@@ -86,6 +86,7 @@ class OmplRouteProblem:
         self.graph, self.search = graph, search
         self.sites = _sites(network, graph)
         self._tree = None
+        self._made: dict[tuple[float, float, float], int] = {}
         lo, hi = self.sites.min(axis=0), self.sites.max(axis=0)
         pad = 0.01 * float(np.max(hi - lo)) + 1e-3
         self.space = ob.RealVectorStateSpace(3)
@@ -152,12 +153,19 @@ class OmplRouteProblem:
     def state(self, k: int):
         """A new OMPL state at the site of graph state ``k``."""
         st = self.space.allocState()
-        for i, v in enumerate(self.sites[k].tolist()):
+        site = tuple(self.sites[k].tolist())
+        for i, v in enumerate(site):
             st[i] = v
+        # remembered, so cell() of this state (the planner's path, start and goal) needs no
+        # nearest-site query; a site shared by two states is left to the query
+        self._made[site] = k if self._made.get(site, k) == k else -1
         return st
 
     def cell(self, st) -> int:
         """Graph state of an OMPL state: the nearest site."""
+        k = self._made.get((st[0], st[1], st[2]), -1)
+        if k >= 0:
+            return k  # a state made at a site: that site is at distance 0
         if self._tree is None:
             from scipy.spatial import cKDTree
 
@@ -166,13 +174,12 @@ class OmplRouteProblem:
 
     def edge(self, a: int, b: int) -> int:
         """Edge index of the transition a -> b, or -1 (a scan of a's few out-edges)."""
-        off, dst = self.search.off, self.search.dst
+        off, dst = self.graph.offsets, self.graph.dst
         if not 0 <= a < len(off) - 1:
             return -1
-        for e in range(off[a], off[a + 1]):
-            if dst[e] == b:
-                return e
-        return -1
+        lo = int(off[a])
+        hit = np.flatnonzero(dst[lo:int(off[a + 1])] == b)
+        return lo + int(hit[0]) if len(hit) else -1
 
     def path_states(self) -> list[int]:
         """The graph-state sequence of the problem definition's solution path."""

@@ -10,6 +10,7 @@ search. :mod:`vineplan.planner` runs them through OMPL's Planner interface.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import math
@@ -155,10 +156,24 @@ class RouteSearch:
         self.key_status: list[int] = [-1] * len(graph.table.keys)  # -1 unknown, 0 no, 1 yes
         self.key_detail: list[str] = [""] * len(graph.table.keys)
         self.fit_checks = 0
-        self.dst = graph.dst.tolist()
-        self.cost = graph.cost.tolist()
-        self.key = graph.key.tolist()
-        self.off = graph.offsets.tolist()
+
+    # the graph's arrays as Python lists, for the Python searches (made on first use: the
+    # compiled search on a graph without junction-fit checks never needs them)
+    @functools.cached_property
+    def dst(self) -> list[int]:
+        return self.g.dst.tolist()
+
+    @functools.cached_property
+    def cost(self) -> list[float]:
+        return self.g.cost.tolist()
+
+    @functools.cached_property
+    def key(self) -> list[int]:
+        return self.g.key.tolist()
+
+    @functools.cached_property
+    def off(self) -> list[int]:
+        return self.g.offsets.tolist()
 
     def _poll(self) -> None:
         if self.should_stop is not None and self.should_stop():
@@ -253,8 +268,9 @@ class RouteSearch:
             states.append(int(pred[states[-1]]))
         states.reverse()
         edges = []
+        off = g.offsets
         for a, b in itertools.pairwise(states):
-            row = np.arange(self.off[a], self.off[a + 1])
+            row = np.arange(off[a], off[a + 1])
             edges.append(int(row[g.dst[row] == b][0]))
         return edges, dist_list, [-1] * n
 
