@@ -92,7 +92,8 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_len.append(a.length[i])
             seg_f.append(a.friction[i])
             seg_kind.append(kind_names[int(kinds[i])])
-            seg_vert.append(points[off[i] + 1:off[i + 1] - 1])
+            inner = points[off[i] + 1:off[i + 1] - 1]
+            seg_vert.append(inner if len(inner) else None)   # None: straight, the cheap path
             continue
         drawn = np.linalg.norm(np.diff(line, axis=0), axis=1)
         total = float(drawn.sum())
@@ -115,7 +116,7 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_len.append(a.length[i] * share[k])
             seg_f.append(a.friction[i])
             seg_kind.append("pipe")
-            seg_vert.append(np.zeros((0, 3)))
+            seg_vert.append(None)
     out = PipeNetwork.from_arrays(
         network.name, node_ids + new_nodes, np.vstack(positions), seg_ids, seg_start, seg_end,
         np.array(seg_d), length=np.array(seg_len), friction=np.array(seg_f), vertices=seg_vert,
@@ -127,6 +128,12 @@ def split_at_vertices(network: Any) -> SplitNetwork:
 
 def _distinct(line: np.ndarray) -> np.ndarray:
     """The polyline without interior points repeating their predecessor or the end."""
+    # the common case, vectorised: every interior point clearly (twice the tolerance) apart
+    # from its predecessor and from the end, so the loop below would keep them all
+    clear = 2.0 * tol.length
+    if (np.linalg.norm(np.diff(line[:-1], axis=0), axis=1) > clear).all() and \
+            (np.linalg.norm(line[1:-1] - line[-1], axis=1) > clear).all():
+        return line
     keep = [0]
     for k in range(1, len(line) - 1):
         if np.linalg.norm(line[k] - line[keep[-1]]) > tol.length and \

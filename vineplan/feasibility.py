@@ -456,17 +456,16 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     ra, rb = ia - first[node], ib - first[node]
     rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rb - (rb > ra)
     turn, kind, direction, theta, beta, brace, blocked = (x[rep] for x in rules)
-    brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
-    blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
-    no_heading = flat[ia] | flat[ib]
-    blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
+    braced = np.flatnonzero(brace)          # where a brace is needed, it must be possible
+    blocked[braced[(blocked[braced] == OK)
+                   & (pipes.diameter[p_in[braced]] > robot.brace_diameter + tol.length)]] = R_BRACE
+    if flat.any():
+        no_heading = flat[ia] | flat[ib]
+        blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
     # capstan exponent of the bend at the node: the larger friction of the two pipes
     capstan = np.maximum(pipes.friction[p_in], pipes.friction[p_out]) * turn
     # geometry keys (turn deg, incoming mm, outgoing mm); trivially wide junctions skip it
     wide = trivial_fit_diameter(robot) if trivial_fit is None else trivial_fit
-    d_in_mm = np.rint(pipes.diameter[p_in] * 1e3).astype(np.int64)
-    d_out_mm = np.rint(pipes.diameter[p_out] * 1e3).astype(np.int64)
-    turn_deg = np.rint(np.degrees(turn)).astype(np.int64)
     # turns within the active joint limit are the paper's demonstrated cases (45 deg
     # connectors in 50 mm pipes, 45 deg branches in 53 mm pipes) and are taken as fitting
     needs = (np.minimum(pipes.diameter[p_in], pipes.diameter[p_out]) < wide) & (blocked == OK) \
@@ -474,7 +473,10 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     geometry_key = np.full(len(ia), -1, dtype=np.int64)
     keys: tuple[tuple[int, int, int], ...] = ()
     if needs.any():
-        triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs]))
+        d_in_mm = np.rint(pipes.diameter[p_in[needs]] * 1e3).astype(np.int64)
+        d_out_mm = np.rint(pipes.diameter[p_out[needs]] * 1e3).astype(np.int64)
+        turn_deg = np.rint(np.degrees(turn[needs])).astype(np.int64)
+        triple = np.column_stack((turn_deg, d_in_mm, d_out_mm))
         uniq, inverse = np.unique(triple, axis=0, return_inverse=True)
         geometry_key[needs] = inverse.ravel()
         keys = tuple(tuple(int(v) for v in row) for row in uniq)

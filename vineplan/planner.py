@@ -337,7 +337,7 @@ def clear_caches() -> None:
     fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
     _TABLES.clear()
     _SPLITS.clear()
-    _droop.cache_clear()
+    _DROOPS.clear()
     _ik_answer.cache_clear()
 
 
@@ -538,10 +538,13 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                 segment_pressures.append(before)
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-                decisions.append(_decision(split, robot, table, pipes, t, node, visits[node],
-                                           distance, pressure, positions))
+                decisions.append((t, node, visits[node], distance, pressure))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
+    # the unsteered tip's droop at each decision, the ones not yet known in one batch
+    droops = _droops(robot, [_droop_request(split, table, pipes, d[0], d[1]) for d in decisions])
+    decisions = [_decision(split, robot, table, pipes, *d, positions, droop)
+                 for d, droop in zip(decisions, droops)]
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
     t_ik = time.perf_counter()
     if check_ik:
@@ -555,9 +558,21 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                       robot.name, {"ik_s": t_ik}, tuple(segment_pressures), network.name)
 
 
+def _droop_request(split: Any, table: Any, pipes: Any, t: int, node: str
+                   ) -> tuple[tuple[float, float, float], float | None]:
+    """``(incoming heading, diameter guiding the tip or None)`` of the unsteered tip's droop
+    at transition row ``t`` (at node ``node``): with one way on the pipe still guides it."""
+    i_in = int(table.src[t]) // 2
+    h_in = split.network.heading_entering(pipes.ids[i_in], node)
+    ways = int(np.searchsorted(table.src, table.src[t], side="right")
+               - np.searchsorted(table.src, table.src[t], side="left"))   # rows sorted by src
+    return tuple(float(v) for v in h_in), float(pipes.diameter[i_in]) if ways == 1 else None
+
+
 def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
-              distance: float, pressure: float, positions: np.ndarray) -> Decision:
-    """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m)."""
+              distance: float, pressure: float, positions: np.ndarray, droop: float) -> Decision:
+    """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m);
+    ``droop`` (rad) the unsteered tip's there (:func:`_droops` of :func:`_droop_request`)."""
     network = split.network
     from vineplan.kinematics import device_frame
     from vineplan.transitions import tip_tilt
@@ -573,7 +588,6 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     hi = int(np.searchsorted(table.src, table.src[t], side="right"))
     same = lo + np.flatnonzero(table.kind[lo:hi] == PASSIVE)
     ways = hi - lo
-    droop = _droop(robot, tuple(float(v) for v in h_in), d_in if ways == 1 else None)
     if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
     else:
@@ -601,12 +615,29 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
         roll_reference=tuple(float(v) for v in frame[:, 1]))
 
 
-@functools.lru_cache(maxsize=4096)
-def _droop(robot: Robot, heading: tuple[float, float, float], diameter: float | None) -> float:
-    """:func:`vineplan.transitions.passive_droop`, remembered (a replan asks again)."""
-    from vineplan.transitions import passive_droop
+#: droops already computed, by (robot, heading, diameter): a replan asks again
+_DROOPS: dict[tuple[Robot, tuple[float, float, float], float | None], float] = {}
+_DROOPS_KEPT = 4096
 
-    return passive_droop(robot, np.array(heading), diameter=diameter)
+
+def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float | None]]
+            ) -> list[float]:
+    """:func:`vineplan.transitions.passive_droop` (rad) of each ``(heading, diameter)``
+    request, remembered; those not yet known are computed in one batched
+    :func:`~vineplan.transitions.passive_droops` call (row by row the same bisection)."""
+    from vineplan.kinematics import as_direction
+    from vineplan.transitions import passive_droops, tip_tilt
+
+    if len(_DROOPS) > _DROOPS_KEPT:
+        _DROOPS.clear()
+    missing = [r for r in dict.fromkeys(requests) if (robot, *r) not in _DROOPS]
+    if missing:
+        heads = np.array([as_direction(np.array(h), "heading") for h, _ in missing])
+        # no diameter: a free droop (bounded by the joint limit alone, as passive_droop)
+        limit = np.array([math.inf if d is None else tip_tilt(robot, d) for _, d in missing])
+        for r, v in zip(missing, passive_droops(robot, heads, None, limit).tolist()):
+            _DROOPS[(robot, *r)] = v
+    return [_DROOPS[(robot, *r)] for r in requests]
 
 
 @functools.lru_cache(maxsize=4096)

@@ -106,18 +106,25 @@ def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: Cost
     # goal edges: from every state entering the goal node
     g_src = np.concatenate((2 * np.flatnonzero((end_arr == goal) & passable),
                             2 * np.flatnonzero((start_arr == goal) & passable) + 1))
-    src = np.concatenate((table.src[t_idx], np.full(len(s_dst), s_state), g_src))
-    dst = np.concatenate((table.dst[t_idx], s_dst, np.full(len(g_src), g_state)))
-    cost = np.concatenate((t_cost, pipes.length[s_pipe] + weights.tension * pipe_cap[s_pipe],
-                           np.zeros(len(g_src))))
-    length = np.concatenate((pipes.length[p_out], pipes.length[s_pipe], np.zeros(len(g_src))))
-    capstan = np.concatenate((t_cap, pipe_cap[s_pipe], np.zeros(len(g_src))))
-    key = np.concatenate((table.geometry_key[t_idx], np.full(len(s_dst) + len(g_src), -1)))
-    trans = np.concatenate((t_idx, np.full(len(s_dst) + len(g_src), -1)))
+    # CSR by source state: the table's rows are sorted by src already; each goal edge goes
+    # after the transitions out of its source state, the start edges (source 2M) last
+    g_src = np.sort(g_src, kind="stable")
+    t_src = table.src[t_idx]
+    at = np.searchsorted(t_src, g_src, side="right")
+    n_s, n_g = len(s_dst), len(g_src)
+
+    def column(transitions: np.ndarray, goal_edges: Any, start_edges: Any) -> np.ndarray:
+        return np.concatenate((np.insert(transitions, at, goal_edges), np.broadcast_to(start_edges, n_s)))
+
+    src = column(t_src, g_src, s_state)
+    dst = column(table.dst[t_idx], g_state, s_dst)
+    cost = column(t_cost, 0.0, pipes.length[s_pipe] + weights.tension * pipe_cap[s_pipe])
+    length = column(pipes.length[p_out], 0.0, pipes.length[s_pipe])
+    capstan = column(t_cap, 0.0, pipe_cap[s_pipe])
+    key = column(table.geometry_key[t_idx], -1, -1)
+    trans = column(t_idx, -1, -1)
     # node each state leads to (-1 for the virtual start and goal)
     exit_node = np.concatenate((np.column_stack((end_arr, start_arr)).ravel(), [-1, -1]))
-    order = np.argsort(src, kind="stable")
-    src, dst, cost, length, capstan, key, trans = (a[order] for a in (src, dst, cost, length, capstan, key, trans))
     offsets = np.searchsorted(src, np.arange(g_state + 2)).astype(np.int64)
     return RouteGraph(src, dst, cost, length, capstan, key, trans, offsets, s_state, g_state,
                       table, pipes, int(start), int(goal), exit_node,
