@@ -21,9 +21,16 @@ memory, the feasibility tables and the IK answers of the steers remembered). The
 compiled solver is on disk in both (its first compilation is not
 timed here: benchmarks/bench_ik.py). Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
 warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
-reference planner's agreement is printed for every case. The last lines are
-``<case>_cold_s: N`` / ``<case>_warm_s: N``; exit status 1 if a target is missed or a cost
-differs from the reference.
+reference planner's agreement is printed for every case.
+
+Every plan time is printed as wall time and as the process's CPU time (on a machine
+shared with other work the CPU time is what the plan itself cost; the wall time includes
+waiting for a core), and as a ratio to a *baseline* measured in the same run: a fixed
+numpy/Python workload of about the planner's mix (:func:`baseline_s`), so figures from
+runs under different load compare. Targets are judged on the wall time (and, said
+separately, on the CPU time). The last lines are ``<case>_cold_s: N`` /
+``<case>_warm_s: N`` (wall) and ``<case>_cold_cpu_s: N``; exit status 1 if a wall-time
+target is missed or a cost differs from the reference.
 
     .venv/bin/python benchmarks/bench_plan.py
 """
@@ -40,6 +47,27 @@ from pathlib import Path
 TARGETS = {"Net3": (None, None), "ky4": (0.5, 0.05), "ky10": (0.5, 0.05), "Net6": (0.5, None),
            "grid100k": (0.5, None)}
 CANDIDATE_STARTS = 8
+
+
+def baseline_s(repeats: int = 5) -> float:
+    """Seconds of a fixed workload (best of ``repeats``): numpy over 400,000 elements
+    (trigonometry, a gather, a sort) and a 100,000-step Python loop, about the planner's
+    mix. The unit the benchmark's ratios are in."""
+    import numpy as np
+
+    rng = np.random.default_rng(1)
+    x = rng.random(400_000)
+    idx = rng.integers(0, len(x), len(x))
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        y = np.arctan2(np.sin(x), np.cos(x))[idx]
+        np.sort(y)
+        acc = 0.0
+        for v in range(100_000):
+            acc += v * 0.5
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def reference_cost(network, robot, start: str, goal: str) -> tuple[float | None, float]:
@@ -139,7 +167,10 @@ def main() -> int:
     cases = [(n, lambda n=n: load_network(library / f"{n}.inp", check_lengths=n not in unchecked))
              for n in ("Net3", "ky4", "ky10", "Net6")]
     cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
+    base = baseline_s()
+    print(f"baseline workload: {base * 1e3:.1f} ms (ratios below are in this unit)")
     times: dict[str, tuple[float, float]] = {}
+    cpus: dict[str, tuple[float, float]] = {}
     iks: dict[str, float] = {}
     all_equal = True
     for name, load in cases:
@@ -159,10 +190,11 @@ def main() -> int:
             note = f"LONG-REACH robot (models/robots/long_reach.yaml): the default robot has no route ({why[:150]})"
         clear_memory_cache()  # cold: a fresh process's state (thresholds read from disk again,
         clear_caches()        # no tables, droops or IK answers remembered)
-        runs = []
+        runs, cpu = [], []
         plan, cost = None, None
         ik_cold = 0.0
         for _ in range(2):  # cold, then warm (a replan)
+            c0 = time.process_time()
             t0 = time.perf_counter()
             try:
                 plan = plan_route(net, robot, start, goal)
@@ -174,11 +206,13 @@ def main() -> int:
                 if not runs:
                     note += f"; no route for this robot either: {str(exc)[:150]}"
             runs.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         ref, ref_s = reference_cost(net, robot, start, goal)
         equal = (cost is None and ref is None) or (
             cost is not None and ref is not None and math.isclose(cost, ref, rel_tol=1e-9, abs_tol=1e-9))
         all_equal &= equal
         times[name] = (runs[0], runs[1])
+        cpus[name] = (cpu[0], cpu[1])
         iks[name] = ik_cold
         print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
         print(f"  robot            : {note}")
@@ -194,7 +228,9 @@ def main() -> int:
                   f"{plan.stats['junction_fit_checks']} junction-fit keys checked)")
         else:
             print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (no route)")
-        print(f"  reference search : {ref_s:.3f} s")
+        print(f"  CPU cold / warm  : {cpu[0]:.3f} s / {cpu[1]:.3f} s; wall in baselines: cold "
+              f"{runs[0] / base:.1f}, warm {runs[1] / base:.2f}")
+        print(f"  reference search : {ref_s:.3f} s (plan cold / reference: {runs[0] / ref_s:.2f})")
         print(f"  cost             : {cost} (reference {ref}): "
               f"{'AGREES' if equal else 'DIFFERENT'} with the reference planner")
     ok = all_equal
@@ -203,16 +239,20 @@ def main() -> int:
         cold, warm = times[name]
         if iks[name]:
             print(f"  {name} cold without the IK confirmation: {cold - iks[name]:.3f} s")
-        for label, got, want in (("cold", cold, cold_t), ("warm", warm, warm_t)):
+        for label, got, used, want in (("cold", cold, cpus[name][0], cold_t),
+                                       ("warm", warm, cpus[name][1], warm_t)):
             if want is None:
                 continue
             met = got <= want
             ok &= met
-            print(f"  {name} {label} {got:.3f} s <= {want} s: {'met' if met else 'MISSED'}")
+            print(f"  {name} {label} {got:.3f} s <= {want} s: {'met' if met else 'MISSED'} "
+                  f"(CPU {used:.3f} s: {'met' if used <= want else 'MISSED'})")
     print(f"  costs {'all agree' if all_equal else 'do NOT all agree'} with the reference planner")
+    print(f"baseline_s: {base:.4f}")
     for name, (cold, warm) in times.items():
         print(f"{name}_cold_s: {cold:.4f}")
         print(f"{name}_warm_s: {warm:.4f}")
+        print(f"{name}_cold_cpu_s: {cpus[name][0]:.4f}")
     return 0 if ok else 1
 
 

@@ -62,12 +62,12 @@ def split_at_vertices(network: Any) -> SplitNetwork:
     from vineplan.network.model import NODE_KINDS, PIPE_KINDS
 
     a = network.arrays
-    points, off = a.centrelines()
-    counts = np.diff(off) - 2                                  # interior vertices per pipe
+    counts = np.diff(a.vertex_offsets)                         # interior vertices per pipe
     kinds = a.pipe_kind
     split = np.flatnonzero((counts > 0) & (kinds == 0))
     if not len(split):
         return SplitNetwork(network, network, {}, {})
+    points, off = a.centrelines()
     node_ids = list(a.node_ids)
     pipe_ids = list(a.pipe_ids)
     taken = set(node_ids) | set(pipe_ids)

@@ -404,11 +404,14 @@ def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count
 
 
 def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
-                     *, trivial_fit: float | None = None) -> TransitionTable:
+                     *, trivial_fit: float | None = None, by_class: bool = True) -> TransitionTable:
     """All transitions of ``network`` with the closed-form feasibility rules applied.
 
     ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
     without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+    ``by_class``: solve the steering rules once per class of nodes of identical geometry
+    (:func:`_node_classes`) and copy the answers, the same table bit for bit; False solves
+    every node on its own (the reference the sharing is tested against).
     """
     from vineplan.manoeuvre import trivial_fit_diameter
 
@@ -435,7 +438,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     # the rules depend on a node's geometry alone (its pipe ends' headings and
     # diameters): solved for one node of each class of identical nodes (a grid has a
     # handful), each transition then copies its counterpart's answer
-    rep_node = _node_classes(counts, first, e_head, e_dia)
+    rep_node = _node_classes(counts, first, e_head, e_dia) if by_class else np.arange(len(counts))
     is_rep = rep_node == np.arange(len(counts))
     sub = np.flatnonzero(is_rep[e_node])          # ends of the representatives, node order
     emap = np.full(len(e_node), -1)
@@ -455,7 +458,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     p_in, p_out = e_pipe[ia], e_pipe[ib]
     ra, rb = ia - first[node], ib - first[node]
     rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rb - (rb > ra)
-    turn, kind, direction, theta, beta, brace, blocked = (x[rep] for x in rules)
+    turn, kind, direction, theta, beta, brace, blocked = (np.take(x, rep, axis=0) for x in rules)
     braced = np.flatnonzero(brace)          # where a brace is needed, it must be possible
     blocked[braced[(blocked[braced] == OK)
                    & (pipes.diameter[p_in[braced]] > robot.brace_diameter + tol.length)]] = R_BRACE

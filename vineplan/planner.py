@@ -197,11 +197,11 @@ def _sites(network: Any, graph: RouteGraph) -> np.ndarray:
     """
     pos, start, end = network_ends(network)
     m = len(start)
-    entry = np.empty((2 * m, 3))
-    exit_ = np.empty((2 * m, 3))
-    entry[0::2], exit_[0::2] = pos[start], pos[end]
-    entry[1::2], exit_[1::2] = pos[end], pos[start]
-    sites = np.vstack((entry + 0.6 * (exit_ - entry), pos[[graph.start_node, graph.goal_node]]))
+    a, b = np.take(pos, start, axis=0), np.take(pos, end, axis=0)
+    sites = np.empty((2 * m + 2, 3))
+    sites[0:2 * m:2] = a + 0.6 * (b - a)
+    sites[1:2 * m:2] = b + 0.6 * (a - b)
+    sites[2 * m:] = pos[[graph.start_node, graph.goal_node]]
     extent = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 1.0
     sites[:, 2] += 1e-7 * max(extent, 1.0) * (np.arange(len(sites)) % 1009)
     return sites

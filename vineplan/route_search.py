@@ -111,7 +111,7 @@ def build_graph(network: Any, robot: Robot, start: int, goal: int, weights: Cost
     g_src = np.sort(g_src, kind="stable")
     t_src = table.src[t_idx]
     at = np.searchsorted(t_src, g_src, side="right")
-    n_s, n_g = len(s_dst), len(g_src)
+    n_s = len(s_dst)
 
     def column(transitions: np.ndarray, goal_edges: Any, start_edges: Any) -> np.ndarray:
         return np.concatenate((np.insert(transitions, at, goal_edges), np.broadcast_to(start_edges, n_s)))
