@@ -35,6 +35,7 @@ in well under a second; reasons for error messages are formatted only when neede
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -151,11 +152,22 @@ def network_arrays(network: Any) -> dict[str, np.ndarray]:
     (flattened centrelines), ``length``, ``diameter``, ``friction`` (NaN: none) (M,),
     ``kind`` (M,) 0 pipe / 1 pump / 2 valve, ``degree`` (N,).
     """
+    global _LAST_ARRAYS
     a = network.arrays
+    last = _LAST_ARRAYS          # one read: another thread may replace it meanwhile
+    if last is not None and last[0]() is a:
+        return last[1]           # the pipe and transition tables of one plan ask in turn
     points, off = a.centrelines()
-    return {"positions": a.positions, "start": a.start, "end": a.end, "points": points, "off": off,
+    points.flags.writeable = off.flags.writeable = False
+    out = {"positions": a.positions, "start": a.start, "end": a.end, "points": points, "off": off,
             "length": a.length, "diameter": a.diameter, "friction": a.friction,
             "kind": a.pipe_kind, "degree": a.degree}
+    _LAST_ARRAYS = (weakref.ref(a), out)
+    return out
+
+
+#: the last :func:`network_arrays` answer, with the NetworkArrays it was made of (weakly)
+_LAST_ARRAYS: tuple[Any, dict[str, np.ndarray]] | None = None
 
 
 def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,6 +197,8 @@ def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.n
 def _internal_bends(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sum and maximum of the bend angles (rad) inside each polyline, (M,) each."""
     m = len(off) - 1
+    if np.all(np.diff(off) == 2):            # no interior vertices (e.g. a split network)
+        return np.zeros(m), np.zeros(m)
     seg = np.diff(points, axis=0)
     n = np.linalg.norm(seg, axis=1)
     u = seg / np.where(n > tol.length, n, 1.0)[:, None]
@@ -307,25 +321,32 @@ def _node_classes(counts: np.ndarray, first: np.ndarray, e_head: np.ndarray,
     n = len(counts)
     bits = np.column_stack((np.ascontiguousarray(e_head).view(np.int64),
                             np.ascontiguousarray(e_dia).view(np.int64)[:, None]))
-    _, code = _row_classes(bits)
     rep_node = np.arange(n)
     for deg in np.unique(counts[counts > 1]).tolist():
         at = np.flatnonzero(counts == deg)
-        index, inverse = _row_classes(code[first[at][:, None] + np.arange(deg)])
+        index, inverse = _row_classes(bits[first[at][:, None] + np.arange(deg)].reshape(len(at), -1))
         rep_node[at] = at[index[inverse]]
     return rep_node
 
 
-def _end_pairs(ends: np.ndarray, e_node: np.ndarray, counts: np.ndarray,
-               first: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _end_pairs(ends: np.ndarray, e_node: np.ndarray, counts: np.ndarray, first: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every ordered pair (in-end, out-end) at a node, in != out, for the in-ends ``ends``
-    (in their order; the out-ends in node order). ``e_node`` (E,) sorted node of each end."""
-    d = counts[e_node[ends]]
+    (in their order; the out-ends in node order). ``e_node`` (E,) sorted node of each end.
+
+    Returns ``(ia, ib, node, ra, rank)``: the in- and out-end, their node, the in-end's
+    place among the node's ends and the out-end's among the other ends (so the pair is
+    number ``ra * (degree - 1) + rank`` of its node's, in node order).
+    """
+    node_e = e_node[ends]
+    ra_e = ends - first[node_e]
+    d = counts[node_e] - 1
     ia = np.repeat(ends, d)
+    node = np.repeat(node_e, d)
+    ra = np.repeat(ra_e, d)
     rank = np.arange(len(ia)) - np.repeat(np.cumsum(d) - d, d)
-    ib = first[e_node[ia]] + rank
-    keep = ia != ib
-    return ia[keep], ib[keep]
+    ib = first[node] + rank + (rank >= ra)
+    return ia, ib, node, ra, rank
 
 
 def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count: np.ndarray,
@@ -443,7 +464,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     sub = np.flatnonzero(is_rep[e_node])          # ends of the representatives, node order
     emap = np.full(len(e_node), -1)
     emap[sub] = np.arange(len(sub))
-    s_ia, s_ib = _end_pairs(sub, e_node, counts, first)
+    s_ia, s_ib = _end_pairs(sub, e_node, counts, first)[:2]
     rules = _steering_rules(robot, e_head[sub], e_dia[sub], counts[e_node[sub]], emap[s_ia],
                             emap[s_ib])
     pairs = np.where(is_rep, counts * (counts - 1), 0)   # the representatives' transitions
@@ -452,12 +473,10 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
     # table's order: sorted by src), out-ends in node order
     by_src = np.empty(len(e_enter), dtype=np.int64)
     by_src[e_enter] = np.arange(len(e_enter))
-    ia, ib = _end_pairs(by_src, e_node, counts, first)
-    node = e_node[ia]
+    ia, ib, node, ra, rank = _end_pairs(by_src, e_node, counts, first)
     src, dst = e_enter[ia], e_leave[ib]
     p_in, p_out = e_pipe[ia], e_pipe[ib]
-    ra, rb = ia - first[node], ib - first[node]
-    rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rb - (rb > ra)
+    rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rank
     turn, kind, direction, theta, beta, brace, blocked = (np.take(x, rep, axis=0) for x in rules)
     braced = np.flatnonzero(brace)          # where a brace is needed, it must be possible
     blocked[braced[(blocked[braced] == OK)
