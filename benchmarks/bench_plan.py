@@ -192,7 +192,7 @@ def main() -> int:
         clear_caches()        # no tables, droops or IK answers remembered)
         runs, cpu = [], []
         plan, cost = None, None
-        ik_cold = 0.0
+        ik_cold = ik_cpu = 0.0
         for _ in range(2):  # cold, then warm (a replan)
             c0 = time.process_time()
             t0 = time.perf_counter()
@@ -200,7 +200,7 @@ def main() -> int:
                 plan = plan_route(net, robot, start, goal)
                 cost = plan.cost
                 if not runs:
-                    ik_cold = plan.stats["ik_s"]
+                    ik_cold, ik_cpu = plan.stats["ik_s"], plan.stats.get("ik_cpu_s", math.nan)
             except vineplan.InfeasibleRouteError as exc:
                 plan, cost = None, None
                 if not runs:
@@ -228,7 +228,8 @@ def main() -> int:
                   f"{plan.stats['junction_fit_checks']} junction-fit keys checked)")
         else:
             print(f"  plan cold / warm : {runs[0]:.3f} s / {runs[1]:.3f} s (no route)")
-        print(f"  CPU cold / warm  : {cpu[0]:.3f} s / {cpu[1]:.3f} s; wall in baselines: cold "
+        print(f"  CPU cold / warm  : {cpu[0]:.3f} s / {cpu[1]:.3f} s (cold: IK {ik_cpu:.3f} s, the rest "
+              f"{cpu[0] - ik_cpu:.3f} s); wall in baselines: cold "
               f"{runs[0] / base:.1f}, warm {runs[1] / base:.2f}")
         print(f"  reference search : {ref_s:.3f} s (plan cold / reference: {runs[0] / ref_s:.2f})")
         print(f"  cost             : {cost} (reference {ref}): "

@@ -338,6 +338,7 @@ def clear_caches() -> None:
     _TABLES.clear()
     _SPLITS.clear()
     _DROOPS.clear()
+    _roll_reference.cache_clear()
     _ik_answer.cache_clear()
 
 
@@ -546,16 +547,16 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
     decisions = [_decision(split, robot, table, pipes, *d, positions, droop)
                  for d, droop in zip(decisions, droops)]
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
-    t_ik = time.perf_counter()
+    t_ik, c_ik = time.perf_counter(), time.process_time()
     if check_ik:
         decisions = _confirm_with_ik(robot, decisions)
-    t_ik = time.perf_counter() - t_ik
+    t_ik, c_ik = time.perf_counter() - t_ik, time.process_time() - c_ik
     tension, pressure = route_tension(robot, capstan)
     segment_pressures.append(pressure)
     return BranchPlan(start, goal, cost_name, float(graph.cost[edges].sum()),
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
-                      robot.name, {"ik_s": t_ik}, tuple(segment_pressures), network.name)
+                      robot.name, {"ik_s": t_ik, "ik_cpu_s": c_ik}, tuple(segment_pressures), network.name)
 
 
 def _droop_request(split: Any, table: Any, pipes: Any, t: int, node: str
@@ -574,7 +575,6 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m);
     ``droop`` (rad) the unsteered tip's there (:func:`_droops` of :func:`_droop_request`)."""
     network = split.network
-    from vineplan.kinematics import device_frame
     from vineplan.transitions import tip_tilt
 
     i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
@@ -599,7 +599,6 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
             behaviour += "; no steer"
     else:
         behaviour = f"{lead} and is not clearly guided into any way on (wedged or ambiguous)"
-    frame = device_frame(h_in)
     r_eff, spacing = robot.r_eff, robot.joint_spacing
     return Decision(
         node, split.pipe_of(p_in), split.pipe_of(p_out), round(distance, 9), float(table.turn[t]),
@@ -612,7 +611,16 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
         position=tuple(float(v) for v in positions[int(table.node[t])]),
         diameter_in_m=d_in, diameter_out_m=d_out,
         heading_in=tuple(float(v) for v in h_in), heading_out=tuple(float(v) for v in h_out),
-        roll_reference=tuple(float(v) for v in frame[:, 1]))
+        roll_reference=_roll_reference(tuple(float(v) for v in h_in)))
+
+
+@functools.lru_cache(maxsize=4096)
+def _roll_reference(heading: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The world vector of frame {2}'s y (:func:`vineplan.kinematics.device_frame`) for an
+    incoming heading, remembered (a replan asks again)."""
+    from vineplan.kinematics import device_frame
+
+    return tuple(float(v) for v in device_frame(np.array(heading))[:, 1])
 
 
 #: droops already computed, by (robot, heading, diameter): a replan asks again
