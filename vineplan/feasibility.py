@@ -282,12 +282,14 @@ def _rolls_unbraced(robot: Robot, theta: np.ndarray, beta: np.ndarray, gravity: 
                     diameter: np.ndarray) -> np.ndarray:
     """(T,) bool: the unbraced body would roll out of tolerance for these steers
     (``not statics.unbraced_steer_ok``), evaluated once per distinct (theta, beta,
-    gravity, diameter) row: the rule is a function of the pose alone, elementwise.
-    ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in frame {2}; ``diameter`` (T,) m."""
+    gravity, diameter) row (bit patterns, :func:`_row_classes`): the rule is a function of
+    the pose alone, elementwise. ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in
+    frame {2}; ``diameter`` (T,) m."""
     rows = np.column_stack((theta, beta, gravity, diameter))
-    uniq, inverse = np.unique(rows, axis=0, return_inverse=True)
+    first, inverse = _row_classes(rows.view(np.int64))
+    uniq = rows[first]
     ok = unbraced_steer_ok(robot, uniq[:, 0], uniq[:, 1], uniq[:, 2:5], uniq[:, 5])
-    return ~np.asarray(ok, dtype=bool)[inverse.ravel()]
+    return ~np.asarray(ok, dtype=bool)[inverse]
 
 
 def _row_classes(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -302,7 +302,7 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
         raise InvalidInputError("goal", goal, "a node other than the start")
     split = split_network(network)          # bends inside pipes become vertex nodes
     pipes, table = feasibility_tables(split.network, robot)
-    graph = build_graph(split.network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
+    graph = _graph(split.network, robot, s_idx, g_idx, cost, table, pipes)
     search = RouteSearch(graph, robot, fit_budget)
     problem = OmplRouteProblem(graph, search, split.network)
     problem.split = split
@@ -310,6 +310,24 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
 
 
 _SPLITS: list[tuple[Any, Any]] = []
+#: the last few route graphs, by (transition table, start, goal, cost): a replan of the
+#: same route reuses its graph (an entry holds its table, so the table's id stays unique)
+_GRAPHS: list[tuple[tuple[int, int, int, str], RouteGraph]] = []
+_GRAPHS_KEPT = 2
+
+
+def _graph(network: Any, robot: Robot, start: int, goal: int, cost: str, table: Any,
+           pipes: Any) -> RouteGraph:
+    """:func:`build_graph` for node indices ``start`` -> ``goal``, remembered for the last
+    few routes (the graph is a function of the tables, the ends and the cost alone)."""
+    key = (id(table), start, goal, cost)
+    for k, graph in _GRAPHS:
+        if k == key and graph.table is table:
+            return graph
+    graph = build_graph(network, robot, start, goal, COSTS[cost], table, pipes)
+    _GRAPHS.insert(0, (key, graph))
+    del _GRAPHS[_GRAPHS_KEPT:]
+    return graph
 
 
 def split_network(network: Any):
@@ -337,6 +355,7 @@ def clear_caches() -> None:
     fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
     _TABLES.clear()
     _SPLITS.clear()
+    _GRAPHS.clear()
     _DROOPS.clear()
     _roll_reference.cache_clear()
     _ik_answer.cache_clear()
