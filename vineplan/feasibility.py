@@ -318,7 +318,10 @@ def _node_classes(counts: np.ndarray, first: np.ndarray, e_head: np.ndarray,
     diameters (compared as bit patterns, so -0.0 and 0.0 differ): every rule of
     :func:`_steering_rules` then gives the same rows. ``counts`` (N,) ends per node,
     ``first`` (N,) the first end of each (ends sorted by node); ``e_head`` (E, 3),
-    ``e_dia`` (E,) m.
+    ``e_dia`` (E,) m. A rule that comes to depend on anything else of a node or an end
+    (a bend radius, a node kind) must add it to these columns, or nodes that differ in
+    it would share answers (tests/planner/test_table_sharing.py compares with
+    ``by_class=False``).
     """
     n = len(counts)
     bits = np.column_stack((np.ascontiguousarray(e_head).view(np.int64),
