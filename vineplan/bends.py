@@ -64,12 +64,12 @@ def split_at_vertices(network: Any) -> SplitNetwork:
     from vineplan.network.model import NODE_KINDS, PIPE_KINDS
 
     a = network.arrays
-    points, off = a.centrelines()
-    counts = np.diff(off) - 2                                  # interior vertices per pipe
+    counts = np.diff(a.vertex_offsets)                         # interior vertices per pipe
     kinds = a.pipe_kind
     split = np.flatnonzero((counts > 0) & (kinds == 0))
     if not len(split):
         return SplitNetwork(network, network, {}, {})
+    points, off = a.centrelines()
     node_ids = list(a.node_ids)
     pipe_ids = list(a.pipe_ids)
     taken = set(node_ids) | set(pipe_ids)
@@ -97,8 +97,9 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_len.append(a.length[i])
             seg_f.append(a.friction[i])
             seg_kind.append(kind_names[int(kinds[i])])
-            seg_vert.append(points[off[i] + 1:off[i + 1] - 1])
-            seg_vr.append(a.pipe_bend_radii(i))
+            inner = points[off[i] + 1:off[i + 1] - 1]
+            seg_vert.append(inner if len(inner) else None)   # None: straight, the cheap path
+            seg_vr.append(a.pipe_bend_radii(i) if len(inner) else None)
             continue
         drawn = np.linalg.norm(np.diff(line, axis=0), axis=1)
         total = float(drawn.sum())
@@ -122,7 +123,7 @@ def split_at_vertices(network: Any) -> SplitNetwork:
             seg_len.append(a.length[i] * share[k])
             seg_f.append(a.friction[i])
             seg_kind.append("pipe")
-            seg_vert.append(np.zeros((0, 3)))
+            seg_vert.append(None)
             seg_vr.append(None)
     out = PipeNetwork.from_arrays(
         network.name, node_ids + new_nodes, np.vstack(positions), seg_ids, seg_start, seg_end,
@@ -137,6 +138,12 @@ def split_at_vertices(network: Any) -> SplitNetwork:
 def _distinct(line: np.ndarray) -> np.ndarray:
     """Indices of the polyline's points without interior points repeating their
     predecessor or the end."""
+    # the common case, vectorised: every interior point clearly (twice the tolerance) apart
+    # from its predecessor and from the end, so the loop below would keep them all
+    clear = 2.0 * tol.length
+    if (np.linalg.norm(np.diff(line[:-1], axis=0), axis=1) > clear).all() and \
+            (np.linalg.norm(line[1:-1] - line[-1], axis=1) > clear).all():
+        return np.arange(len(line), dtype=np.intp)
     keep = [0]
     for k in range(1, len(line) - 1):
         if np.linalg.norm(line[k] - line[keep[-1]]) > tol.length and \

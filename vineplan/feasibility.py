@@ -35,6 +35,7 @@ in well under a second; reasons for error messages are formatted only when neede
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -151,11 +152,22 @@ def network_arrays(network: Any) -> dict[str, np.ndarray]:
     (flattened centrelines), ``length``, ``diameter``, ``friction`` (NaN: none) (M,),
     ``kind`` (M,) 0 pipe / 1 pump / 2 valve, ``degree`` (N,).
     """
+    global _LAST_ARRAYS
     a = network.arrays
+    last = _LAST_ARRAYS          # one read: another thread may replace it meanwhile
+    if last is not None and last[0]() is a:
+        return last[1]           # the pipe and transition tables of one plan ask in turn
     points, off = a.centrelines()
-    return {"positions": a.positions, "start": a.start, "end": a.end, "points": points, "off": off,
+    points.flags.writeable = off.flags.writeable = False
+    out = {"positions": a.positions, "start": a.start, "end": a.end, "points": points, "off": off,
             "length": a.length, "diameter": a.diameter, "friction": a.friction,
             "kind": a.pipe_kind, "degree": a.degree}
+    _LAST_ARRAYS = (weakref.ref(a), out)
+    return out
+
+
+#: the last :func:`network_arrays` answer, with the NetworkArrays it was made of (weakly)
+_LAST_ARRAYS: tuple[Any, dict[str, np.ndarray]] | None = None
 
 
 def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -185,6 +197,8 @@ def _end_headings(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.n
 def _internal_bends(points: np.ndarray, off: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Sum and maximum of the bend angles (rad) inside each polyline, (M,) each."""
     m = len(off) - 1
+    if np.all(np.diff(off) == 2):            # no interior vertices (e.g. a split network)
+        return np.zeros(m), np.zeros(m)
     seg = np.diff(points, axis=0)
     n = np.linalg.norm(seg, axis=1)
     u = seg / np.where(n > tol.length, n, 1.0)[:, None]
@@ -264,58 +278,103 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     return tc, bc, reached, residual
 
 
-def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
-                     *, trivial_fit: float | None = None) -> TransitionTable:
-    """All transitions of ``network`` with the closed-form feasibility rules applied.
+def _rolls_unbraced(robot: Robot, theta: np.ndarray, beta: np.ndarray, gravity: np.ndarray,
+                    diameter: np.ndarray) -> np.ndarray:
+    """(T,) bool: the unbraced body would roll out of tolerance for these steers
+    (``not statics.unbraced_steer_ok``), evaluated once per distinct (theta, beta,
+    gravity, diameter) row (bit patterns, :func:`_row_classes`): the rule is a function of
+    the pose alone, elementwise. ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in
+    frame {2}; ``diameter`` (T,) m."""
+    rows = np.column_stack((theta, beta, gravity, diameter))
+    first, inverse = _row_classes(rows.view(np.int64))
+    uniq = rows[first]
+    ok = unbraced_steer_ok(robot, uniq[:, 0], uniq[:, 1], uniq[:, 2:5], uniq[:, 5])
+    return ~np.asarray(ok, dtype=bool)[inverse]
 
-    ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
-    without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+
+def _row_classes(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Classes of equal rows of an (R, C) int64 array: ``(first, inverse)``, the first row
+    of each class and each row's class (as ``np.unique(rows, axis=0, return_index=True,
+    return_inverse=True)``, in another class order). Rows are hashed into one integer, the
+    hashes sorted once, and the classes checked row for row (a collision falls back to
+    ``np.unique`` on the rows): exact, and much faster than sorting the rows."""
+    u = np.ascontiguousarray(rows).view(np.uint64)
+    h = np.full(len(u), 0xCBF29CE484222325, dtype=np.uint64)
+    for j in range(u.shape[1]):                  # FNV-1a over the columns, wrapping
+        h = (h ^ u[:, j]) * np.uint64(0x100000001B3)
+    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    if not np.array_equal(u[first][inverse], u):
+        _, first, inverse = np.unique(u, axis=0, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+    return first, inverse
+
+
+def _node_classes(counts: np.ndarray, first: np.ndarray, e_head: np.ndarray,
+                  e_dia: np.ndarray) -> np.ndarray:
+    """(N,) the representative of each node: the first node of identical geometry.
+
+    Two nodes are alike when their pipe ends, in order, have bit-identical headings and
+    diameters (compared as bit patterns, so -0.0 and 0.0 differ): every rule of
+    :func:`_steering_rules` then gives the same rows. ``counts`` (N,) ends per node,
+    ``first`` (N,) the first end of each (ends sorted by node); ``e_head`` (E, 3),
+    ``e_dia`` (E,) m. A rule that comes to depend on anything else of a node or an end
+    (a bend radius, a node kind) must add it to these columns, or nodes that differ in
+    it would share answers (tests/planner/test_table_sharing.py compares with
+    ``by_class=False``).
     """
-    from vineplan.manoeuvre import trivial_fit_diameter
-    from vineplan.network.bend_radius import node_bend_radii
+    n = len(counts)
+    bits = np.column_stack((np.ascontiguousarray(e_head).view(np.int64),
+                            np.ascontiguousarray(e_dia).view(np.int64)[:, None]))
+    rep_node = np.arange(n)
+    for deg in np.unique(counts[counts > 1]).tolist():
+        at = np.flatnonzero(counts == deg)
+        index, inverse = _row_classes(bits[first[at][:, None] + np.arange(deg)].reshape(len(at), -1))
+        rep_node[at] = at[index[inverse]]
+    return rep_node
 
-    pipes = pipe_table(network, robot) if pipes is None else pipes
-    a = network_arrays(network)
-    start, end, degree = a["start"], a["end"], a["degree"]
-    m = len(start)
-    lead, tail = _end_headings(a["points"], a["off"])
-    # pipe ends: node, pipe, state leaving the node, state entering it, heading leaving
-    e_node = np.concatenate((start, end))
-    e_pipe = np.concatenate((np.arange(m), np.arange(m)))
-    e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
-    e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
-    e_head = np.concatenate((lead, tail))
-    # a pipe drawn with no extent (EPANET pumps, valves) has no heading: it is blocked
-    # anyway (pipe_table), give it a placeholder so the frames stay defined
-    flat = np.linalg.norm(e_head, axis=1) < 0.5
-    e_head[flat] = (0.0, 0.0, 1.0)
-    order = np.argsort(e_node, kind="stable")
-    e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
-    counts = np.bincount(e_node, minlength=len(degree))
-    first = np.concatenate(([0], np.cumsum(counts)))[:-1]
-    # all ordered pairs (in-end, out-end) at each node, in != out
-    d_of = counts[e_node]
-    ia = np.repeat(np.arange(len(e_node)), d_of)
-    rank = np.arange(len(ia)) - np.repeat(np.cumsum(d_of) - d_of, d_of)
-    ib = first[e_node[ia]] + rank
-    keep = ia != ib
-    ia, ib = ia[keep], ib[keep]
-    node = e_node[ia]
-    src, dst = e_enter[ia], e_leave[ib]
-    p_in, p_out = e_pipe[ia], e_pipe[ib]
-    h_in = -e_head[ia]
-    h_out = e_head[ib]
+
+def _end_pairs(ends: np.ndarray, e_node: np.ndarray, counts: np.ndarray, first: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every ordered pair (in-end, out-end) at a node, in != out, for the in-ends ``ends``
+    (in their order; the out-ends in node order). ``e_node`` (E,) sorted node of each end.
+
+    Returns ``(ia, ib, node, ra, rank)``: the in- and out-end, their node, the in-end's
+    place among the node's ends and the out-end's among the other ends (so the pair is
+    number ``ra * (degree - 1) + rank`` of its node's, in node order).
+    """
+    node_e = e_node[ends]
+    ra_e = ends - first[node_e]
+    d = counts[node_e] - 1
+    ia = np.repeat(ends, d)
+    node = np.repeat(node_e, d)
+    ra = np.repeat(ra_e, d)
+    rank = np.arange(len(ia)) - np.repeat(np.cumsum(d) - d, d)
+    ib = first[node] + rank + (rank >= ra)
+    return ia, ib, node, ra, rank
+
+
+def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count: np.ndarray,
+                    ia: np.ndarray, ib: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The passive, steer, selection and brace rules of transitions (end ``ia`` -> end ``ib``).
+
+    ``e_head`` (E, 3) unit heading leaving the node along each pipe end (world);
+    ``e_dia`` (E,) m its pipe's diameter; ``e_count`` (E,) the number of ends at its node;
+    ``ia``, ``ib`` (T,) end indices, grouped by ``ia`` (sorted). Returns ``(turn, kind,
+    direction (T, 3), theta, beta, brace, blocked)`` as in :class:`TransitionTable`
+    (``blocked``: only ``R_WORKSPACE`` and ``R_SELECT`` here).
+    """
+    t = len(ia)
+    h_in, h_out = -e_head[ia], e_head[ib]
     cosang = np.clip(np.einsum("ij,ij->i", h_in, h_out), -1.0, 1.0)
     turn = np.arctan2(np.linalg.norm(np.cross(h_in, h_out), axis=1), cosang)
-    t = len(src)
     # the way on an unsteered tip takes (vineplan.transitions, the simulator's rule too):
     # passive there, a steer elsewhere. With one way on (an elbow) the wall still guides
     # the tip and bounds its droop; at a junction it droops freely.
     kind = np.full(t, ACTIVE, dtype=np.int8)
-    d_in_end = pipes.diameter[e_pipe]
-    guided = np.where(counts[e_node] == 2, tip_tilt(robot, d_in_end), np.inf)
+    guided = np.where(e_count == 2, tip_tilt(robot, e_dia), np.inf)
     passive_tip = passive_tip_directions(robot, -e_head, None, guided)
-    taken = branches_taken(robot, passive_tip, ia, h_out, pipes.diameter[p_out])
+    taken = branches_taken(robot, passive_tip, ia, h_out, e_dia[ib])
     kind[taken[taken >= 0]] = PASSIVE
     # steering, for active transitions: target direction in frame {2} of the incoming heading
     act = np.flatnonzero(kind == ACTIVE)
@@ -347,7 +406,7 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
             grp = np.repeat(np.arange(len(rows)), g_count)
             cand = np.repeat(g_start, g_count) + (np.arange(g_count.sum())
                                                   - np.repeat(np.cumsum(g_count) - g_count, g_count))
-            got = branches_taken(robot, world, grp, h_out[cand], pipes.diameter[p_out][cand],
+            got = branches_taken(robot, world, grp, h_out[cand], e_dia[ib][cand],
                                  steered=True)
             hit = np.where(got >= 0, cand[np.maximum(got, 0)], -1)
             blocked[rows[hit != rows]] = R_SELECT
@@ -360,35 +419,98 @@ def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
         by_gravity = (tc > LEVEL_TOLERANCE) & (np.abs(bc) <= LEVEL_TOLERANCE)
         # ... but only where the body, left unbraced, would roll out of tolerance
         # (statics.unbraced_steer_ok: roll equilibrium against the pipe's clearance)
-        rolls = ~unbraced_steer_ok(robot, tc, bc, gravity2[act], pipes.diameter[p_in[act]])
-        brace[act] = (up | (tilted & ~by_gravity)) & rolls
-    brace_possible = pipes.diameter[p_in] <= robot.brace_diameter + tol.length
-    blocked[(blocked == OK) & brace & ~brace_possible] = R_BRACE
-    no_heading = flat[ia] | flat[ib]
-    blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
+        # (asked only for the steers that would be braced, once per distinct pose: the
+        # roll scan is a (256, T) grid, far the costliest rule on a big network)
+        consider = np.flatnonzero(up | (tilted & ~by_gravity))
+        if len(consider):
+            brace[act[consider]] = _rolls_unbraced(robot, tc[consider], bc[consider],
+                                                   gravity2[act[consider]],
+                                                   e_dia[ia[act[consider]]])
+    return turn, kind, direction, theta, beta, brace, blocked
+
+
+def transition_table(network: Any, robot: Robot, pipes: PipeTable | None = None,
+                     *, trivial_fit: float | None = None, by_class: bool = True) -> TransitionTable:
+    """All transitions of ``network`` with the closed-form feasibility rules applied.
+
+    ``trivial_fit`` (m): pipes at least this wide on both sides pass the geometry check
+    without running it (default :func:`vineplan.manoeuvre.trivial_fit_diameter`).
+    ``by_class``: solve the steering rules once per class of nodes of identical geometry
+    (:func:`_node_classes`) and copy the answers, the same table bit for bit; False solves
+    every node on its own (the reference the sharing is tested against).
+    """
+    from vineplan.manoeuvre import trivial_fit_diameter
+    from vineplan.network.bend_radius import node_bend_radii
+
+    pipes = pipe_table(network, robot) if pipes is None else pipes
+    a = network_arrays(network)
+    start, end, degree = a["start"], a["end"], a["degree"]
+    m = len(start)
+    lead, tail = _end_headings(a["points"], a["off"])
+    # pipe ends: node, pipe, state leaving the node, state entering it, heading leaving
+    e_node = np.concatenate((start, end))
+    e_pipe = np.concatenate((np.arange(m), np.arange(m)))
+    e_leave = np.concatenate((2 * np.arange(m), 2 * np.arange(m) + 1))
+    e_enter = np.concatenate((2 * np.arange(m) + 1, 2 * np.arange(m)))
+    e_head = np.concatenate((lead, tail))
+    # a pipe drawn with no extent (EPANET pumps, valves) has no heading: it is blocked
+    # anyway (pipe_table), give it a placeholder so the frames stay defined
+    flat = np.linalg.norm(e_head, axis=1) < 0.5
+    e_head[flat] = (0.0, 0.0, 1.0)
+    order = np.argsort(e_node, kind="stable")
+    e_node, e_pipe, e_leave, e_enter, e_head = (x[order] for x in (e_node, e_pipe, e_leave, e_enter, e_head))
+    counts = np.bincount(e_node, minlength=len(degree))
+    first = np.concatenate(([0], np.cumsum(counts)))[:-1]
+    e_dia = pipes.diameter[e_pipe]
+    # the rules depend on a node's geometry alone (its pipe ends' headings and
+    # diameters): solved for one node of each class of identical nodes (a grid has a
+    # handful), each transition then copies its counterpart's answer
+    rep_node = _node_classes(counts, first, e_head, e_dia) if by_class else np.arange(len(counts))
+    is_rep = rep_node == np.arange(len(counts))
+    sub = np.flatnonzero(is_rep[e_node])          # ends of the representatives, node order
+    emap = np.full(len(e_node), -1)
+    emap[sub] = np.arange(len(sub))
+    s_ia, s_ib = _end_pairs(sub, e_node, counts, first)[:2]
+    rules = _steering_rules(robot, e_head[sub], e_dia[sub], counts[e_node[sub]], emap[s_ia],
+                            emap[s_ib])
+    pairs = np.where(is_rep, counts * (counts - 1), 0)   # the representatives' transitions
+    rep_first = np.concatenate(([0], np.cumsum(pairs)))[:-1]
+    # all transitions, in-end by in-end in the order of the state entering the node (the
+    # table's order: sorted by src), out-ends in node order
+    by_src = np.empty(len(e_enter), dtype=np.int64)
+    by_src[e_enter] = np.arange(len(e_enter))
+    ia, ib, node, ra, rank = _end_pairs(by_src, e_node, counts, first)
+    src, dst = e_enter[ia], e_leave[ib]
+    p_in, p_out = e_pipe[ia], e_pipe[ib]
+    rep = rep_first[rep_node[node]] + ra * (counts[node] - 1) + rank
+    turn, kind, direction, theta, beta, brace, blocked = (np.take(x, rep, axis=0) for x in rules)
+    braced = np.flatnonzero(brace)          # where a brace is needed, it must be possible
+    blocked[braced[(blocked[braced] == OK)
+                   & (pipes.diameter[p_in[braced]] > robot.brace_diameter + tol.length)]] = R_BRACE
+    if flat.any():
+        no_heading = flat[ia] | flat[ib]
+        blocked[(blocked == OK) & no_heading & ((pipes.blocked[p_in] == 0) & (pipes.blocked[p_out] == 0))] = R_GEOMETRY
     # capstan exponent of the bend at the node: the larger friction of the two pipes
     capstan = np.maximum(pipes.friction[p_in], pipes.friction[p_out]) * turn
     # geometry keys (turn deg, incoming mm, outgoing mm, bend radius mm, rounded down:
     # a smaller radius never fits better); every turn is checked, at nodes and at
     # vertices alike, except in junctions wide enough for every turn
     wide = trivial_fit_diameter(robot) if trivial_fit is None else trivial_fit
-    d_in_mm = np.rint(pipes.diameter[p_in] * 1e3).astype(np.int64)
-    d_out_mm = np.rint(pipes.diameter[p_out] * 1e3).astype(np.int64)
-    turn_deg = np.rint(np.degrees(turn)).astype(np.int64)
-    radius_mm = np.floor(node_bend_radii(network)[node] * 1e3 + 1e-6).astype(np.int64)
     needs = (np.minimum(pipes.diameter[p_in], pipes.diameter[p_out]) < wide) & (blocked == OK) \
-        & (turn_deg > 0)
-    geometry_key = np.full(t, -1, dtype=np.int64)
+        & (np.rint(np.degrees(turn)) > 0)
+    geometry_key = np.full(len(ia), -1, dtype=np.int64)
     keys: tuple[tuple[int, int, int, int], ...] = ()
     if needs.any():
-        triple = np.column_stack((turn_deg[needs], d_in_mm[needs], d_out_mm[needs],
-                                  radius_mm[needs]))
+        d_in_mm = np.rint(pipes.diameter[p_in[needs]] * 1e3).astype(np.int64)
+        d_out_mm = np.rint(pipes.diameter[p_out[needs]] * 1e3).astype(np.int64)
+        turn_deg = np.rint(np.degrees(turn[needs])).astype(np.int64)
+        radius_mm = np.floor(node_bend_radii(network)[node[needs]] * 1e3 + 1e-6).astype(np.int64)
+        triple = np.column_stack((turn_deg, d_in_mm, d_out_mm, radius_mm))
         uniq, inverse = np.unique(triple, axis=0, return_inverse=True)
         geometry_key[needs] = inverse.ravel()
         keys = tuple(tuple(int(v) for v in row) for row in uniq)
-    o = np.argsort(src, kind="stable")
-    return TransitionTable(node[o], src[o], dst[o], turn[o], kind[o], direction[o], theta[o],
-                           beta[o], brace[o], capstan[o], geometry_key[o], keys, blocked[o])
+    return TransitionTable(node, src, dst, turn, kind, direction, theta, beta, brace, capstan,
+                           geometry_key, keys, blocked)
 
 
 # --------------------------------------------------------------------------- along a route

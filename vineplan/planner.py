@@ -87,6 +87,7 @@ class OmplRouteProblem:
         self.graph, self.search = graph, search
         self.sites = _sites(network, graph)
         self._tree = None
+        self._made: dict[tuple[float, float, float], int] = {}
         lo, hi = self.sites.min(axis=0), self.sites.max(axis=0)
         pad = 0.01 * float(np.max(hi - lo)) + 1e-3
         self.space = ob.RealVectorStateSpace(3)
@@ -153,12 +154,19 @@ class OmplRouteProblem:
     def state(self, k: int):
         """A new OMPL state at the site of graph state ``k``."""
         st = self.space.allocState()
-        for i, v in enumerate(self.sites[k].tolist()):
+        site = tuple(self.sites[k].tolist())
+        for i, v in enumerate(site):
             st[i] = v
+        # remembered, so cell() of this state (the planner's path, start and goal) needs no
+        # nearest-site query; a site shared by two states is left to the query
+        self._made[site] = k if self._made.get(site, k) == k else -1
         return st
 
     def cell(self, st) -> int:
         """Graph state of an OMPL state: the nearest site."""
+        k = self._made.get((st[0], st[1], st[2]), -1)
+        if k >= 0:
+            return k  # a state made at a site: that site is at distance 0
         if self._tree is None:
             from scipy.spatial import cKDTree
 
@@ -167,13 +175,12 @@ class OmplRouteProblem:
 
     def edge(self, a: int, b: int) -> int:
         """Edge index of the transition a -> b, or -1 (a scan of a's few out-edges)."""
-        off, dst = self.search.off, self.search.dst
+        off, dst = self.graph.offsets, self.graph.dst
         if not 0 <= a < len(off) - 1:
             return -1
-        for e in range(off[a], off[a + 1]):
-            if dst[e] == b:
-                return e
-        return -1
+        lo = int(off[a])
+        hit = np.flatnonzero(dst[lo:int(off[a + 1])] == b)
+        return lo + int(hit[0]) if len(hit) else -1
 
     def path_states(self) -> list[int]:
         """The graph-state sequence of the problem definition's solution path."""
@@ -191,11 +198,11 @@ def _sites(network: Any, graph: RouteGraph) -> np.ndarray:
     """
     pos, start, end = network_ends(network)
     m = len(start)
-    entry = np.empty((2 * m, 3))
-    exit_ = np.empty((2 * m, 3))
-    entry[0::2], exit_[0::2] = pos[start], pos[end]
-    entry[1::2], exit_[1::2] = pos[end], pos[start]
-    sites = np.vstack((entry + 0.6 * (exit_ - entry), pos[[graph.start_node, graph.goal_node]]))
+    a, b = np.take(pos, start, axis=0), np.take(pos, end, axis=0)
+    sites = np.empty((2 * m + 2, 3))
+    sites[0:2 * m:2] = a + 0.6 * (b - a)
+    sites[1:2 * m:2] = b + 0.6 * (a - b)
+    sites[2 * m:] = pos[[graph.start_node, graph.goal_node]]
     extent = float(np.max(np.ptp(pos, axis=0))) if len(pos) > 1 else 1.0
     sites[:, 2] += 1e-7 * max(extent, 1.0) * (np.arange(len(sites)) % 1009)
     return sites
@@ -296,7 +303,7 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
         raise InvalidInputError("goal", goal, "a node other than the start")
     split = split_network(network)          # bends inside pipes become vertex nodes
     pipes, table = feasibility_tables(split.network, robot)
-    graph = build_graph(split.network, robot, s_idx, g_idx, COSTS[cost], table, pipes)
+    graph = _graph(split.network, robot, s_idx, g_idx, cost, table, pipes)
     search = RouteSearch(graph, robot, fit_budget)
     problem = OmplRouteProblem(graph, search, split.network)
     problem.split = split
@@ -304,6 +311,24 @@ def route_problem(network: Any, robot: Robot, start: str, goal: str, cost: str =
 
 
 _SPLITS: list[tuple[Any, Any]] = []
+#: the last few route graphs, by (transition table, start, goal, cost): a replan of the
+#: same route reuses its graph (an entry holds its table, so the table's id stays unique)
+_GRAPHS: list[tuple[tuple[int, int, int, str], RouteGraph]] = []
+_GRAPHS_KEPT = 2
+
+
+def _graph(network: Any, robot: Robot, start: int, goal: int, cost: str, table: Any,
+           pipes: Any) -> RouteGraph:
+    """:func:`build_graph` for node indices ``start`` -> ``goal``, remembered for the last
+    few routes (the graph is a function of the tables, the ends and the cost alone)."""
+    key = (id(table), start, goal, cost)
+    for k, graph in _GRAPHS:
+        if k == key and graph.table is table:
+            return graph
+    graph = build_graph(network, robot, start, goal, COSTS[cost], table, pipes)
+    _GRAPHS.insert(0, (key, graph))
+    del _GRAPHS[_GRAPHS_KEPT:]
+    return graph
 
 
 def split_network(network: Any):
@@ -331,7 +356,9 @@ def clear_caches() -> None:
     fresh process; the junction-fit thresholds: :func:`vineplan.manoeuvre.clear_memory_cache`)."""
     _TABLES.clear()
     _SPLITS.clear()
-    _droop.cache_clear()
+    _GRAPHS.clear()
+    _DROOPS.clear()
+    _roll_reference.cache_clear()
     _ik_answer.cache_clear()
 
 
@@ -533,30 +560,44 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                 segment_pressures.append(before)
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-                decisions.append(_decision(split, robot, table, pipes, t, node, visits[node],
-                                           distance, pressure, positions, radii))
+                decisions.append((t, node, visits[node], distance, pressure))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
+    # the unsteered tip's droop at each decision, the ones not yet known in one batch
+    droops = _droops(robot, [_droop_request(split, table, pipes, d[0], d[1]) for d in decisions])
+    decisions = [_decision(split, robot, table, pipes, *d, positions, radii, droop)
+                 for d, droop in zip(decisions, droops)]
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
-    t_ik = time.perf_counter()
+    t_ik, c_ik = time.perf_counter(), time.process_time()
     if check_ik:
         decisions = _confirm_with_ik(robot, decisions)
-    t_ik = time.perf_counter() - t_ik
+    t_ik, c_ik = time.perf_counter() - t_ik, time.process_time() - c_ik
     tension, pressure = route_tension(robot, capstan)
     segment_pressures.append(pressure)
     return BranchPlan(start, goal, cost_name, float(graph.cost[edges].sum()),
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
-                      robot.name, {"ik_s": t_ik}, tuple(segment_pressures), network.name)
+                      robot.name, {"ik_s": t_ik, "ik_cpu_s": c_ik}, tuple(segment_pressures), network.name)
+
+
+def _droop_request(split: Any, table: Any, pipes: Any, t: int, node: str
+                   ) -> tuple[tuple[float, float, float], float | None]:
+    """``(incoming heading, diameter guiding the tip or None)`` of the unsteered tip's droop
+    at transition row ``t`` (at node ``node``): with one way on the pipe still guides it."""
+    i_in = int(table.src[t]) // 2
+    h_in = split.network.heading_entering(pipes.ids[i_in], node)
+    ways = int(np.searchsorted(table.src, table.src[t], side="right")
+               - np.searchsorted(table.src, table.src[t], side="left"))   # rows sorted by src
+    return tuple(float(v) for v in h_in), float(pipes.diameter[i_in]) if ways == 1 else None
 
 
 def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: str, visit: int,
-              distance: float, pressure: float, positions: np.ndarray,
-              radii: np.ndarray) -> Decision:
+              distance: float, pressure: float, positions: np.ndarray, radii: np.ndarray,
+              droop: float) -> Decision:
     """The :class:`Decision` of transition row ``t`` reached at arc length ``distance`` (m);
-    ``positions`` (N, 3) m and ``radii`` (N,) m the split network's nodes and bend radii."""
+    ``positions`` (N, 3) m and ``radii`` (N,) m the split network's nodes and bend radii;
+    ``droop`` (rad) the unsteered tip's there (:func:`_droops` of :func:`_droop_request`)."""
     network = split.network
-    from vineplan.kinematics import device_frame
     from vineplan.transitions import tip_tilt
 
     i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
@@ -570,7 +611,6 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     hi = int(np.searchsorted(table.src, table.src[t], side="right"))
     same = lo + np.flatnonzero(table.kind[lo:hi] == PASSIVE)
     ways = hi - lo
-    droop = _droop(robot, tuple(float(v) for v in h_in), d_in if ways == 1 else None)
     if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
     else:
@@ -582,7 +622,6 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
             behaviour += "; no steer"
     else:
         behaviour = f"{lead} and is not clearly guided into any way on (wedged or ambiguous)"
-    frame = device_frame(h_in)
     r_eff, spacing = robot.r_eff, robot.joint_spacing
     return Decision(
         node, split.pipe_of(p_in), split.pipe_of(p_out), round(distance, 9), float(table.turn[t]),
@@ -595,16 +634,42 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
         position=tuple(float(v) for v in positions[int(table.node[t])]),
         diameter_in_m=d_in, diameter_out_m=d_out,
         heading_in=tuple(float(v) for v in h_in), heading_out=tuple(float(v) for v in h_out),
-        roll_reference=tuple(float(v) for v in frame[:, 1]),
+        roll_reference=_roll_reference(tuple(float(v) for v in h_in)),
         bend_radius_m=float(radii[int(table.node[t])]))
 
 
 @functools.lru_cache(maxsize=4096)
-def _droop(robot: Robot, heading: tuple[float, float, float], diameter: float | None) -> float:
-    """:func:`vineplan.transitions.passive_droop`, remembered (a replan asks again)."""
-    from vineplan.transitions import passive_droop
+def _roll_reference(heading: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The world vector of frame {2}'s y (:func:`vineplan.kinematics.device_frame`) for an
+    incoming heading, remembered (a replan asks again)."""
+    from vineplan.kinematics import device_frame
 
-    return passive_droop(robot, np.array(heading), diameter=diameter)
+    return tuple(float(v) for v in device_frame(np.array(heading))[:, 1])
+
+
+#: droops already computed, by (robot, heading, diameter): a replan asks again
+_DROOPS: dict[tuple[Robot, tuple[float, float, float], float | None], float] = {}
+_DROOPS_KEPT = 4096
+
+
+def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float | None]]
+            ) -> list[float]:
+    """:func:`vineplan.transitions.passive_droop` (rad) of each ``(heading, diameter)``
+    request, remembered; those not yet known are computed in one batched
+    :func:`~vineplan.transitions.passive_droops` call (row by row the same bisection)."""
+    from vineplan.kinematics import as_direction
+    from vineplan.transitions import passive_droops, tip_tilt
+
+    if len(_DROOPS) > _DROOPS_KEPT:
+        _DROOPS.clear()
+    missing = [r for r in dict.fromkeys(requests) if (robot, *r) not in _DROOPS]
+    if missing:
+        heads = np.array([as_direction(np.array(h), "heading") for h, _ in missing])
+        # no diameter: a free droop (bounded by the joint limit alone, as passive_droop)
+        limit = np.array([math.inf if d is None else tip_tilt(robot, d) for _, d in missing])
+        for r, v in zip(missing, passive_droops(robot, heads, None, limit).tolist()):
+            _DROOPS[(robot, *r)] = v
+    return [_DROOPS[(robot, *r)] for r in requests]
 
 
 @functools.lru_cache(maxsize=4096)
