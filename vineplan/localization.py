@@ -50,8 +50,9 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from typing import Any
+import math
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -60,6 +61,9 @@ from vineplan.errors import InvalidInputError
 from vineplan.map_matching import TIP_CHORD_M, MapMatcher
 from vineplan.network.model import PipeNetwork
 from vineplan.tip_sensors import ADVANCE_RATIO, Estimate, Flag, SensorFront, quaternion_matrix
+
+if TYPE_CHECKING:
+    from vineplan.robot import Robot
 
 METHODS = ("dead-reckoning", "map")
 
@@ -74,7 +78,17 @@ class DeadReckoning:
     last heading. ``max_step_m``: a larger tip step in one sample is an encoder fault.
     ``pitch_offset_deg``: the tip section carrying the IMU droops this far below the
     body's axis (a rotation about {imu} x; the simulator's passive tip droops about
-    6.6 deg): the heading used is the body's. Other options: module docstring.
+    6.6 deg): the heading used is the body's. ``channel_diameter_m`` (m, a number or a
+    function of the arc travelled, m -> m; with ``robot``, default the bundled paper
+    device): the droop instead from the robot's passive-droop model
+    (:func:`vineplan.transitions.passive_droops`: gravity against the joint stiffness,
+    bounded by the tip's play :func:`vineplan.transitions.tip_play` in a channel of
+    that diameter), per sample at the body's
+    elevation. ``tip_chord_m`` (m, default 0: off): the IMU rides a rigid tip section
+    this long whose heading is the lumen's chord from its joint to the tip, so the
+    integrated path is the section's midpoint's; the tip is that point plus half the
+    section along the current heading (:func:`chord_tip_offset`). Other options: module
+    docstring.
     """
 
     method = "dead-reckoning"
@@ -83,8 +97,19 @@ class DeadReckoning:
                  orientation: str = "fused", anchor_heading: Sequence[float] | None = None,
                  advance_ratio: float = ADVANCE_RATIO, metres_per_count: float | None = None,
                  frozen_samples: int | None = 10, max_step_m: float = 0.05,
-                 ahrs_gain: float = 0.033, pitch_offset_deg: float = 0.0):
+                 ahrs_gain: float = 0.033, pitch_offset_deg: float = 0.0,
+                 tip_chord_m: float = 0.0,
+                 channel_diameter_m: float | Callable[[float], float] | None = None,
+                 robot: Robot | None = None):
         o = np.asarray(origin, dtype=float)
+        if not (isinstance(tip_chord_m, (int, float)) and math.isfinite(tip_chord_m)
+                and tip_chord_m >= 0):
+            raise InvalidInputError("tip_chord_m", tip_chord_m, "a length >= 0 m")
+        if channel_diameter_m is not None and pitch_offset_deg:
+            raise InvalidInputError("pitch_offset_deg", pitch_offset_deg,
+                                    "0 when the droop comes from channel_diameter_m")
+        self.droop_model = None if channel_diameter_m is None else \
+            DroopModel(robot, channel_diameter_m)
         if o.shape != (3,) or not np.isfinite(o).all():
             raise InvalidInputError("origin", origin, "3 finite numbers, m")
         self.front = SensorFront(frame=frame, orientation=orientation,
@@ -94,14 +119,84 @@ class DeadReckoning:
                                   pitch_offset_deg=pitch_offset_deg)
         self.position = np.zeros(3) if frame == "initial" else o.copy()
         self.arc = 0.0
+        self.tip_chord_m = float(tip_chord_m)
+        self.droop = 0.0            # rad, the model's last droop (0 without a model)
+        self._first_heading: np.ndarray | None = None
 
     def update(self, tm: P.Telemetry) -> Estimate:
         """Advance by one sample and return the estimate."""
         dl, rot, flags, _ = self.front.step(tm)
         heading = rot[:, 1].copy()
+        if self.droop_model is not None:
+            self.droop = self.droop_model.droop(heading, self.droop, self.arc)
+            heading = pitch_up(rot, self.droop)
         self.position = self.position + dl * heading
         self.arc += dl
-        return Estimate(tm.t, self.position.copy(), heading, self.arc, flags=frozenset(flags))
+        if self._first_heading is None:
+            self._first_heading = heading
+        tip = self.position + chord_tip_offset(self.tip_chord_m, heading, self._first_heading) \
+            if self.tip_chord_m else self.position.copy()
+        return Estimate(tm.t, tip, heading, self.arc, flags=frozenset(flags))
+
+
+def chord_tip_offset(chord_m: float, heading: np.ndarray, first_heading: np.ndarray) -> np.ndarray:
+    """(3,) m from the dead-reckoned point to the tip when the heading is a rigid tip
+    section's chord ``chord_m`` long.
+
+    Integrating the chord's direction ``(c(s) - c(s - L)) / L`` along the arc gives the
+    mean of the centreline over the section, its midpoint, not the tip: the path lags
+    the tip by half the section (on a bend, by half its turn; the dead-reckoned extents
+    of the simulated burrow came 9 % short in x without this). The section starts in the
+    entry along ``first_heading``, its midpoint ``L/2`` behind the tip; the tip is the
+    midpoint plus ``L/2`` along ``heading``: offset ``L/2 (heading - first_heading)``.
+    ``heading``, ``first_heading`` (3,) unit, the body's (droop removed).
+    """
+    return 0.5 * chord_m * (heading - first_heading)
+
+
+def pitch_up(rotation: np.ndarray, angle: float) -> np.ndarray:
+    """(3,) unit: the forward axis of ``rotation`` (3, 3), {imu} -> frame, turned up by
+    ``angle`` rad about its own x axis (the body's axis above a tip drooping ``angle``)."""
+    c, s_ = math.cos(angle), math.sin(angle)
+    return c * rotation[:, 1] + s_ * rotation[:, 2]
+
+
+class DroopModel:
+    """The passive tip's droop below the body (rad) from the robot's statics
+    (:func:`vineplan.transitions.passive_droops`), bounded by its play in a channel of
+    ``diameter_m`` (m, or a function of the arc travelled, m -> m). Cached per degree of
+    the body's elevation and per diameter (a solve costs about 1.5 ms)."""
+
+    def __init__(self, robot: Robot | None, diameter_m: float | Callable[[float], float]):
+        from vineplan.robot import load_robot
+
+        if not callable(diameter_m) and not (isinstance(diameter_m, (int, float))
+                                             and math.isfinite(diameter_m) and diameter_m > 0):
+            raise InvalidInputError("channel_diameter_m", diameter_m,
+                                    "a diameter > 0 m, or a function of the arc (m -> m)")
+        self.robot = load_robot() if robot is None else robot
+        self.diameter_m = diameter_m
+        self._cache: dict[tuple[int, float], float] = {}
+
+    def droop(self, tip_heading: np.ndarray, last_droop: float, arc_m: float) -> float:
+        """Droop (rad) for the tip's measured heading (3,) unit, frame z up, taken as
+        drooped by ``last_droop`` rad, at the arc ``arc_m`` m."""
+        from vineplan.transitions import passive_droops, tip_play
+
+        d = self.diameter_m(arc_m) if callable(self.diameter_m) else self.diameter_m
+        if not (isinstance(d, (int, float)) and math.isfinite(d) and d > 0):
+            raise InvalidInputError("channel_diameter_m", d, f"a diameter > 0 m at arc {arc_m:.3f} m")
+        elevation = math.asin(max(-1.0, min(1.0, float(tip_heading[2])))) + last_droop
+        key = (round(math.degrees(elevation)), float(d))
+        hit = self._cache.get(key)
+        if hit is None:
+            e = math.radians(key[0])
+            # bounded by the play (tip_play: in a channel wider than the body, the body's
+            # own wall bounds the tilt), as the simulator's lumen cone holds its tip
+            hit = self._cache[key] = float(passive_droops(
+                self.robot, np.array([[0.0, math.cos(e), math.sin(e)]]),
+                limit=np.array([float(tip_play(self.robot, float(d)))]))[0])
+        return hit
 
 
 def make_estimator(method: str, network: PipeNetwork | None = None,
@@ -142,10 +237,13 @@ __all__ = [
     "METHODS",
     "TIP_CHORD_M",
     "DeadReckoning",
+    "DroopModel",
     "Estimate",
     "Flag",
     "MapMatcher",
+    "chord_tip_offset",
     "make_estimator",
+    "pitch_up",
     "quaternion_matrix",
     "run",
 ]

@@ -20,3 +20,12 @@ def truth_positions(stream) -> np.ndarray:
 
 def positions(estimates) -> np.ndarray:
     return np.array([e.position for e in estimates])
+
+
+def initial_frame(points: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """Points (n, 3) m in the initial pose frame: origin at the first, the horizontal of
+    ``heading`` (3,) along +y, z up."""
+    az = np.arctan2(heading[1], heading[0])
+    c, s = np.cos(np.pi / 2 - az), np.sin(np.pi / 2 - az)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return (points - points[0]) @ rz.T

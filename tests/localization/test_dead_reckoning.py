@@ -145,7 +145,10 @@ def test_ahrs_needs_the_raw_accelerometer():
 @pytest.mark.parametrize("kwargs", [{"frame": "body"}, {"orientation": "euler"},
                                     {"advance_ratio": 0.0}, {"origin": (0, 0)},
                                     {"anchor_heading": (0, 0, 1)}, {"frozen_samples": 0},
-                                    {"pitch_offset_deg": 95.0}, {"pitch_offset_deg": float("nan")}])
+                                    {"pitch_offset_deg": 95.0}, {"pitch_offset_deg": float("nan")},
+                                    {"tip_chord_m": -0.01}, {"tip_chord_m": float("inf")},
+                                    {"channel_diameter_m": 0.0}, {"channel_diameter_m": "5 cm"},
+                                    {"channel_diameter_m": 0.05, "pitch_offset_deg": 6.0}])
 def test_bad_options(kwargs):
     with pytest.raises(InvalidInputError):
         DeadReckoning(**kwargs)
@@ -154,3 +157,22 @@ def test_bad_options(kwargs):
 def test_nan_time_is_an_error():
     with pytest.raises(InvalidInputError, match="telemetry.t"):
         DeadReckoning().update(sample(math.nan, 0.0))
+
+
+def test_a_bad_channel_diameter_along_the_arc_names_the_arc():
+    dr = DeadReckoning(frozen_samples=None, channel_diameter_m=lambda arc: math.nan)
+    with pytest.raises(InvalidInputError, match="channel_diameter_m.*arc 0.000"):
+        dr.update(sample(0.0, 0.0))
+
+
+def test_droop_model_raises_a_level_heading_by_the_play():
+    from vineplan.robot import load_robot
+    from vineplan.transitions import tip_play
+
+    dr = DeadReckoning(frozen_samples=None, channel_diameter_m=0.048, max_step_m=1.0)
+    dr.update(sample(0.0, 0.0))
+    e = dr.update(sample(1.0, 0.2))
+    play = float(tip_play(load_robot(), 0.048))       # the passive droop is bounded by it
+    assert dr.droop == pytest.approx(play)
+    assert e.heading == pytest.approx([math.cos(play), 0.0, math.sin(play)], abs=1e-12)
+    assert e.position == pytest.approx(0.1 * e.heading, abs=1e-12)

@@ -14,13 +14,7 @@ from vineplan.network import load_network, save_network
 from vineplan.route_geometry import route_path
 from vineplan.synthetic import SensorNoise, synthetic_stream
 
-
-def initial_frame(points: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """Points in the initial pose frame: origin at the first, first heading along +y."""
-    az = np.arctan2(heading[1], heading[0])
-    c, s = np.cos(np.pi / 2 - az), np.sin(np.pi / 2 - az)
-    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return (points - points[0]) @ rz.T
+from tests.localization.helpers import initial_frame
 
 
 def test_true_burrow_extents_are_the_papers(burrow):

@@ -15,6 +15,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from vineplan.errors import InvalidInputError
 from vineplan.localization import METHODS, TIP_CHORD_M, Flag
 from vineplan.localization_eval import localize, plot_localization, read_stream
 from vineplan.network.io import bundled_networks, load_network
@@ -32,7 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="estimator (default: map with a network, else dead-reckoning)")
     p.add_argument("--seed", type=int, default=0, help="map matcher's random seed (default 0)")
     p.add_argument("--tip-chord", type=float, default=None, metavar="M",
-                   help="map matcher: length of the tip section carrying the IMU, m; its "
+                   help="map matcher and --channel: length of the tip section carrying the IMU, m; its "
                         "heading follows the chord across corners within the section's "
                         "play (default: the robot's r_eff, the paper's device "
                         f"{TIP_CHORD_M}; 0: the pipe's direction)")
@@ -47,28 +48,40 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "(.png, .svg or .pdf)")
     p.add_argument("--channel", metavar="PREFIX", default=None,
                    help="map the channel (dead reckoning in the initial pose frame): write "
-                        "PREFIX.csv, PREFIX.yaml, PREFIX.stl and PREFIX.png")
+                        "PREFIX.csv, PREFIX.yaml, PREFIX.stl and PREFIX.png; with the robot's "
+                        "tip section (--tip-chord) and its passive droop in the channel")
+    p.add_argument("--channel-diameter", type=float, default=0.05, metavar="M",
+                   help="--channel: the channel's diameter, m, for the tip's droop (bounded "
+                        "by its play there) and the mesh (default 0.05, an estimate: the "
+                        "robot cannot measure it)")
     p.set_defaults(func=run)
 
 
-def _channel(stream: Any, prefix: str) -> dict[str, Any]:
+def _channel(stream: Any, prefix: str, robot: Any, tip_chord_m: float | None,
+             diameter_m: float) -> dict[str, Any]:
     from vineplan.localization import make_estimator
     from vineplan.localization import run as run_estimator
     from vineplan.mapping import plot_channel, reconstruct_channel
     from vineplan.network.io import save_network
 
-    estimates = run_estimator(make_estimator("dead-reckoning", frame="initial"), stream.telemetry)
+    if not (diameter_m > 0):
+        raise InvalidInputError("--channel-diameter", diameter_m, "a diameter > 0 m")
+    chord = robot.r_eff if tip_chord_m is None else tip_chord_m
+    estimator = make_estimator("dead-reckoning", frame="initial", tip_chord_m=chord,
+                               channel_diameter_m=diameter_m, robot=robot)
+    estimates = run_estimator(estimator, stream.telemetry)
     channel = reconstruct_channel(estimates, stream.telemetry)
     base = Path(prefix)
     base.parent.mkdir(parents=True, exist_ok=True)
     files = {
         "csv": str(channel.to_csv(base.with_suffix(".csv"))),
-        "network": str(save_network(channel.to_network(base.name or "channel"),
+        "network": str(save_network(channel.to_network(base.name or "channel",
+                                                       diameter_m=diameter_m),
                                     base.with_suffix(".yaml"))),
         "picture": str(plot_channel(channel, base.with_suffix(".png"))),
     }
     mesh_path = base.with_suffix(".stl")
-    channel.to_mesh().export(mesh_path)
+    channel.to_mesh(diameter_m=diameter_m).export(mesh_path)
     files["mesh"] = str(mesh_path)
     return {"extents": channel.extents().to_dict(), "files": files}
 
@@ -90,7 +103,12 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
     result = localize(stream, method, network, route, **options)
     ev = result.evaluation
     picture = str(plot_localization(result, args.plot, network=network)) if args.plot else None
-    channel = _channel(stream, args.channel) if args.channel else None
+    channel = None
+    if args.channel:
+        from vineplan.robot import load_robot
+
+        channel = _channel(stream, args.channel, load_robot(getattr(args, "robot", None)),
+                           args.tip_chord, args.channel_diameter)
     flags = {f.value: sum(f in e.flags for e in result.estimates) for f in Flag}
     final = result.estimates[-1]
     out = {

@@ -1,0 +1,113 @@
+"""Mapping the simulated burrow (sims.VineSim on the bundled burrow, its sensor noise).
+
+The simulator's IMU rides the tip section (r_eff = 88.3 mm) and its tip rests on the
+channel's wall, drooped below the lumen's chord by the play: 6.1 deg in B1 and B2
+(55 and 50 mm), 4.0 deg in B3 (48 mm). Dead reckoning on the IMU's heading as it is
+gives a path lagging the tip by half the section (dx 6-10 % short, the bend 6-7 %
+short) and descending by the droop (dz negative where the truth climbs 73 mm); with the
+tip model (:func:`vineplan.localization.chord_tip_offset`, the droop from the robot's
+passive-droop model in the channel's diameter) the extents are within 5 % of the
+simulator's ground truth. Seeds 0, 1, 2 of the simulator (fixed). Figures:
+docs/localization.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vineplan import port as P
+from vineplan.localization import make_estimator, run
+from vineplan.localization_eval import read_stream
+from vineplan.mapping import channel_extents, reconstruct_channel
+from vineplan.robot import load_robot
+from vineplan.route_geometry import route_path
+from vineplan.transitions import tip_play
+
+from tests.localization.helpers import initial_frame
+
+R_EFF = load_robot().r_eff
+
+
+@pytest.fixture(scope="module", params=[0, 1, 2])
+def burrow_log(request, tmp_path_factory, burrow):
+    from sims import VineSim
+
+    path = tmp_path_factory.mktemp("sim") / f"burrow_{request.param}.jsonl"
+    end = route_path(burrow).length - 0.002
+    sim = VineSim(network=burrow, seed=request.param, recorder=path)
+    sim.send(P.SetPressure(5500.0))       # the paper's 5.5 kPa, passive growth
+    sim.send(P.Feed(0.04))                # the tip grows 2 cm/s
+    while sim.now() < 120.0 and sim.truth().arc_m < end:
+        sim.poll(0.1)
+    sim.close()
+    return read_stream(path)
+
+
+@pytest.fixture(scope="module")
+def diameter_along(burrow):
+    """The channel's diameter (m) as a function of the arc travelled (m)."""
+    path = route_path(burrow)
+    diameters = np.array([burrow.pipes[p].diameter for p in path.pipes])
+    return lambda arc: float(diameters[path.pipe_at(arc)])
+
+
+def extents(points: np.ndarray) -> np.ndarray:
+    e = channel_extents(points)
+    return np.array([e.dx, e.dy, e.dz, e.bend_deg])
+
+
+def mapped(log, burrow, frame: str = "world", **options) -> np.ndarray:
+    est = run(make_estimator("dead-reckoning", burrow, frame=frame, **options), log.telemetry)
+    return extents(reconstruct_channel(est, log.telemetry).points)
+
+
+def truth(log, burrow, frame: str = "world") -> np.ndarray:
+    tip = np.array([r["tip_position"] for r in log.truth if r is not None])
+    if frame == "initial":
+        tip = initial_frame(tip, route_path(burrow).heading_at(0.0))
+    return extents(tip)
+
+
+@pytest.mark.parametrize("frame", ["world", "initial"])
+def test_burrow_extents_within_5_percent_with_the_tip_model(burrow_log, burrow, diameter_along,
+                                                            frame):
+    assert burrow_log.truth[-1]["pipe"] == "B3"
+    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
+    want = truth(burrow_log, burrow, frame)
+    assert got == pytest.approx(want, rel=0.05)      # issue 14: dx, dy, dz, bend within 5 %
+
+
+def test_without_the_chord_the_path_lags_the_tip(burrow_log, burrow, diameter_along):
+    want = truth(burrow_log, burrow)
+    lagging = mapped(burrow_log, burrow, channel_diameter_m=diameter_along)
+    assert abs(lagging[0] - want[0]) > 0.05 * abs(want[0])       # dx short
+    assert lagging[3] < 0.95 * want[3]                            # the bend short
+    # the lag is half the section's: the tip's advance over its last half section
+    # along the turn of the heading from the entry, (r/2) |h_end - h_0| ~ 2 sin(31 deg) r/2
+    h0, h1 = (np.asarray(burrow_log.truth[k]["tip_heading"]) for k in (0, -1))
+    predicted = 0.5 * R_EFF * np.hypot(*(h1 - h0)[:2])
+    fixed = mapped(burrow_log, burrow, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
+    shift = np.hypot(fixed[0] - lagging[0], fixed[1] - lagging[1])
+    assert shift == pytest.approx(predicted, rel=0.1)
+
+
+def test_without_the_droop_the_channel_descends(burrow_log, burrow):
+    want = truth(burrow_log, burrow)
+    flat = mapped(burrow_log, burrow, tip_chord_m=R_EFF)
+    assert want[2] > 0.07 and flat[2] < 0.0          # the truth climbs; the drooped IMU says down
+
+
+def test_a_nominal_diameter_misses_the_narrow_end_by_its_play(burrow_log, burrow, diameter_along):
+    """With the channel taken 5 cm all along, the droop in B3 (48 mm) is over-estimated
+    by the difference of the plays, over B3's length: dz too high by about that."""
+    robot = load_robot()
+    path = route_path(burrow)
+    b3 = path.arc[-1] - path.arc[np.flatnonzero(path.segment_pipe == path.pipes.index("B3"))[0]]
+    excess = math.sin(tip_play(robot, 0.05) - tip_play(robot, burrow.pipes["B3"].diameter)) * b3
+    nominal = mapped(burrow_log, burrow, tip_chord_m=R_EFF, channel_diameter_m=0.05)
+    profile = mapped(burrow_log, burrow, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
+    assert nominal[2] - profile[2] == pytest.approx(excess, rel=0.25)
+    assert nominal[[0, 1, 3]] == pytest.approx(truth(burrow_log, burrow)[[0, 1, 3]], rel=0.05)
