@@ -15,12 +15,12 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from vineplan import port as P
 from vineplan.errors import InvalidInputError
+from vineplan.map_segments import chord_directions, pitched, pitched_rows, segment_table
 from vineplan.network.model import PipeNetwork
 from vineplan.robot import Robot, load_robot
 from vineplan.route_geometry import default_route, route_start
@@ -34,125 +34,6 @@ from vineplan.transitions import tip_play
 TIP_CHORD_M = 0.0883
 #: resolution of the droop in the expected headings, rad (0.06 deg: far below the IMU's noise)
 DROOP_QUANTUM_RAD = 1e-3
-
-
-@dataclass(frozen=True)
-class _Table:
-    """Directed pipes (state 2i: pipe i start -> end, 2i + 1 reverse) as flat segments.
-
-    Segment j runs from ``seg_a[j]`` along ``seg_dir[j]`` for ``seg_len[j]``; it covers
-    arc ``seg_lo[j] .. seg_lo[j] + seg_len[j]`` of its state, whose segments are
-    ``first[d] .. last[d]``; ``seg_g`` is ``seg_lo`` plus its state's ``base`` (the states
-    laid end to end), nondecreasing, for one vectorised search. ``length[d]`` m; ``node_to[d]`` node index; successors of d
-    are ``succ[soff[d]:soff[d+1]]``.
-    """
-
-    seg_a: np.ndarray
-    seg_dir: np.ndarray
-    seg_lo: np.ndarray
-    seg_len: np.ndarray
-    seg_state: np.ndarray
-    seg_g: np.ndarray
-    base: np.ndarray
-    first: np.ndarray
-    last: np.ndarray
-    length: np.ndarray
-    node_from: np.ndarray
-    node_to: np.ndarray
-    succ: np.ndarray
-    soff: np.ndarray
-
-
-def _split(pts: np.ndarray, chord: float) -> np.ndarray:
-    """(k, 3) polyline ``pts`` with a vertex added where the tip is ``chord`` m past each
-    vertex but the last (where the tip section's joint passes one: the expected heading
-    is then the same over each piece)."""
-    if chord <= 0 or len(pts) < 3:
-        return pts
-    n = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate(([0.0], np.cumsum(n)))
-    extra = cum[:-1] + chord
-    extra = extra[(extra > tol.length) & (extra < cum[-1] - tol.length)]
-    if not len(extra):
-        return pts
-    arcs = np.union1d(cum, extra)
-    return np.column_stack([np.interp(arcs, cum, pts[:, i]) for i in range(3)])
-
-
-def _table(network: PipeNetwork, chord: float = 0.0) -> _Table:
-    """The directed pipes as segments; polylines split where the joint ``chord`` m behind
-    the tip passes a vertex (:func:`_split`)."""
-    arr = network.arrays
-    points, off = arr.centrelines()
-    seg_a, seg_dir, seg_len, seg_lo, seg_state = [], [], [], [], []
-    first, last, length, nfrom, nto = [], [], [], [], []
-    for i in range(len(arr.pipe_ids)):
-        line = points[off[i]:off[i + 1]]
-        for rev in (False, True):
-            pts = _split(line[::-1] if rev else line, chord)
-            d = np.diff(pts, axis=0)
-            n = np.linalg.norm(d, axis=1)
-            keep = n > tol.length
-            first.append(len(seg_len))
-            lo = 0.0
-            for a, dv, ln in zip(pts[:-1][keep], d[keep], n[keep]):
-                seg_a.append(a)
-                seg_dir.append(dv / ln)
-                seg_len.append(ln)
-                seg_lo.append(lo)
-                seg_state.append(2 * i + rev)
-                lo += ln
-            if not keep.any():  # a fitting drawn as a point: one zero-length segment
-                seg_a.append(pts[0])
-                seg_dir.append(np.zeros(3))
-                seg_len.append(0.0)
-                seg_lo.append(0.0)
-                seg_state.append(2 * i + rev)
-            last.append(len(seg_len) - 1)
-            length.append(lo)
-            a_node, b_node = (arr.end[i], arr.start[i]) if rev else (arr.start[i], arr.end[i])
-            nfrom.append(a_node)
-            nto.append(b_node)
-    nto_a, nfrom_a = np.array(nto), np.array(nfrom)
-    succ, soff = [], [0]
-    for d in range(len(nto)):
-        node = nto_a[d]
-        pipes = arr.adjacency[arr.adjacency_offsets[node]:arr.adjacency_offsets[node + 1]]
-        nxt = [2 * p + (0 if arr.start[p] == node else 1) for p in pipes if p != d // 2]
-        succ.extend(nxt)
-        soff.append(len(succ))
-    seg_lo_a, state_a, length_a = np.array(seg_lo), np.array(seg_state, dtype=np.intp), np.array(length)
-    base = np.concatenate(([0.0], np.cumsum(length_a)[:-1]))
-    return _Table(np.array(seg_a).reshape(-1, 3), np.array(seg_dir).reshape(-1, 3),
-                  seg_lo_a, np.array(seg_len), state_a, base[state_a] + seg_lo_a, base,
-                  np.array(first, dtype=np.intp), np.array(last, dtype=np.intp),
-                  np.array(length), nfrom_a, nto_a, np.array(succ, dtype=np.intp),
-                  np.array(soff, dtype=np.intp))
-
-
-def _chord_directions(tb: _Table, chord: float, play: np.ndarray) -> np.ndarray:
-    """(S, 3) the expected heading of the body's tip section on each segment: held within
-    its state's ``play`` (rad, per state) of the chord of its state's polyline over
-    ``chord`` m ending at the segment's middle, as near as it can to the direction at the
-    chord's start (:func:`section_heading`). Where the chord reaches back past the
-    state's start, the path behind it is taken straight along its first segment (the
-    body came in straight; after a corner :meth:`MapMatcher._likelihood` models the
-    previous pipe)."""
-    out = tb.seg_dir.copy()
-    for d in range(len(tb.length)):
-        lo, hi = int(tb.first[d]), int(tb.last[d])
-        if lo == hi:
-            continue
-        a, u, ln, s0 = tb.seg_a[lo:hi + 1], tb.seg_dir[lo:hi + 1], tb.seg_len[lo:hi + 1], tb.seg_lo[lo:hi + 1]
-        mid = s0 + ln / 2
-        for k in range(len(mid)):
-            back = mid[k] - chord   # < 0: behind the start, where the body came in straight
-            j = max(int(np.searchsorted(s0, back, side="right")) - 1, 0)
-            v = (a[k] + ln[k] / 2 * u[k]) - (a[j] + (back - s0[j]) * u[j])
-            v = v / max(np.linalg.norm(v), 1e-12)
-            out[lo + k] = section_heading(v[None], u[j][None], np.cos(play[d:d + 1]),
-                                          np.sin(play[d:d + 1]))[0]
-    return out
 
 
 class MapMatcher:
@@ -229,7 +110,7 @@ class MapMatcher:
         if not (0.0 <= outlier_probability < 1.0):
             raise InvalidInputError("outlier_probability", outlier_probability, "in [0, 1)")
         self.chord, self.outlier = float(tip_chord_m), float(outlier_probability)
-        self.table = _table(network, self.chord)
+        self.table = segment_table(network, self.chord)
         if not (math.isfinite(droop_window_m) and droop_window_m > 0):
             raise InvalidInputError("droop_window_m", droop_window_m, "a travel > 0, m")
         if not (0 < droop_max_deg < 90):
@@ -248,7 +129,7 @@ class MapMatcher:
         play = np.asarray(tip_play(robot, arr.diameter), dtype=float)
         play = play[np.arange(2 * len(arr.pipe_ids)) >> 1]
         self._play_cos, self._play_sin = np.cos(play), np.sin(play)
-        self._dir = self.table.seg_dir if self.chord == 0 else _chord_directions(
+        self._dir = self.table.seg_dir if self.chord == 0 else chord_directions(
             self.table, self.chord, play)
         try:
             route = tuple(route) if route is not None else default_route(network, start)
@@ -400,7 +281,7 @@ class MapMatcher:
                 elif len(tb.seg_len) <= 4 * self.n:
                     free = self._drooped_dirs()[j]
                 else:
-                    free = _pitched_rows(back, -self.droop)
+                    free = pitched_rows(back, -self.droop)
                 st = self.state[inside]
                 held = section_heading(u, free, self._play_cos[st], self._play_sin[st])
                 cos[inside] = held @ measured
@@ -413,7 +294,7 @@ class MapMatcher:
         q = round(self.droop / DROOP_QUANTUM_RAD)
         if q != self._drooped_key:
             self._drooped_key = q
-            self._drooped = _pitched_rows(self.table.seg_dir, -q * DROOP_QUANTUM_RAD)
+            self._drooped = pitched_rows(self.table.seg_dir, -q * DROOP_QUANTUM_RAD)
         return self._drooped
 
     def _normal(self) -> np.ndarray:
@@ -487,7 +368,7 @@ class MapMatcher:
         """Advance by one sample and return the estimate (bounded work: n_particles)."""
         dl, rot, flags, fresh = self.front.step(tm)
         measured = rot[:, 1]
-        heading = _pitched(measured, self.droop) if self.droop else measured.copy()
+        heading = pitched(measured, self.droop) if self.droop else measured.copy()
         self.odometry_arc += dl
         self._advance(dl)
         tb = self.table
@@ -647,25 +528,6 @@ class MapMatcher:
                         confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],
                         remaining_m=max(float(tb.length[d]) - s_mean, 0.0), pipe_arc_m=s_mean,
                         flags=frozenset(flags))
-
-
-def _pitched(v: np.ndarray, angle: float) -> np.ndarray:
-    """(3,) unit ``v`` raised by ``angle`` rad in its vertical plane (v itself if vertical)."""
-    h = math.hypot(float(v[0]), float(v[1]))
-    if h < 1e-9:
-        return v.copy()
-    el = math.atan2(float(v[2]), h) + angle
-    c = math.cos(el) / h
-    return np.array([v[0] * c, v[1] * c, math.sin(el)])
-
-
-def _pitched_rows(v: np.ndarray, angle: float) -> np.ndarray:
-    """(m, 3) unit rows of ``v`` (m, 3) raised by ``angle`` rad in their vertical planes
-    (vertical rows unchanged)."""
-    h = np.hypot(v[:, 0], v[:, 1])
-    el = np.arctan2(v[:, 2], h) + angle
-    c = np.where(h > 1e-9, np.cos(el) / np.maximum(h, 1e-9), 1.0)
-    return np.column_stack((v[:, 0] * c, v[:, 1] * c, np.where(h > 1e-9, np.sin(el), v[:, 2])))
 
 
 __all__ = ["TIP_CHORD_M", "MapMatcher"]

@@ -18,6 +18,7 @@ import math
 import numpy as np
 import pytest
 
+from tests.localization.helpers import initial_frame
 from vineplan import port as P
 from vineplan.localization import make_estimator, run
 from vineplan.localization_eval import read_stream
@@ -25,8 +26,6 @@ from vineplan.mapping import channel_extents, reconstruct_channel
 from vineplan.robot import load_robot
 from vineplan.route_geometry import route_path
 from vineplan.transitions import tip_play
-
-from tests.localization.helpers import initial_frame
 
 R_EFF = load_robot().r_eff
 

@@ -7,14 +7,13 @@ import csv
 import numpy as np
 import pytest
 
+from tests.localization.helpers import initial_frame
 from vineplan.errors import InvalidInputError
 from vineplan.localization import DeadReckoning, make_estimator, run
 from vineplan.mapping import channel_extents, plot_channel, reconstruct_channel, resample_path
 from vineplan.network import load_network, save_network
 from vineplan.route_geometry import route_path
 from vineplan.synthetic import SensorNoise, synthetic_stream
-
-from tests.localization.helpers import initial_frame
 
 
 def test_true_burrow_extents_are_the_papers(burrow):
