@@ -60,7 +60,10 @@ class MapMatcher:
     (:func:`vineplan.tip_sensors.section_heading`); ``droop_estimation``: estimate the
     section's droop below the body online from the IMU's pitch against the known slope
     of straight pipes (over ``droop_window_m`` of travel, samples off by more than
-    ``droop_max_deg`` ignored; ``droop`` holds it, rad);
+    ``droop_max_deg`` ignored; ``droop`` holds it, rad); ``yaw_estimation``: likewise
+    the IMU's heading error about the vertical (a magnetometer's bias or drift, what
+    ``anchor_heading`` removes only at the first sample), from its azimuth against the
+    same straight stretches (``yaw_offset`` holds it, rad, added to the IMU's azimuth);
     ``outlier_probability``: the chance a heading sample is unrelated to the pipe
     (heavier tails for a tip that wobbles or a sensor that glitches). Sensor
     options as :class:`DeadReckoning` (always in the world frame).
@@ -82,7 +85,7 @@ class MapMatcher:
                  tip_chord_m: float | None = None, outlier_probability: float = 0.0,
                  pitch_offset_deg: float = 0.0, robot: Robot | None = None,
                  droop_estimation: bool = True, droop_window_m: float = 0.05,
-                 droop_max_deg: float = 20.0):
+                 droop_max_deg: float = 20.0, yaw_estimation: bool = True):
         if not (isinstance(n_particles, int) and n_particles >= 8):
             raise InvalidInputError("n_particles", n_particles, "an integer >= 8")
         if not (0 < heading_sigma_deg < 90):
@@ -119,6 +122,8 @@ class MapMatcher:
         self.droop_window, self.droop_max = float(droop_window_m), math.radians(droop_max_deg)
         self.droop = 0.0            # estimated pitch of the IMU below the body's axis, rad
         self.droop_travel = 0.0     # travel over which the droop was observed, m
+        self.yaw_estimation = bool(yaw_estimation)
+        self.yaw_offset = 0.0       # estimated turn of the IMU's heading about world z, rad
         self._drooped_key: int | None = None
         self._drooped = np.zeros((0, 3))
         self.lost_samples, self.slip_tol = int(lost_samples), float(slip_tolerance_m)
@@ -129,6 +134,9 @@ class MapMatcher:
         play = np.asarray(tip_play(robot, arr.diameter), dtype=float)
         play = play[np.arange(2 * len(arr.pipe_ids)) >> 1]
         self._play_cos, self._play_sin = np.cos(play), np.sin(play)
+        # how far before the node ahead the section's heading is still the pipe's, m
+        self._ahead = np.maximum(np.asarray(arr.diameter, dtype=float), 0.02)[
+            np.arange(2 * len(arr.pipe_ids)) >> 1]
         self._dir = self.table.seg_dir if self.chord == 0 else chord_directions(
             self.table, self.chord, play)
         try:
@@ -368,6 +376,10 @@ class MapMatcher:
         """Advance by one sample and return the estimate (bounded work: n_particles)."""
         dl, rot, flags, fresh = self.front.step(tm)
         measured = rot[:, 1]
+        if self.yaw_offset:
+            c, s_ = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
+            measured = np.array([c * measured[0] - s_ * measured[1],
+                                 s_ * measured[0] + c * measured[1], measured[2]])
         heading = pitched(measured, self.droop) if self.droop else measured.copy()
         self.odometry_arc += dl
         self._advance(dl)
@@ -399,48 +411,60 @@ class MapMatcher:
             self.w /= self.w.sum()
         w = self.w
         est = self._estimate(tm.t, w, seg, heading, flags, dl)
-        if self.droop_estimation and fresh and dl != 0.0:
-            self._observe_droop(est, measured, abs(dl))
+        if (self.droop_estimation or self.yaw_estimation) and fresh and dl != 0.0:
+            self._observe_bias(est, measured, abs(dl))
         if 1.0 / (w @ w) < self.n / 2:
             self._resample(w)
         self.estimate = est
         return est
 
-    def _observe_droop(self, est: Estimate, measured: np.ndarray, step: float) -> None:
-        """Update the droop from the IMU's elevation against the pipe's known slope.
+    def _observe_bias(self, est: Estimate, measured: np.ndarray, step: float) -> None:
+        """Update the droop and the yaw offset from the IMU's heading against the pipe's
+        known direction.
 
         Observable where the whole tip section lies in one straight stretch of a pipe
-        the filter is sure of: at least ``tip_chord_m`` past the node it entered by (the
-        section no longer spans the corner), a segment's worth from the node ahead (where
-        a free tip starts to point into the next pipe), the segment straight under it.
-        The droop is then the pipe's elevation minus the IMU's (the tip section's pitch
-        below the body; it also takes up a constant IMU pitch bias); it is averaged over
-        ``droop_window_m`` of travel (a running mean at first, then exponential)."""
+        the filter is sure of: at least ``tip_chord_m`` (and 2 cm) past the node it
+        entered by, the segments from the joint to the tip collinear (the section no
+        longer spans a corner or a vertex), and a pipe diameter (at least 2 cm) before
+        the node ahead (the simulator lets a tip droop freely within half a diameter of
+        a junction's openings). The droop is then the pipe's elevation minus the IMU's
+        (the tip section's pitch below the body; it also takes up a constant IMU pitch
+        bias), the yaw offset the pipe's azimuth minus the IMU's (as measured, before
+        this estimate's correction: the correction's own residual is added); each is
+        averaged over ``droop_window_m`` of travel (a running mean at first, then
+        exponential)."""
         d = self._est_state
         if est.confidence is None or est.confidence < 0.95 or d < 0:
             return
         tb = self.table
         s = est.pipe_arc_m
-        margin = max(self.chord, 0.02)
-        if s < margin or est.remaining_m < margin:
+        if s < max(self.chord, 0.02) or est.remaining_m < self._ahead[d]:
             return
         lo, hi = int(tb.first[d]), int(tb.last[d])
-        j = lo if lo == hi else lo + max(
-            int(np.searchsorted(tb.seg_lo[lo:hi + 1], s, side="right")) - 1, 0)
-        if s - float(tb.seg_lo[j]) < margin or est.remaining_m < margin \
-                or float(tb.seg_lo[j] + tb.seg_len[j]) - s < margin:
-            return
+        if lo == hi:
+            j = jj = lo
+        else:
+            starts = tb.seg_lo[lo:hi + 1]
+            j = lo + max(int(np.searchsorted(starts, s, side="right")) - 1, 0)
+            jj = lo + max(int(np.searchsorted(starts, s - max(self.chord, 0.02), side="right")) - 1, 0)
         u = tb.seg_dir[j]
+        if jj < j and float(np.min(tb.seg_dir[jj:j] @ u)) < 1.0 - 1e-9:
+            return   # the section spans a vertex: its heading is not the segment's
         hm = math.hypot(float(measured[0]), float(measured[1]))
         hu = math.hypot(float(u[0]), float(u[1]))
         if hm < 1e-3 or hu < 1e-3:
-            return   # a vertical pipe or tip: the droop is not a pitch there
-        residual = math.atan2(float(u[2]), hu) - math.atan2(float(measured[2]), hm)
-        if abs(residual) > self.droop_max:
+            return   # a vertical pipe or tip: no pitch, no azimuth there
+        droop = math.atan2(float(u[2]), hu) - math.atan2(float(measured[2]), hm)
+        yaw = math.atan2(float(u[1]), float(u[0])) - math.atan2(float(measured[1]), float(measured[0]))
+        yaw = (yaw + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(droop) > self.droop_max or abs(yaw) > self.droop_max:
             return
         self.droop_travel += step
-        a = step / min(self.droop_travel, self.droop_window)
-        self.droop += min(a, 1.0) * (residual - self.droop)
+        a = min(step / min(self.droop_travel, self.droop_window), 1.0)
+        if self.droop_estimation:
+            self.droop += a * (droop - self.droop)
+        if self.yaw_estimation:
+            self.yaw_offset += a * yaw      # the residual of the corrected heading
 
     def _resample(self, w: np.ndarray) -> None:
         """Systematic resampling, with a little jitter on the odometry scale."""
@@ -465,6 +489,12 @@ class MapMatcher:
         if pair is not None:
             k = int(np.argmax(pair))              # a state of the most likely pipe
             k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
+            # past the node or not first, then which way: a cloud straddling a node
+            # whose pipes on share its front would otherwise name the pipe behind by
+            # plurality (on the maze, most misses in the first 10 mm past a node)
+            nxt = tb.succ[tb.soff[k]:tb.soff[k + 1]]
+            if len(nxt) > 1 and float(mass_state[nxt].sum()) > mass_state[k]:
+                k = int(nxt[np.argmax(mass_state[nxt])])
             d, mass = k, float(pair[k])
             sel = None
         else:

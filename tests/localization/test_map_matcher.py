@@ -62,12 +62,13 @@ def test_recovers_after_a_wrong_initial_pipe(lab3d, lab3d_noisy):
 # the tip's heading model: "centreline" turns at the node (no tip section), "robot" the
 # default, the paper device's 88.3 mm tip section within its 6.1 deg play: it looks
 # straight on for the first 13 mm past a 45 deg branch, so the branch is told later and
-# the right-pipe fraction on the maze (a branch at every node) is lower
+# the right-pipe fraction on the maze (a branch at every node) is lower: the misses are
+# all within 30 mm past a node (the heading cannot tell the branches apart yet)
 TIP_MODELS = {"centreline": {"tip_chord_m": 0.0}, "robot": {}}
 
 
 @pytest.mark.parametrize("model, right, flagged_from", [
-    ("centreline", 0.98, 0.17), ("robot", 0.90, 0.19)])
+    ("centreline", 0.98, 0.17), ("robot", 0.92, 0.19)])
 def test_wrong_branch_is_detected(maze2d, model, right, flagged_from):
     """The plan says turn into the dead end S1 at J1; the tip went straight on (M2)."""
     tip = TIP_MODELS[model]
@@ -89,7 +90,7 @@ def test_right_branch_on_the_planned_route(maze2d):
     assert err.mean() < 0.01
 
 
-@pytest.mark.parametrize("model, right", [("centreline", 0.97), ("robot", 0.90)])
+@pytest.mark.parametrize("model, right", [("centreline", 0.97), ("robot", 0.92)])
 def test_no_route_still_picks_the_branch(maze2d, model, right):
     """Without a plan every branch is equally likely a priori: headings decide."""
     tip = TIP_MODELS[model]
@@ -157,3 +158,35 @@ def test_bad_chord(lab3d):
         MapMatcher(lab3d, tip_chord_m=-0.1)
     with pytest.raises(InvalidInputError, match="tip_chord_m"):
         synthetic_stream(lab3d, tip_chord_m=2.0)
+
+
+def test_yaw_offset_is_estimated_online(lab3d):
+    """A constant heading error about the vertical (the magnetometer's; no anchor at the
+    start) is measured on the straight stretches and taken out."""
+    from vineplan.synthetic import SensorNoise
+
+    noise = SensorNoise(bias_deg=(0.0, 0.0, 2.5), yaw_drift_deg_per_sqrt_s=0.0)
+    s = synthetic_stream(lab3d, noise=noise, seed=2)
+    mm = MapMatcher(lab3d, seed=0)
+    est = run(mm, s.telemetry)
+    assert np.degrees(mm.yaw_offset) == pytest.approx(-2.5, abs=0.2)
+    fixed = run(MapMatcher(lab3d, seed=0, yaw_estimation=False), s.telemetry)
+    err = np.linalg.norm(positions(est) - truth_positions(s), axis=1).mean()
+    err_fixed = np.linalg.norm(positions(fixed) - truth_positions(s), axis=1).mean()
+    assert err < err_fixed
+
+
+def test_a_cloud_past_a_node_names_the_pipe_ahead(maze2d):
+    """At J1 the cloud splits into M2 and S1 as it passes the node: the pipe named is one
+    of those as soon as they hold more weight together than M1 (not M1 by plurality)."""
+    s = synthetic_stream(maze2d, CHAIN, start="IN", seed=6)
+    mm = MapMatcher(maze2d, start="IN", seed=3)
+    for tm, r in zip(s.telemetry, s.truth):
+        e = mm.update(tm)
+        if r["arc_m"] > 0.16:
+            break
+        ahead = sum(float(mm.w[(mm.state >> 1) == maze2d.pipe_index(p)].sum()) for p in ("M2", "S1"))
+        if ahead > 0.5 + 1e-9:
+            assert e.pipe in ("M2", "S1")
+        elif ahead < 0.3:
+            assert e.pipe == "M1"
