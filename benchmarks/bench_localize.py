@@ -69,6 +69,8 @@ def main() -> int:
           f"baseline {base:.2f} us CPU per sample")
     rows = {
         "dead-reckoning (fused)": (lambda: make_estimator("dead-reckoning", lab), stream),
+        "dead-reckoning (tip)": (lambda: make_estimator(
+            "dead-reckoning", lab, tip_chord_m=0.0883, channel_diameter_m=0.05), stream),
         "dead-reckoning (ahrs)": (lambda: make_estimator("dead-reckoning", lab, orientation="ahrs"),
                                   stream),
         "map (256 particles)": (lambda: make_estimator("map", lab, seed=0), stream),
