@@ -132,10 +132,10 @@ class DeadReckoning:
             heading = pitch_up(rot, self.droop)
         self.position = self.position + dl * heading
         self.arc += dl
-        if self._first_heading is None:
-            self._first_heading = heading
+        if self._first_heading is None and self.front.rotation is not None:
+            self._first_heading = heading     # the first real heading: the entry's
         tip = self.position + chord_tip_offset(self.tip_chord_m, heading, self._first_heading) \
-            if self.tip_chord_m else self.position.copy()
+            if self.tip_chord_m and self._first_heading is not None else self.position.copy()
         return Estimate(tm.t, tip, heading, self.arc, flags=frozenset(flags))
 
 
@@ -184,10 +184,14 @@ class DroopModel:
         from vineplan.transitions import passive_droops, tip_play
 
         d = self.diameter_m(arc_m) if callable(self.diameter_m) else self.diameter_m
-        if not (isinstance(d, (int, float)) and math.isfinite(d) and d > 0):
+        try:
+            d = float(d)
+        except (TypeError, ValueError):
+            d = math.nan
+        if not (math.isfinite(d) and d > 0):
             raise InvalidInputError("channel_diameter_m", d, f"a diameter > 0 m at arc {arc_m:.3f} m")
         elevation = math.asin(max(-1.0, min(1.0, float(tip_heading[2])))) + last_droop
-        key = (round(math.degrees(elevation)), float(d))
+        key = (round(math.degrees(elevation)), d)
         hit = self._cache.get(key)
         if hit is None:
             e = math.radians(key[0])
@@ -195,7 +199,7 @@ class DroopModel:
             # own wall bounds the tilt), as the simulator's lumen cone holds its tip
             hit = self._cache[key] = float(passive_droops(
                 self.robot, np.array([[0.0, math.cos(e), math.sin(e)]]),
-                limit=np.array([float(tip_play(self.robot, float(d)))]))[0])
+                limit=np.array([float(tip_play(self.robot, d))]))[0])
         return hit
 
 
