@@ -50,3 +50,10 @@ def test_errors_are_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("vineplan localize: error:") and err.count("\n") == 1
     assert main(["localize", str(bad), "--network", "nowhere"]) == 2
+
+
+def test_channel_diameter_must_be_positive(tmp_path, log, capsys):
+    assert main(["localize", str(log), "--channel", str(tmp_path / "ch"),
+                 "--channel-diameter", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--channel-diameter" in err and err.count("\n") == 1

@@ -26,8 +26,9 @@ def test_true_burrow_extents_are_the_papers(burrow):
 @pytest.mark.parametrize("frame", ["world", "initial"])
 def test_burrow_extents_within_5_percent(burrow, seed, frame):
     # the heading the centreline's tangent: the mapping is tested apart from the tip
-    # section (whose heading lags the tip by its 88 mm on the burrow's bend: the
-    # dead-reckoned dx comes 22 % short then; docs/localization.md)
+    # section (the synthetic tip does not droop, so its heading lags the tip by its
+    # whole 88 mm on the burrow's bend: dx 19-22 % short; the simulator's drooping tip,
+    # with the chord model: test_burrow_on_simulator.py; docs/localization.md)
     s = synthetic_stream(burrow, seed=seed, tip_chord_m=0.0)
     est = run(make_estimator("dead-reckoning", burrow, frame=frame), s.telemetry)
     got = reconstruct_channel(est, s.telemetry).extents()

@@ -37,10 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "heading follows the chord across corners within the section's "
                         "play (default: the robot's r_eff, the paper's device "
                         f"{TIP_CHORD_M}; 0: the pipe's direction)")
-    p.add_argument("--pitch-offset", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--pitch-offset", type=float, default=None, metavar="DEG",
                    help="the tip section droops this far below the body's axis, deg "
                         "(both methods; default 0; the map matcher also estimates the "
-                        "droop online)")
+                        "droop online; with --channel it replaces the droop model)")
     p.add_argument("--no-droop-estimation", dest="droop_estimation", action="store_false",
                    help="map matcher: do not estimate the tip's droop online")
     p.add_argument("--json", action="store_true", help="print the figures as one JSON object (SI)")
@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _channel(stream: Any, prefix: str, robot: Any, tip_chord_m: float | None,
-             diameter_m: float) -> dict[str, Any]:
+             diameter_m: float, pitch_offset_deg: float | None = None) -> dict[str, Any]:
     from vineplan.localization import make_estimator
     from vineplan.localization import run as run_estimator
     from vineplan.mapping import plot_channel, reconstruct_channel
@@ -67,8 +67,11 @@ def _channel(stream: Any, prefix: str, robot: Any, tip_chord_m: float | None,
     if not (diameter_m > 0):
         raise InvalidInputError("--channel-diameter", diameter_m, "a diameter > 0 m")
     chord = robot.r_eff if tip_chord_m is None else tip_chord_m
+    # the droop: given by hand, else the passive droop in a channel of diameter_m
+    droop: dict[str, Any] = {"channel_diameter_m": diameter_m} if pitch_offset_deg is None \
+        else {"pitch_offset_deg": pitch_offset_deg}
     estimator = make_estimator("dead-reckoning", frame="initial", tip_chord_m=chord,
-                               channel_diameter_m=diameter_m, robot=robot)
+                               robot=robot, **droop)
     estimates = run_estimator(estimator, stream.telemetry)
     channel = reconstruct_channel(estimates, stream.telemetry)
     base = Path(prefix)
@@ -93,7 +96,7 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
     method = args.method or ("map" if network is not None else "dead-reckoning")
     route = [p.strip() for p in args.route.split(",") if p.strip()] if args.route else None
     stream = read_stream(args.log)
-    options: dict[str, Any] = {"pitch_offset_deg": args.pitch_offset}
+    options: dict[str, Any] = {"pitch_offset_deg": args.pitch_offset or 0.0}
     if method == "map":
         from vineplan.robot import load_robot
 
@@ -108,7 +111,7 @@ def run(args: argparse.Namespace, network: Any = None) -> int:
         from vineplan.robot import load_robot
 
         channel = _channel(stream, args.channel, load_robot(getattr(args, "robot", None)),
-                           args.tip_chord, args.channel_diameter)
+                           args.tip_chord, args.channel_diameter, args.pitch_offset)
     flags = {f.value: sum(f in e.flags for e in result.estimates) for f in Flag}
     final = result.estimates[-1]
     out = {
