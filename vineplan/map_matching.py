@@ -429,8 +429,8 @@ class MapMatcher:
         the node ahead (the simulator lets a tip droop freely within half a diameter of
         a junction's openings). The droop is then the pipe's elevation minus the IMU's
         (the tip section's pitch below the body; it also takes up a constant IMU pitch
-        bias), the yaw offset the pipe's azimuth minus the IMU's (as measured, before
-        this estimate's correction: the correction's own residual is added); each is
+        bias), the yaw offset the pipe's azimuth minus the IMU's (``measured`` comes
+        already turned by the current offset, so its residual is added); each is
         averaged over ``droop_window_m`` of travel (a running mean at first, then
         exponential)."""
         d = self._est_state
