@@ -7,20 +7,13 @@ import csv
 import numpy as np
 import pytest
 
+from tests.localization.helpers import initial_frame
 from vineplan.errors import InvalidInputError
 from vineplan.localization import DeadReckoning, make_estimator, run
 from vineplan.mapping import channel_extents, plot_channel, reconstruct_channel, resample_path
 from vineplan.network import load_network, save_network
 from vineplan.route_geometry import route_path
 from vineplan.synthetic import SensorNoise, synthetic_stream
-
-
-def initial_frame(points: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """Points in the initial pose frame: origin at the first, first heading along +y."""
-    az = np.arctan2(heading[1], heading[0])
-    c, s = np.cos(np.pi / 2 - az), np.sin(np.pi / 2 - az)
-    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-    return (points - points[0]) @ rz.T
 
 
 def test_true_burrow_extents_are_the_papers(burrow):
@@ -33,8 +26,9 @@ def test_true_burrow_extents_are_the_papers(burrow):
 @pytest.mark.parametrize("frame", ["world", "initial"])
 def test_burrow_extents_within_5_percent(burrow, seed, frame):
     # the heading the centreline's tangent: the mapping is tested apart from the tip
-    # section (whose heading lags the tip by its 88 mm on the burrow's bend: the
-    # dead-reckoned dx comes 22 % short then; docs/localization.md)
+    # section (the synthetic tip does not droop, so its heading lags the tip by its
+    # whole 88 mm on the burrow's bend: dx 19-22 % short; the simulator's drooping tip,
+    # with the chord model: test_burrow_on_simulator.py; docs/localization.md)
     s = synthetic_stream(burrow, seed=seed, tip_chord_m=0.0)
     est = run(make_estimator("dead-reckoning", burrow, frame=frame), s.telemetry)
     got = reconstruct_channel(est, s.telemetry).extents()
