@@ -58,7 +58,7 @@ from vineplan.transitions import (
     branches_taken,
     passive_limit,
     passive_tip_directions,
-    tip_tilt,
+    tip_play,
 )
 
 #: a steering plane tilted more than this from the horizontal needs the brace
@@ -372,7 +372,7 @@ def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count
     # passive there, a steer elsewhere. With one way on (an elbow) the wall still guides
     # the tip and bounds its droop; at a junction it droops freely.
     kind = np.full(t, ACTIVE, dtype=np.int8)
-    guided = np.where(e_count == 2, tip_tilt(robot, e_dia), np.inf)
+    guided = np.where(e_count == 2, tip_play(robot, e_dia), np.inf)
     passive_tip = passive_tip_directions(robot, -e_head, None, guided)
     taken = branches_taken(robot, passive_tip, ia, h_out, e_dia[ib])
     kind[taken[taken >= 0]] = PASSIVE

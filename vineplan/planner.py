@@ -598,7 +598,7 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     ``positions`` (N, 3) m and ``radii`` (N,) m the split network's nodes and bend radii;
     ``droop`` (rad) the unsteered tip's there (:func:`_droops` of :func:`_droop_request`)."""
     network = split.network
-    from vineplan.transitions import tip_tilt
+    from vineplan.transitions import tip_play
 
     i_in, i_out = int(table.src[t]) // 2, int(table.dst[t]) // 2
     p_in, p_out = pipes.ids[i_in], pipes.ids[i_out]
@@ -611,7 +611,7 @@ def _decision(split: Any, robot: Robot, table: Any, pipes: Any, t: int, node: st
     hi = int(np.searchsorted(table.src, table.src[t], side="right"))
     same = lo + np.flatnonzero(table.kind[lo:hi] == PASSIVE)
     ways = hi - lo
-    if ways == 1 and droop >= tip_tilt(robot, d_in) - 1e-9 and droop > 0:
+    if ways == 1 and droop >= tip_play(robot, d_in) - 1e-9 and droop > 0:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg (as far as the pipe allows)"
     else:
         lead = f"unsteered, the tip droops {math.degrees(droop):.3g} deg"
@@ -658,7 +658,7 @@ def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float
     request, remembered; those not yet known are computed in one batched
     :func:`~vineplan.transitions.passive_droops` call (row by row the same bisection)."""
     from vineplan.kinematics import as_direction
-    from vineplan.transitions import passive_droops, tip_tilt
+    from vineplan.transitions import passive_droops, tip_play
 
     if len(_DROOPS) > _DROOPS_KEPT:
         _DROOPS.clear()
@@ -666,7 +666,7 @@ def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float
     if missing:
         heads = np.array([as_direction(np.array(h), "heading") for h, _ in missing])
         # no diameter: a free droop (bounded by the joint limit alone, as passive_droop)
-        limit = np.array([math.inf if d is None else tip_tilt(robot, d) for _, d in missing])
+        limit = np.array([math.inf if d is None else tip_play(robot, d) for _, d in missing])
         for r, v in zip(missing, passive_droops(robot, heads, None, limit).tolist()):
             _DROOPS[(robot, *r)] = v
     return [_DROOPS[(robot, *r)] for r in requests]

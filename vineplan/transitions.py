@@ -141,13 +141,14 @@ def passive_droop(robot: Robot, heading: np.ndarray, gravity: np.ndarray | None 
 
     ``heading`` (3,) world, any length > 0; ``gravity`` (3,) m/s^2 world (default z
     down); ``diameter`` (m): the pipe that still guides the tip, bounding the droop by
-    :func:`tip_tilt` (None: free, as in a junction's opening). At most ``joint_limit``.
+    :func:`tip_play` (the pipe's wall or the body's, the simulator's bound too; None:
+    free, as in a junction's opening). At most ``joint_limit``.
     A tip pointing straight up balanced on its stiffness stays straight (0); if gravity
     beat the stiffness there the direction it falls would be undetermined and 0 is
     returned too (not the case for the paper's device: ``m g c`` 0.0115 < ``k`` 0.012 N*m/rad).
     """
     h = as_direction(heading, "heading")
-    limit = None if diameter is None else np.array([tip_tilt(robot, float(diameter))])
+    limit = None if diameter is None else np.array([float(tip_play(robot, float(diameter)))])
     return float(passive_droops(robot, h[None, :], gravity, limit)[0])
 
 
@@ -172,7 +173,7 @@ def passive_tip_direction(robot: Robot, heading: np.ndarray, gravity: np.ndarray
     for :func:`passive_droop`.
     """
     h = as_direction(heading, "heading")
-    limit = None if diameter is None else np.array([tip_tilt(robot, float(diameter))])
+    limit = None if diameter is None else np.array([float(tip_play(robot, float(diameter)))])
     return passive_tip_directions(robot, h[None, :], gravity, limit)[0]
 
 

@@ -27,11 +27,17 @@ def test_free_droop_of_a_horizontal_tip_balances_gravity_and_stiffness(robot, k,
     assert d == pytest.approx([math.cos(droop), 0.0, -math.sin(droop)])
 
 
-def test_a_guiding_pipe_bounds_the_droop_by_the_tip_tilt(robot):
+def test_a_guiding_pipe_bounds_the_droop_by_the_tip_play(robot):
     assert math.degrees(tr.tip_tilt(robot, 0.053)) == pytest.approx(9.45, abs=0.01)
     assert tr.tip_tilt(robot, 0.044) == 0.0
     assert tr.tip_tilt(robot, 0.2) == pytest.approx(math.pi / 2)
-    assert tr.passive_droop(robot, X, diameter=0.053) == pytest.approx(tr.tip_tilt(robot, 0.053))
+    # the body (50 mm) carries the device on its axis: in the 53 mm pipe the tip droops
+    # only as far as the body's wall lets it (6.1 deg), the simulator's bound too
+    play = tr.tip_play(robot, 0.053)
+    assert math.degrees(play) == pytest.approx(6.14, abs=0.05)
+    assert play < tr.tip_tilt(robot, 0.053)
+    assert tr.passive_droop(robot, X, diameter=0.053) == pytest.approx(play)
+    assert tr.passive_droop(robot, X, diameter=0.048) == pytest.approx(tr.tip_tilt(robot, 0.048))
 
 
 @pytest.mark.parametrize("heading", [(0.0, 0.0, 1.0), (0.0, 0.0, -1.0)])
