@@ -8,8 +8,8 @@ takes, the rigid tip's play in a pipe). This module is the only place that says
 *which* function of the core serves the simulator, so a model change in the core is a
 one-line change here and the simulator never keeps a copy.
 
-The one thing added here is an input, not a model: the roll stiffness the statics'
-roll model is given at the body's current pressure (:func:`roll_stiffness_at`).
+The roll model takes the body's current pressure: its roll stiffness scales with it
+(:func:`vineplan.statics.roll_stiffness_at`).
 """
 
 from __future__ import annotations
@@ -37,35 +37,20 @@ equilibrium_residual = statics.equilibrium_residual
 gravity_moment = statics.gravity_moment
 STANDARD_GRAVITY = statics.STANDARD_GRAVITY
 
-#: the body's torsional stiffness is taken to scale with its pressure down to this
-#: fraction of the robot's ``roll_stiffness`` (at 0 Pa: a vented body barely resists twist)
-VENTED_ROLL_FRACTION = 0.02
-
-
-def roll_stiffness_at(robot: Robot, pressure_pa: float) -> float:
-    """Roll stiffness (N*m/rad) of the unbraced body at body pressure ``pressure_pa``.
-
-    The robot's ``roll_stiffness`` is estimated for the inflated body at its operating
-    pressure (docs/robot_model.md). An inflated thin tube resists twist by its wall
-    tension, so its torsional (wrinkling) stiffness scales with the pressure; the
-    simulator scales it by ``P / P_operating`` (capped at 1, at least
-    :data:`VENTED_ROLL_FRACTION`). Estimate, documented in docs/simulator.md: it is why
-    the paper vented the body (0 kPa) and braced before steering up (Sec. VII-C), while
-    it steered its pressurised maze turns unbraced (Sec. VII-B).
-    """
-    share = max(VENTED_ROLL_FRACTION, min(1.0, pressure_pa / robot.operating_pressure))
-    return robot.roll_stiffness * share
+#: roll stiffness (N*m/rad) of the unbraced body at a body pressure (Pa): the statics'
+#: estimate that it scales with the pressure (vented, the body barely resists twist)
+roll_stiffness_at = statics.roll_stiffness_at
 
 
 def roll_equilibrium(robot: Robot, theta: float, beta: float, gravity: Any,
                      pipe_diameter: float, pressure_pa: float) -> float:
     """Roll (rad; positive lifts the device's right side, statics' convention) the
     unbraced body settles at for joint angles (theta, beta) under ``gravity`` (3,)
-    m/s^2 in the unrolled frame {2}, by :func:`vineplan.statics.roll_equilibrium` with
-    the roll stiffness at the body's pressure (:func:`roll_stiffness_at`)."""
-    body = robot.with_(roll_stiffness=roll_stiffness_at(robot, pressure_pa))
-    return float(statics.roll_equilibrium(body, theta, beta, np.asarray(gravity, dtype=float),
-                                          pipe_diameter).roll)
+    m/s^2 in the unrolled frame {2} at body pressure ``pressure_pa`` (Pa):
+    :func:`vineplan.statics.roll_equilibrium` with the roll stiffness at that pressure
+    (:func:`vineplan.statics.roll_stiffness_at`)."""
+    return float(statics.roll_equilibrium(robot, theta, beta, np.asarray(gravity, dtype=float),
+                                          pipe_diameter, pressure_pa=pressure_pa).roll)
 
 
 # ------------------------------------------------------------------ growth

@@ -364,10 +364,39 @@ def payload_limit(robot: Robot, derating: float | None = None, samples: int = 20
 #                                                       B = -(g_x d_x + g_y d_y).
 # The brace locks it (phi = 0).
 
+#: the body's torsional stiffness falls with its pressure down to this fraction of the
+#: robot's ``roll_stiffness`` (dimensionless). Estimate: a vented thin-walled body barely
+#: resists twist, but its wrinkled film and the tendons along it keep a little
+#: (:func:`roll_stiffness_at`)
+VENTED_ROLL_FRACTION = 0.02
+
 #: grid points per half turn when looking for the first equilibrium from phi = 0
 ROLL_SCAN = 256
 #: bisection steps after the grid (the bracket shrinks 2^-50 times)
 ROLL_BISECTIONS = 50
+
+
+def roll_stiffness_at(robot: Robot, pressure_pa: Any) -> Any:
+    """Roll stiffness k_r (N*m/rad) of the unbraced body at body pressure ``pressure_pa``
+    (Pa, float or (T,) array; the same shape out).
+
+    The robot's ``roll_stiffness`` is an estimate for the body inflated to its
+    ``operating_pressure`` (docs/robot_model.md). An inflated thin-walled tube resists
+    twist through the tension of its wall, which the pressure sets (the wrinkling
+    torque of an inflated beam grows linearly with its pressure), so k_r is taken to
+    scale as ``P / P_operating``, capped at 1 (the estimate is for the operating
+    pressure; above it the body is no stiffer in this model) and at least
+    :data:`VENTED_ROLL_FRACTION`. Estimate, with its reasoning from the paper: it vented
+    the body to 0 kPa and braced before the anti-gravity up-steer (Sec. VII-C), while it
+    steered the pressurised maze turns unbraced (Sec. VII-B). At the operating pressure
+    it is exactly ``robot.roll_stiffness``.
+    """
+    p = np.asarray(pressure_pa, dtype=float)
+    if not np.all(np.isfinite(p)) or np.any(p < 0):
+        raise InvalidInputError("pressure_pa", pressure_pa, "a finite body pressure >= 0 Pa")
+    share = np.maximum(VENTED_ROLL_FRACTION, np.minimum(1.0, p / robot.operating_pressure))
+    k = robot.roll_stiffness * share
+    return float(k) if np.ndim(k) == 0 else k
 
 
 def roll_rotate(phi: Any, v: Any) -> np.ndarray:
@@ -415,15 +444,25 @@ def roll_tolerance(robot: Robot, theta: Any, beta: Any, pipe_diameter: Any = Non
     return float(tol_) if np.ndim(tol_) == 0 else tol_
 
 
+def _roll_torque(phi: Any, k: Any, m: float, a: Any, b: Any, xp: Any = np) -> Any:
+    """Roll torque tau(phi) = -k_r phi + M (A cos phi + B sin phi) (N*m), module comment
+    above; ``xp`` numpy (arrays) or ``math`` (one float)."""
+    return -k * phi + m * (a * xp.cos(phi) + b * xp.sin(phi))
+
+
 def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
-                     pipe_diameter: Any = None, payload: float = 0.0) -> RollResult:
+                     pipe_diameter: Any = None, payload: float = 0.0,
+                     pressure_pa: Any = None) -> RollResult:
     """Roll of the unbraced body for a steer command; pure, vectorised over poses.
 
     ``theta``, ``beta`` : rad, floats or (T,) arrays, the steer command in frame {2} of
     the unrolled device. ``gravity`` : (3,) or (T, 3) m/s^2 in the pipe's frame (the
     unrolled frame {2}), default :data:`HORIZONTAL_GRAVITY`. ``pipe_diameter`` : m, float
     or (T,), for :func:`roll_tolerance` (default ``body_diameter``). ``payload`` : kg at
-    the tip. Returns a :class:`RollResult` of floats (scalar input) or (T,) arrays.
+    the tip. ``pressure_pa`` : body pressure (Pa, float or (T,)); the roll stiffness is
+    :func:`roll_stiffness_at` that pressure; None (default) takes the body at its
+    operating pressure, ``robot.roll_stiffness``. Returns a :class:`RollResult` of
+    floats (scalar input) or (T,) arrays.
 
     The equilibrium is the one the body settles in when the steer is applied from
     straight: from phi = 0, downhill in roll torque, the first sign change of tau (a
@@ -433,7 +472,7 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     Deterministic: a fixed count of steps, no tolerance loop.
     """
     scalar = np.ndim(theta) == 0 and np.ndim(beta) == 0 and np.ndim(pipe_diameter) == 0 \
-        and (gravity is None or np.ndim(gravity) == 1)
+        and (gravity is None or np.ndim(gravity) == 1) and np.ndim(pressure_pa) == 0
     g = HORIZONTAL_GRAVITY if gravity is None else np.asarray(gravity, dtype=float)
     if g.shape[-1:] != (3,) or not np.all(np.isfinite(g)) or g.ndim > 2:
         raise InvalidInputError("gravity", gravity, "a finite (3,) or (T, 3) vector in m/s^2, pipe frame")
@@ -444,40 +483,54 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
         raise InvalidInputError("theta/beta", (theta, beta), "finite joint angles in rad")
     if not np.all(np.isfinite(dia)) or np.any(dia <= 0):
         raise InvalidInputError("pipe_diameter", pipe_diameter, "a positive diameter in m")
+    k_r = np.atleast_1d(np.asarray(robot.roll_stiffness if pressure_pa is None
+                                   else roll_stiffness_at(robot, pressure_pa), dtype=float))
     try:
-        shape = np.broadcast_shapes(t.shape, b.shape, dia.shape, np.atleast_2d(g).shape[:-1])
+        shape = np.broadcast_shapes(t.shape, b.shape, dia.shape, k_r.shape,
+                                    np.atleast_2d(g).shape[:-1])
     except ValueError:
-        raise InvalidInputError("theta/beta/gravity/pipe_diameter", (np.shape(theta), np.shape(beta)),
+        raise InvalidInputError("theta/beta/gravity/pipe_diameter/pressure_pa",
+                                (np.shape(theta), np.shape(beta)),
                                 "shapes that broadcast to one (T,)") from None
-    t, b, dia = (np.broadcast_to(x, shape) for x in (t, b, dia))
+    t, b, dia, k = (np.broadcast_to(x, shape) for x in (t, b, dia, k_r))
     g = np.broadcast_to(g, shape + (3,))
     d = np.asarray(tip_direction(t, b), dtype=float)  # (3, T)
     m = gravity_moment(robot, payload)
     a_ = g[:, 1] * d[0] - g[:, 0] * d[1]
     b_ = -(g[:, 0] * d[0] + g[:, 1] * d[1])
-    k = robot.roll_stiffness
-
-    def torque(phi: np.ndarray) -> np.ndarray:
-        return -k * phi + m * (a_ * np.cos(phi) + b_ * np.sin(phi))
 
     tau0 = m * a_
     slope0 = -k + m * b_  # d tau / d phi at 0
     tiny = 1e-12 * (1.0 + m * np.hypot(a_, b_))
     direction = np.where(tau0 > tiny, 1.0, np.where(tau0 < -tiny, -1.0, np.where(slope0 > 0, 1.0, 0.0)))
-    reach = m * np.hypot(a_, b_) / k if k > 0 else np.full(t.shape, math.pi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        reach = np.where(k > 0, m * np.hypot(a_, b_) / np.where(k > 0, k, 1.0), math.pi)
     reach = np.minimum(np.where(np.isfinite(reach), reach * (1 + 1e-9) + 1e-15, math.pi), math.pi)
     steps = np.linspace(0.0, 1.0, ROLL_SCAN + 1)[1:, None]  # (S, 1)
     grid = direction * reach * steps  # (S, T)
-    pushing = torque(grid) * direction > 0.0
+    pushing = _roll_torque(grid, k, m, a_, b_) * direction > 0.0
     stop = np.argmin(pushing, axis=0)  # first grid point where tau no longer pushes on
     found = ~pushing[stop, np.arange(t.size)]
     hi = grid[stop, np.arange(t.size)]
     lo = np.where(stop > 0, grid[np.maximum(stop - 1, 0), np.arange(t.size)], 0.0)
-    for _ in range(ROLL_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        push = torque(mid) * direction > 0.0
-        lo = np.where(push, mid, lo)
-        hi = np.where(push, hi, mid)
+    if t.size == 1:
+        # one pose (the simulator's and the IK's case): the same bisection on floats,
+        # where numpy's per-call cost on one number would dominate
+        lo_f, hi_f, dir_f = float(lo[0]), float(hi[0]), float(direction[0])
+        k_f, a_f, b_f = float(k[0]), float(a_[0]), float(b_[0])
+        for _ in range(ROLL_BISECTIONS):
+            mid_f = 0.5 * (lo_f + hi_f)
+            if _roll_torque(mid_f, k_f, m, a_f, b_f, math) * dir_f > 0.0:
+                lo_f = mid_f
+            else:
+                hi_f = mid_f
+        lo, hi = np.array([lo_f]), np.array([hi_f])
+    else:
+        for _ in range(ROLL_BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            push = _roll_torque(mid, k, m, a_, b_) * direction > 0.0
+            lo = np.where(push, mid, lo)
+            hi = np.where(push, hi, mid)
     roll = np.where(direction == 0.0, 0.0, 0.5 * (lo + hi))
     rolled_over = (direction != 0.0) & ~found
     roll = np.where(rolled_over, direction * math.pi, roll)

@@ -129,3 +129,54 @@ def test_one_steer_in_many_pipes_broadcasts():
 def test_bad_pipe_diameter(bad):
     with pytest.raises(InvalidInputError, match="pipe_diameter"):
         statics.roll_equilibrium(ROBOT, 0.0, 0.3, pipe_diameter=bad)
+
+
+def test_roll_stiffness_scales_with_the_body_pressure():
+    p_op = ROBOT.operating_pressure
+    assert statics.roll_stiffness_at(ROBOT, p_op) == ROBOT.roll_stiffness      # the estimate's point
+    assert statics.roll_stiffness_at(ROBOT, 0.5 * p_op) == pytest.approx(0.5 * ROBOT.roll_stiffness)
+    assert statics.roll_stiffness_at(ROBOT, 2.0 * p_op) == ROBOT.roll_stiffness  # capped
+    vented = statics.VENTED_ROLL_FRACTION * ROBOT.roll_stiffness
+    assert statics.roll_stiffness_at(ROBOT, 0.0) == pytest.approx(vented)       # floored
+    many = statics.roll_stiffness_at(ROBOT, np.array([0.0, 0.5 * p_op, p_op]))
+    np.testing.assert_allclose(many, [vented, 0.5 * ROBOT.roll_stiffness, ROBOT.roll_stiffness])
+
+
+@pytest.mark.parametrize("bad", [-1.0, np.nan, np.inf])
+def test_bad_body_pressure(bad):
+    with pytest.raises(InvalidInputError, match="pressure_pa"):
+        statics.roll_stiffness_at(ROBOT, bad)
+    with pytest.raises(InvalidInputError, match="pressure_pa"):
+        statics.roll_equilibrium(ROBOT, 0.0, 0.3, pressure_pa=bad)
+
+
+def test_roll_at_a_pressure_is_the_roll_of_a_body_that_stiff():
+    # the pressure enters only through the stiffness: the same answer as a robot of that k_r
+    for p in (0.0, 1000.0, 2750.0, ROBOT.operating_pressure):
+        soft = ROBOT.with_(roll_stiffness=statics.roll_stiffness_at(ROBOT, p))
+        at_p = statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pipe_diameter=0.053, pressure_pa=p)
+        assert at_p.roll == pytest.approx(statics.roll_equilibrium(soft, 0.0, DEG(45), pipe_diameter=0.053).roll,
+                                          abs=1e-12)
+    assert statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pressure_pa=ROBOT.operating_pressure) \
+        == statics.roll_equilibrium(ROBOT, 0.0, DEG(45))
+
+
+def test_vented_body_rolls_over_on_the_up_steer_the_pressurised_one_holds():
+    # the paper vented the body before the anti-gravity up-steer and braced (Sec. VII-C):
+    # unbraced and vented, the straight-up steer tips over; at 5.5 kPa it stays upright
+    assert statics.roll_equilibrium(ROBOT, DEG(-45), 0.0).roll == 0.0
+    vented = statics.roll_equilibrium(ROBOT, DEG(-45), DEG(1), pressure_pa=0.0)
+    assert abs(vented.roll) > DEG(90) and not vented.within_tolerance
+    # and the pressurised 45 deg maze turn stays within the 53 mm pipe's clearance
+    assert statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pipe_diameter=0.053,
+                                    pressure_pa=ROBOT.operating_pressure).within_tolerance
+
+
+def test_pressures_vectorise_like_poses():
+    p = np.array([0.0, 1000.0, 5500.0])
+    many = statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pipe_diameter=0.053, pressure_pa=p)
+    assert many.roll.shape == (3,)
+    for i in range(3):
+        one = statics.roll_equilibrium(ROBOT, 0.0, DEG(45), pipe_diameter=0.053, pressure_pa=float(p[i]))
+        assert one.roll == pytest.approx(many.roll[i], abs=1e-12)
+    assert many.roll[0] < many.roll[1] < many.roll[2] < 0    # softer: rolls further right-side down
