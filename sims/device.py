@@ -149,6 +149,10 @@ class Device:
         self._jac: tuple[float, ...] | None = None
         self._short_at: tuple[float, float] | None = None
         self._short: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._arms: tuple = ()
+        self._straight = models.straight_tendon_length(robot)
+        self._gravity: tuple[float, float, float] | None = None
+        self._walls: Walls | None = None
         self._last_step: tuple[float, float] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
@@ -181,21 +185,34 @@ class Device:
         return self._next
 
     # ---------------------------------------------------------------- physics
+    def paths_at(self, theta: float, beta: float) -> tuple[tuple[float, float, float], tuple]:
+        """The tendons' shortening (m), (3,), and moment arms (3, 2) m/rad at (theta,
+        beta), from one evaluation of the tendon paths; the last pose's are kept."""
+        if (theta, beta) != self._short_at:
+            lengths, jac = models.tendon_lengths_and_jacobian(self.robot, theta, beta, FLOAT)
+            l0 = self._straight
+            self._short_at = (theta, beta)
+            self._short = (l0 - lengths[0], l0 - lengths[1], l0 - lengths[2])
+            self._arms = jac
+        return self._short, self._arms
+
     def shortening_at(self, theta: float, beta: float) -> tuple[float, float, float]:
         """The tendons' shortening (m), (3,), at (theta, beta); the last one is kept."""
-        if (theta, beta) != self._short_at:
-            self._short_at = (theta, beta)
-            self._short = models.tendon_shortening(self.robot, theta, beta, FLOAT)
-        return self._short
+        return self.paths_at(theta, beta)[0]
 
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        s = self.shortening_at(theta, beta)
+        """Tendon tensions (N), (3,), at (theta, beta) for the spool angles now."""
+        return self._tensions(self.shortening_at(theta, beta))
+
+    def _tensions(self, s: tuple[float, float, float]) -> tuple[float, float, float]:
         rm = self.robot.r_m
-        out = []
-        for j, m in enumerate(self.motors):
-            stretch = rm * m.phi - float(s[j])
-            out.append(TENDON_STIFFNESS * stretch if (m.tendon_intact and stretch > 0.0) else 0.0)
-        return (out[0], out[1], out[2])
+        m0, m1, m2 = self.motors
+        t0 = rm * m0.phi - s[0]
+        t1 = rm * m1.phi - s[1]
+        t2 = rm * m2.phi - s[2]
+        return (TENDON_STIFFNESS * t0 if (m0.tendon_intact and t0 > 0.0) else 0.0,
+                TENDON_STIFFNESS * t1 if (m1.tendon_intact and t1 > 0.0) else 0.0,
+                TENDON_STIFFNESS * t2 if (m2.tendon_intact and t2 > 0.0) else 0.0)
 
     def advance_motors(self, t: float, dt: float) -> None:
         """Turn the spools for ``dt`` s against the current tensions; stop expired ones."""
@@ -235,17 +252,33 @@ class Device:
               max_iterations: int = 60) -> DevicePose:
         """Equilibrium joint angles for gravity ``gravity2`` (3,) m/s^2 in frame {2} and
         the ``walls``. Skipped when the inputs are those of the last solve (``key``)."""
-        full_key = (self.inputs_key(), key)
+        inputs = self.inputs_key()
+        full_key = (inputs, key)
         if full_key == self._key:
             return self.pose
+        g0, g1, g2_ = (float(gravity2[0]), float(gravity2[1]), float(gravity2[2]))
+        gravity = (g0, g1, g2_)
+        pose = self.pose
+        if (self._key is not None and self._key[0] == inputs and gravity == self._gravity
+                and self._walls is not None):
+            # the spool angles and gravity are those of the last (converged) solve: if the
+            # walls are too, or the tip touched neither the old walls nor the new ones
+            # (contact is the walls' only term in the residual), the last equilibrium
+            # holds as it is
+            if walls == self._walls or (not pose.contact and walls.penetration(
+                    models.tip_direction(pose.theta, pose.beta, FLOAT)) <= 0.0):
+                self._key = full_key
+                self._walls = walls
+                return pose
         self._key = full_key
+        self._gravity = gravity
+        self._walls = walls
         self.solves += 1
         robot = self.robot
         limit = robot.joint_limit
         k = CONTACT_STIFFNESS
 
         moment = models.gravity_moment(robot)
-        g0, g1, g2_ = (float(gravity2[0]), float(gravity2[1]), float(gravity2[2]))
 
         def residual(th: float, be: float) -> tuple[float, float]:
             """Net generalised torque (2,) N*m/rad at (th, be), contact included.
@@ -270,8 +303,9 @@ class Device:
                 # the rigid sections touch (the joint cone): pushed back towards e_z
                 sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
                 gz += k * over / moment / sb
-            q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be),
-                                            (gx, gy, gz), xp=FLOAT)
+            short, arms = self.paths_at(th, be)
+            q = models.equilibrium_residual(robot, th, be, self._tensions(short),
+                                            (gx, gy, gz), xp=FLOAT, jacobian=arms)
             return float(q[0]), float(q[1])
 
         def jacobian(th: float, be: float, r: tuple[float, float]) -> tuple[float, ...]:

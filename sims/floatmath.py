@@ -5,13 +5,21 @@ arrays and for CasADi expressions (``xp=casadi``). Handing them :data:`FLOAT` in
 runs the very same formulas on Python floats: the simulator evaluates the project's
 one model a few hundred thousand times a run, where numpy's per-call cost on three
 numbers would dominate. Vectors come back as :class:`Vec` (a tuple that adds
-elementwise), matrices as :class:`Mat` (rows; ``.T`` and ``@`` a vector).
+elementwise), matrices as :class:`Mat` (rows; ``.T`` and ``@`` a vector). Two- and
+three-element vectors (all the models use) take a path without generic loops; every
+operation is the same float arithmetic in the same order, whichever path.
 """
 
 from __future__ import annotations
 
 import math
+from operator import add, mul, sub, truediv
 from typing import Any
+
+
+def _check(a: tuple, b: tuple) -> None:
+    if len(a) != len(b):
+        raise ValueError(f"length {len(a)} against length {len(b)}")
 
 
 class Vec(tuple):
@@ -20,32 +28,39 @@ class Vec(tuple):
 
     __slots__ = ()
 
-    @staticmethod
-    def _pair(a: Vec, b: Any) -> Any:
-        if isinstance(b, tuple):
-            if len(a) != len(b):
-                raise ValueError(f"length {len(a)} against length {len(b)}")
-            return zip(a, b)
-        return ((x, b) for x in a)
-
     def __add__(self, other: Any) -> Vec:  # type: ignore[override]
-        return Vec([x + y for x, y in self._pair(self, other)])
+        if isinstance(other, tuple):
+            _check(self, other)
+            return Vec(map(add, self, other))
+        return Vec([x + other for x in self])
 
     __radd__ = __add__
 
     def __sub__(self, other: Any) -> Vec:
-        return Vec([x - y for x, y in self._pair(self, other)])
+        if isinstance(other, tuple):
+            _check(self, other)
+            return Vec(map(sub, self, other))
+        return Vec([x - other for x in self])
 
     def __rsub__(self, other: Any) -> Vec:
-        return Vec([y - x for x, y in self._pair(self, other)])
+        if isinstance(other, tuple):
+            _check(self, other)
+            return Vec(map(sub, other, self))
+        return Vec([other - x for x in self])
 
     def __mul__(self, other: Any) -> Vec:  # type: ignore[override]
-        return Vec([x * y for x, y in self._pair(self, other)])
+        if isinstance(other, tuple):
+            _check(self, other)
+            return Vec(map(mul, self, other))
+        return Vec([x * other for x in self])
 
     __rmul__ = __mul__
 
     def __truediv__(self, other: Any) -> Vec:
-        return Vec([x / y for x, y in self._pair(self, other)])
+        if isinstance(other, tuple):
+            _check(self, other)
+            return Vec(map(truediv, self, other))
+        return Vec([x / other for x in self])
 
     def __neg__(self) -> Vec:
         return Vec([-x for x in self])
@@ -58,13 +73,17 @@ class Mat(tuple):
 
     @property
     def T(self) -> Mat:
-        return Mat(list(zip(*self)))
+        return Mat(zip(*self))
 
     def __matmul__(self, v: Any) -> Vec:
         out = []
+        n = len(v)
         for row in self:
-            if len(row) != len(v):
-                raise ValueError(f"({len(self)}, {len(row)}) @ length {len(v)}")
+            if len(row) != n:
+                raise ValueError(f"({len(self)}, {len(row)}) @ length {n}")
+            if n == 3:
+                out.append(0.0 + row[0] * v[0] + row[1] * v[1] + row[2] * v[2])
+                continue
             acc = 0.0
             for a, b in zip(row, v):
                 acc += a * b

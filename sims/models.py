@@ -25,6 +25,11 @@ from vineplan.robot import Robot
 #: tendon shortening s_j = L_straight - L_j (m), (3,): right, left, up; spool angle
 #: r_m phi_j = s_j keeps tendon j exactly taut (kinematics.tendon_lengths)
 tendon_shortening = kinematics.tendon_shortening
+#: the tendon lengths (3,) m and their moment arms d s / d(theta, beta) (3, 2) m/rad
+#: from one evaluation of the tendon paths (the equilibrium's residual needs both);
+#: shortening = straight_tendon_length - length
+tendon_lengths_and_jacobian = kinematics.tendon_lengths_and_jacobian
+straight_tendon_length = kinematics.straight_tendon_length
 tip_direction = kinematics.tip_direction
 #: tilt (rad) of the tip axis from the device axis; the joint cone is tilt <= joint_limit
 #: (the test of kinematics.in_joint_cone)

@@ -355,12 +355,16 @@ class VineSim:
                 and self._roll_key is not None and abs(self.roll - self._roll_target) == 0.0)
 
     def _advance_to(self, t_end: float) -> None:
+        dev, brace = self.device, self.brace
         while self._t < t_end - 1e-12:
             t = self._t
             nxt = t_end
             if not self._quiescent():
                 nxt = min(nxt, t + self.max_step_s)
-            nxt = min(nxt, self.device.next_event(), self.brace.next_event(t))
+            if dev.active:
+                nxt = min(nxt, dev.next_event())
+            if self._brace_moving:
+                nxt = min(nxt, brace.next_event(t))
             if self._pending and self._pending[0].at_t is not None:
                 nxt = min(nxt, max(self._pending[0].at_t, t))
             if self._hb_armed and not self._hb_lost:
@@ -369,8 +373,10 @@ class VineSim:
                 nxt = min(t_end, t + 1e-9) if nxt < t_end else t_end
             self._physics(t, nxt - t)
             self._t = nxt
-            self._safety()
-            self._apply_due_faults()
+            if self._hb_armed:
+                self._safety()
+            if self._pending:
+                self._apply_due_faults()
             if self._recorder is not None and self._t + 1e-12 >= self._next_truth:
                 self._recorder.write("truth", self._t, **self.truth().to_record())
                 self._next_truth += self._truth_period * max(
@@ -400,17 +406,23 @@ class VineSim:
         self._pending = keep
 
     def _physics(self, t: float, dt: float) -> None:
-        self.device.advance_motors(t + dt, dt)
-        self.brace.advance(dt)
-        if not self.pneumatics.settled:
-            self.pneumatics.advance(dt)
+        motors_ran = self.device.active
+        if motors_ran:
+            self.device.advance_motors(t + dt, dt)
+        brace = self.brace
+        brace.advance(dt)
+        pn = self.pneumatics
+        if not pn.settled:
+            pn.advance(dt)
         w = self.world
         rate = self.feed_rate
         moved = 0.0
         self.growth_blocked_by_pressure = False
         if rate > 0:
-            extra = self._resistance() + self.brace.drag(self._device_diameter())
-            if self.pneumatics.pressure_pa > w.needed_pressure(extra):
+            extra = self._resistance() if (self._obstacles or self._pipe_obstructions) else 0.0
+            if brace.progress >= 1.0:   # the brace drags only where it grips
+                extra += brace.drag(self._device_diameter())
+            if pn.pressure_pa > w.needed_pressure(extra):
                 moved = w.advance(0.5 * rate * dt, self._tip_state)
             else:
                 self.growth_blocked_by_pressure = True
@@ -418,12 +430,14 @@ class VineSim:
             moved = w.advance(0.5 * rate * dt, self._tip_state)
         if moved:
             self.encoder.update(2.0 * moved)
-        if self.device.active or self._brace_moving or self.roll != self._roll_target \
-                or not self.pneumatics.settled \
+        # what moves the pose (_update_pose's fast key): the motors (in this step: the
+        # last one of a run too), the brace, the roll on its way, the tip leaving its
+        # quiet zone. The body pressure enters the roll model where the pose is updated
+        if motors_ran or self._brace_moving or self.roll != self._roll_target \
                 or self._fast_key is None or moved < 0 \
                 or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi):
             self._update_pose(dt)
-        self._brace_moving = self.brace.next_event(t + dt) != math.inf
+        self._brace_moving = brace.next_event(t + dt) != math.inf
 
     def _tip_state(self) -> tuple[np.ndarray, bool]:
         """The tip's world direction and whether the tendons hold it (for junctions)."""
@@ -441,12 +455,15 @@ class VineSim:
         s = w.tip_arc
         seg_t, seg_j = route.segment_index(s), route.segment_index(s - robot.r_eff)
         s_q = round(s / CHORD_QUANTUM_M) * CHORD_QUANTUM_M if seg_t != seg_j else None
-        braced = self.brace.grips(self._device_diameter())
+        braced = self.brace.progress >= 1.0 and self.brace.grips(self._device_diameter())
         dev = self.device
         opening = w.at_opening(s)
         fast = (seg_t, seg_j, s_q, opening, len(route.legs), braced, self._resting,
                 dev.inputs_key(), dev.pose.theta, dev.pose.beta, self.roll)
-        if fast == self._fast_key:
+        # unchanged inputs: nothing to do, unless the body is still rolling towards the
+        # equilibrium it was given (it goes on rolling with its time constant)
+        rolling_on = fast == self._fast_key
+        if rolling_on and (self.roll == self._roll_target or braced or self._resting):
             return
         heading = route.tangent(s - robot.r_eff)
         pose = dev.pose
@@ -462,7 +479,7 @@ class VineSim:
             pressure = round(self.pneumatics.pressure_pa / ROLL_PRESSURE_QUANTUM_PA) \
                 * ROLL_PRESSURE_QUANTUM_PA
             rkey = (th_q, be_q, heading, pressure)
-            if rkey != self._roll_key:
+            if rkey != self._roll_key and not rolling_on:
                 self._roll_key = rkey
                 diameter = route.leg_at(s).diameter
                 hit = self._rolls.get((rkey, diameter))

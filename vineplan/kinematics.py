@@ -30,6 +30,9 @@ from vineplan.tolerances import tol
 #: unit vectors of the tendon anchors in the joint's x-y plane: motor 0 right (+x),
 #: motor 1 left (-x), motor 2 up (+y)
 TENDON_DIRECTIONS = np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]])
+#: the same as plain floats, for the symbolic-safe formulas (numpy scalars would make
+#: every float operation on them ten times dearer)
+_TENDON_UNITS = tuple((float(ux), float(uy)) for ux, uy in TENDON_DIRECTIONS)
 MOTOR_NAMES = ("right", "left", "up")
 
 
@@ -335,7 +338,7 @@ def _tendon_offsets(robot: Robot, theta: Any, beta: Any, xp: Any) -> list[tuple[
     h, r = robot.h, robot.r
     ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
     out = []
-    for ux, uy in TENDON_DIRECTIONS:
+    for ux, uy in _TENDON_UNITS:
         px, py = r * ux, r * uy
         # anchor p = (px, py, h) on the tip container, rotated: R_y(beta) R_x(theta) p
         ax, ay, az = px, ct * py - st * h, st * py + ct * h
@@ -364,9 +367,28 @@ def tendon_lengths(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     tendon's span, ``span cos(q/2)`` (see docs/robot_model.md). ``theta``, ``beta`` : float or array (rad); returns (3,) or
     (3, ...) (numpy) or a 3x1 expression (CasADi).
     """
-    lengths = [xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + TENDON_PINCH**2)
-               for d, _ in _tendon_offsets(robot, theta, beta, xp)]
+    lengths = [_path_length(d, xp) for d, _ in _tendon_offsets(robot, theta, beta, xp)]
     return stack_components(xp, *lengths)
+
+
+def _path_length(d: tuple[Any, Any, Any], xp: Any) -> Any:
+    """A tendon's free length (m) for its hole-to-anchor vector ``d``, the pinch in quadrature."""
+    return xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + TENDON_PINCH**2)
+
+
+def _moment_arms(d: tuple[Any, Any, Any], derivs: Any, length: Any) -> tuple[Any, Any]:
+    """d s / d(theta, beta) (m/rad) of one tendon: ``-(D . dD/dq) / L``."""
+    dt, db = derivs
+    return (-(d[0] * dt[0] + d[1] * dt[1] + d[2] * dt[2]) / length,
+            -(d[0] * db[0] + d[1] * db[1] + d[2] * db[2]) / length)
+
+
+def _jacobian_of(rows: list[tuple[Any, Any]], xp: Any) -> Any:
+    """The (3, 2) Jacobian from its rows (numpy: (3, 2, ...) for array angles)."""
+    if xp is np:
+        flat = np.broadcast_arrays(*[np.asarray(e, dtype=float) for row in rows for e in row])
+        return np.array(flat).reshape((3, 2) + flat[0].shape)
+    return xp.vertcat(*[xp.horzcat(*row) for row in rows])
 
 
 def tendon_shortening(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
@@ -391,14 +413,21 @@ def tendon_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     generalised torque ``J^T F``); at the straight pose ``[[0, r], [0, -r], [-r, 0]]``.
     Computed analytically, ``-(D . dD/dq) / L`` with D the hole-to-anchor vector.
     """
-    rows = []
+    rows = [_moment_arms(d, derivs, _path_length(d, xp))
+            for d, derivs in _tendon_offsets(robot, theta, beta, xp)]
+    return _jacobian_of(rows, xp)
+
+
+def tendon_lengths_and_jacobian(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> tuple[Any, Any]:
+    """:func:`tendon_lengths` (3,) m and :func:`tendon_jacobian` (3, 2) m/rad at once, from
+    one evaluation of the tendon paths (the simulator's equilibrium needs both at every
+    pose it tries). Symbolic-safe; the same numbers as the two functions."""
+    lengths, rows = [], []
     for d, derivs in _tendon_offsets(robot, theta, beta, xp):
-        length = xp.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + TENDON_PINCH**2)
-        rows.append(tuple(-(d[0] * dd[0] + d[1] * dd[1] + d[2] * dd[2]) / length for dd in derivs))
-    if xp is np:
-        flat = np.broadcast_arrays(*[np.asarray(e, dtype=float) for row in rows for e in row])
-        return np.array(flat).reshape((3, 2) + flat[0].shape)
-    return xp.vertcat(*[xp.horzcat(*row) for row in rows])
+        length = _path_length(d, xp)
+        lengths.append(length)
+        rows.append(_moment_arms(d, derivs, length))
+    return stack_components(xp, *lengths), _jacobian_of(rows, xp)
 
 
 def spool_angles(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:

@@ -119,21 +119,28 @@ def stiffness_torque(robot: Robot, theta: Any, beta: Any, xp: Any = np) -> Any:
     return stack_components(xp, -k * theta, -k * beta)
 
 
-def tendon_torque(robot: Robot, theta: Any, beta: Any, tensions: Any, xp: Any = np) -> Any:
+def tendon_torque(robot: Robot, theta: Any, beta: Any, tensions: Any, xp: Any = np,
+                  jacobian: Any = None) -> Any:
     """Generalised torque of the tendons, ``J^T F``, (2,) N*m/rad. Symbolic-safe.
 
     ``tensions`` : (3,) N, tendon 0 right, 1 left, 2 up; tendons only pull (F >= 0).
+    ``jacobian`` : the (3, 2) :func:`~vineplan.kinematics.tendon_jacobian` at (theta,
+    beta) where the caller has it already (from ``tendon_lengths_and_jacobian``).
     """
-    jac = tendon_jacobian(robot, theta, beta, xp)
+    jac = tendon_jacobian(robot, theta, beta, xp) if jacobian is None else jacobian
     if xp is np:
         return jac.T @ np.asarray(tensions, dtype=float)
     return jac.T @ tensions
 
 
 def equilibrium_residual(robot: Robot, theta: Any, beta: Any, tensions: Any,
-                         gravity: Any = None, payload: float = 0.0, xp: Any = np) -> Any:
-    """Net generalised torque (2,) N*m/rad; zero in quasi-static equilibrium. Symbolic-safe."""
-    return (tendon_torque(robot, theta, beta, tensions, xp)
+                         gravity: Any = None, payload: float = 0.0, xp: Any = np,
+                         jacobian: Any = None) -> Any:
+    """Net generalised torque (2,) N*m/rad; zero in quasi-static equilibrium. Symbolic-safe.
+
+    ``jacobian`` : the tendons' (3, 2) moment arms at (theta, beta) if already computed
+    (:func:`tendon_torque`)."""
+    return (tendon_torque(robot, theta, beta, tensions, xp, jacobian)
             + gravity_torque(robot, theta, beta, gravity, payload, xp)
             + stiffness_torque(robot, theta, beta, xp))
 
