@@ -249,10 +249,12 @@ class Device:
             for j, m in enumerate(self.motors))
 
     def solve(self, gravity2: np.ndarray, walls: Walls, key: tuple,
-              max_iterations: int = 60) -> DevicePose:
+              max_iterations: int = 60, inputs: tuple | None = None) -> DevicePose:
         """Equilibrium joint angles for gravity ``gravity2`` (3,) m/s^2 in frame {2} and
-        the ``walls``. Skipped when the inputs are those of the last solve (``key``)."""
-        inputs = self.inputs_key()
+        the ``walls``. Skipped when the inputs are those of the last solve (``key``;
+        ``inputs``: :meth:`inputs_key` now, where the caller has it)."""
+        if inputs is None:
+            inputs = self.inputs_key()
         full_key = (inputs, key)
         if full_key == self._key:
             return self.pose

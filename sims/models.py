@@ -36,6 +36,8 @@ tip_direction = kinematics.tip_direction
 tilt_angle = kinematics.tilt_angle
 device_frame = kinematics.device_frame
 joint_rotation = kinematics.joint_rotation
+#: the columns of joint_rotation(theta, beta): the tip section's axes in frame {2}
+joint_axes = kinematics.joint_axes
 
 # ------------------------------------------------------------------ statics
 equilibrium_residual = statics.equilibrium_residual

@@ -164,8 +164,15 @@ def small_rotation(rx: float, ry: float, rz: float) -> Quat:
     return (math.cos(0.5 * a), rx * s, ry * s, rz * s)
 
 
+#: 1.5 * 2^52: ``(x + RINT) - RINT`` rounds a double to the nearest integer, ties to
+#: even, in IEEE arithmetic: the very value ``round(x)`` gives for ``|x| < 2^51``, as a
+#: float and without building an int (several times cheaper). Every quantisation below
+#: is of sensor values far inside that range.
+RINT = 6755399441055744.0
+
+
 def _q14(v: float) -> float:
-    return round(v * 16384.0) / 16384.0
+    return ((v * 16384.0 + RINT) - RINT) / 16384.0
 
 
 # ---------------------------------------------------------------- sensors
@@ -225,10 +232,25 @@ class Imu:
             field = self._steel_field
             yaw += self._steel_yaw
         tilt = c.imu_tilt_noise_rad
-        q = quat_mul(small_rotation(tilt * n[1], tilt * n[2], yaw), q_true)
-        if q[0] < 0:
-            q = (-q[0], -q[1], -q[2], -q[3])
-        q = (_q14(q[0]), _q14(q[1]), _q14(q[2]), _q14(q[3]))
+        # quat_mul(small_rotation(tilt n1, tilt n2, yaw), q_true), written out (the
+        # same arithmetic: this runs at every frame)
+        rx, ry = tilt * n[1], tilt * n[2]
+        ang = math.sqrt(rx * rx + ry * ry + yaw * yaw)
+        if ang < 1e-12:
+            aw, ax, ay, az = 1.0, 0.5 * rx, 0.5 * ry, 0.5 * yaw
+        else:
+            sn = math.sin(0.5 * ang) / ang
+            aw, ax, ay, az = math.cos(0.5 * ang), rx * sn, ry * sn, yaw * sn
+        bw, bx, by, bz = q_true
+        qw = aw * bw - ax * bx - ay * by - az * bz
+        qx = aw * bx + ax * bw + ay * bz - az * by
+        qy = aw * by - ax * bz + ay * bw + az * bx
+        qz = aw * bz + ax * by - ay * bx + az * bw
+        if qw < 0:
+            qw, qx, qy, qz = -qw, -qx, -qy, -qz
+        R = RINT
+        q = (((qw * 16384.0 + R) - R) / 16384.0, ((qx * 16384.0 + R) - R) / 16384.0,
+             ((qy * 16384.0 + R) - R) / 16384.0, ((qz * 16384.0 + R) - R) / 16384.0)
         # angular rate in {imu}: from the true orientation change over the frame
         if self._q_prev is not None and dt > 0 and q_true != self._q_prev:
             dq = quat_mul(quat_conj(self._q_prev), q_true)
@@ -237,19 +259,20 @@ class Imu:
         else:
             w0 = w1 = w2 = 0.0
         gs, b = self._gs, self.bias
-        rate = (round((w0 + b[0] + gs * n[3]) * 900.0) / 900.0,
-                round((w1 + b[1] + gs * n[4]) * 900.0) / 900.0,
-                round((w2 + b[2] + gs * n[5]) * 900.0) / 900.0)
+        rate = ((((w0 + b[0] + gs * n[3]) * 900.0 + R) - R) / 900.0,
+                (((w1 + b[1] + gs * n[4]) * 900.0 + R) - R) / 900.0,
+                (((w2 + b[2] + gs * n[5]) * 900.0 + R) - R) / 900.0)
         sa = self._sa
-        acc = (round(sa * n[6] * 100.0) / 100.0, round(sa * n[7] * 100.0) / 100.0,
-               round(sa * n[8] * 100.0) / 100.0)
+        acc = (((sa * n[6] * 100.0 + R) - R) / 100.0, ((sa * n[7] * 100.0 + R) - R) / 100.0,
+               ((sa * n[8] * 100.0 + R) - R) / 100.0)
         if (q_true, steel) != self._field_key:
             self._field_key = (q_true, steel)
             self._field_imu = quat_rotate(quat_conj(q_true), field)
         bf = self._field_imu
         mn = c.mag_noise_t
-        mag = (round((bf[0] + mn * n[9]) * 16e6) / 16e6, round((bf[1] + mn * n[10]) * 16e6) / 16e6,
-               round((bf[2] + mn * n[11]) * 16e6) / 16e6)
+        mag = ((((bf[0] + mn * n[9]) * 16e6 + R) - R) / 16e6,
+               (((bf[1] + mn * n[10]) * 16e6 + R) - R) / 16e6,
+               (((bf[2] + mn * n[11]) * 16e6 + R) - R) / 16e6)
         cal = (2, 3, 3, 1) if steel else (3, 3, 3, 3)
         self._t, self._q_prev = tk, q_true
         self._last = ImuSample(q, rate, acc, mag, cal)
@@ -346,4 +369,4 @@ class PressureSensor:
     def read(self, pressure_pa: float) -> float:
         c = self.c
         v = pressure_pa + c.pressure_noise_pa * self.n() if c.pressure_noise_pa > 0 else pressure_pa
-        return round(max(0.0, v) / c.pressure_resolution_pa) * c.pressure_resolution_pa
+        return ((max(0.0, v) / c.pressure_resolution_pa + RINT) - RINT) * c.pressure_resolution_pa

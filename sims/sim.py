@@ -35,7 +35,9 @@ from sims.device import Device, Walls
 from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
 from sims.pneumatics import Pneumatics
-from sims.sensors import Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig, quat_from_matrix
+from sims.floatmath import FLOAT
+from sims.sensors import (RINT, Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig,
+                          quat_from_matrix)
 from sims.truth import Truth
 from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P
@@ -165,6 +167,8 @@ class VineSim:
         self._frames: dict[tuple, tuple] = {}
         self._rolls: dict[tuple, float] = {}
         self._fast_key: tuple | None = None
+        self._r_eff = self.robot.r_eff
+        self._quiet_at: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
         self._brace_moving = False
         self._faultsets: dict[frozenset, frozenset] = {}
@@ -446,51 +450,36 @@ class VineSim:
     def _update_pose(self, dt: float) -> None:
         """Roll, device frame, walls and joint equilibrium after a step of ``dt`` s.
 
-        Skipped when none of their inputs changed (the fast key). While the tip
-        section spans a bend the lumen's chord turns with the arc: it is taken at the
-        arc rounded to :data:`CHORD_QUANTUM_M`.
+        Skipped when none of their inputs changed (the fast key) and the roll is at
+        rest. While the tip section spans a bend the lumen's chord turns with the arc:
+        it is taken at the arc rounded to :data:`CHORD_QUANTUM_M`.
         """
-        robot, w = self.robot, self.world
+        w = self.world
         route = w.route
         s = w.tip_arc
-        seg_t, seg_j = route.segment_index(s), route.segment_index(s - robot.r_eff)
-        s_q = round(s / CHORD_QUANTUM_M) * CHORD_QUANTUM_M if seg_t != seg_j else None
-        braced = self.brace.progress >= 1.0 and self.brace.grips(self._device_diameter())
+        r_eff = self._r_eff
+        seg_t, seg_j = route.segment_index(s), route.segment_index(s - r_eff)
+        s_q = ((s / CHORD_QUANTUM_M + RINT) - RINT) * CHORD_QUANTUM_M if seg_t != seg_j else None
+        brace = self.brace
+        braced = brace.progress >= 1.0 and brace.grips(self._device_diameter())
         dev = self.device
+        pose = dev.pose
         opening = w.at_opening(s)
+        inputs = dev.inputs_key()
         fast = (seg_t, seg_j, s_q, opening, len(route.legs), braced, self._resting,
-                dev.inputs_key(), dev.pose.theta, dev.pose.beta, self.roll)
+                inputs, pose.theta, pose.beta, self.roll)
         # unchanged inputs: nothing to do, unless the body is still rolling towards the
         # equilibrium it was given (it goes on rolling with its time constant)
         rolling_on = fast == self._fast_key
         if rolling_on and (self.roll == self._roll_target or braced or self._resting):
             return
-        heading = route.tangent(s - robot.r_eff)
-        pose = dev.pose
+        heading = route.tangent(s - r_eff)
         # roll: the brace holds it; a tip resting on the wall below it has its weight
         # carried by the wall (friction holds the roll); otherwise the body rolls
         # towards the roll model's equilibrium
         if not braced and not self._resting:
-            # the roll model is evaluated at the pose and pressure rounded to
-            # ROLL_POSE_QUANTUM_RAD and ROLL_PRESSURE_QUANTUM_PA (its cost; the roll
-            # changes by hundredths of a degree within them)
-            q = ROLL_POSE_QUANTUM_RAD
-            th_q, be_q = round(pose.theta / q) * q, round(pose.beta / q) * q
-            pressure = round(self.pneumatics.pressure_pa / ROLL_PRESSURE_QUANTUM_PA) \
-                * ROLL_PRESSURE_QUANTUM_PA
-            rkey = (th_q, be_q, heading, pressure)
-            if rkey != self._roll_key and not rolling_on:
-                self._roll_key = rkey
-                diameter = route.leg_at(s).diameter
-                hit = self._rolls.get((rkey, diameter))
-                if hit is None:
-                    a0 = self._frame_for(heading, 0.0)
-                    g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
-                    g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
-                    hit = models.roll_equilibrium(robot, th_q, be_q, g0, diameter, pressure)
-                    if len(self._rolls) < 65536:
-                        self._rolls[(rkey, diameter)] = hit
-                self._roll_target = hit
+            if not rolling_on:
+                self._roll_towards(pose, heading, s)
             target = self._roll_target
             if dt > 0:
                 self.roll = target + (self.roll - target) * math.exp(-dt / ROLL_TIME_CONSTANT_S)
@@ -499,39 +488,79 @@ class VineSim:
         else:
             self._roll_target = self.roll
             self._roll_key = ("held", self.roll)
-        a = self._frame_for(heading, self.roll)          # (3, 3) rows: world -> {2}
+        roll = self.roll
+        a = self._frame_for(heading, roll)          # (3, 3) rows: world -> {2}
         lumen = w.lumen(s if s_q is None else s_q)
         ax = lumen.axis
-        walls = Walls((_dot(a[0], ax), _dot(a[1], ax), _dot(a[2], ax)), lumen.cone, lumen.free)
-        g = models.STANDARD_GRAVITY
-        g2 = (-g * a[0][2], -g * a[1][2], -g * a[2][2])
-        dev.solve(g2, walls, key=(heading, self.roll, lumen.key))
+        a0, a1, a2 = a
+        walls = Walls((a0[0] * ax[0] + a0[1] * ax[1] + a0[2] * ax[2],
+                       a1[0] * ax[0] + a1[1] * ax[1] + a1[2] * ax[2],
+                       a2[0] * ax[0] + a2[1] * ax[1] + a2[2] * ax[2]), lumen.cone, lumen.free)
+        g = -models.STANDARD_GRAVITY
+        solves = dev.solves
+        dev.solve((g * a0[2], g * a1[2], g * a2[2]), walls, key=(heading, roll, lumen.key),
+                  inputs=inputs)
+        if dev.solves != solves:
+            inputs = dev.inputs_key()   # the solve moved the slack margins (and a back-driven spool)
         pose = dev.pose
-        qkey = (pose.theta, pose.beta, heading, self.roll)
+        qkey = (pose.theta, pose.beta, heading, roll)
         if qkey != self._q_key:
             self._q_key = qkey
-            at = np.array(a).T                               # columns: {2} axes in world
-            m = at @ models.joint_rotation(pose.theta, pose.beta)[:, [0, 2, 1]]
-            self._q_true = quat_from_matrix(m.tolist())
-            self._tip_world = (float(m[0, 1]), float(m[1, 1]), float(m[2, 1]))
+            # {imu}: x right, y forward along the tip, z up: the tip section's x, z, y
+            # axes in {2} (kinematics.joint_axes), taken into the world by the rows of a
+            x2, y2, z2 = models.joint_axes(pose.theta, pose.beta, FLOAT)
+            cols = [(a0[0] * v[0] + a1[0] * v[1] + a2[0] * v[2],
+                     a0[1] * v[0] + a1[1] * v[1] + a2[1] * v[2],
+                     a0[2] * v[0] + a1[2] * v[1] + a2[2] * v[2]) for v in (x2, z2, y2)]
+            self._q_true = quat_from_matrix(tuple(zip(*cols)))
+            self._tip_world = cols[1]
         self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, opening, len(route.legs), braced,
-                          self._resting, dev.inputs_key(), pose.theta, pose.beta, self.roll)
-        # growing on from here changes nothing of the pose until the tip or the joint
-        # reaches a vertex, or the tip the junction window ahead (the quiet zone)
+                          self._resting, inputs, pose.theta, pose.beta, roll)
+        if (s, s_q, len(route.legs)) != self._quiet_at:
+            self._quiet_zone(s, s_q)
+
+    def _roll_towards(self, pose: Any, heading: tuple[float, float, float], s: float) -> None:
+        """The roll target: the roll model at the pose and pressure rounded to
+        ROLL_POSE_QUANTUM_RAD and ROLL_PRESSURE_QUANTUM_PA (its cost; the roll changes by
+        hundredths of a degree within them), kept per rounded input."""
+        q = ROLL_POSE_QUANTUM_RAD
+        th_q = ((pose.theta / q + RINT) - RINT) * q
+        be_q = ((pose.beta / q + RINT) - RINT) * q
+        pressure = ((self.pneumatics.pressure_pa / ROLL_PRESSURE_QUANTUM_PA + RINT) - RINT) \
+            * ROLL_PRESSURE_QUANTUM_PA
+        rkey = (th_q, be_q, heading, pressure)
+        if rkey == self._roll_key:
+            return
+        self._roll_key = rkey
+        diameter = self.world.route.leg_at(s).diameter
+        hit = self._rolls.get((rkey, diameter))
+        if hit is None:
+            a0 = self._frame_for(heading, 0.0)
+            g = models.STANDARD_GRAVITY   # world gravity in the unrolled {2}
+            g0 = np.array((-g * a0[0][2], -g * a0[1][2], -g * a0[2][2]))
+            hit = models.roll_equilibrium(self.robot, th_q, be_q, g0, diameter, pressure)
+            if len(self._rolls) < 65536:
+                self._rolls[(rkey, diameter)] = hit
+        self._roll_target = hit
+
+    def _quiet_zone(self, s: float, s_q: float | None) -> None:
+        """Growing on from arc ``s`` changes nothing of the pose until the tip or the
+        joint reaches a vertex, or the tip the junction window ahead: [lo, hi)."""
+        route = self.world.route
+        r_eff = self._r_eff
+        self._quiet_at = (s, s_q, len(route.legs))
         if s_q is None:
             last = route.legs[-1]
             window = route.end_arc - OPENING_REACH_DIAMETERS * last.diameter
             self._quiet_lo = s
-            self._quiet_hi = min(route.segment_end(s),
-                                 route.segment_end(s - robot.r_eff) + robot.r_eff,
+            self._quiet_hi = min(route.segment_end(s), route.segment_end(s - r_eff) + r_eff,
                                  window if s < window else route.end_arc, route.end_arc)
         else:
             # the chord is taken at the arc rounded to the quantum: quiet until it rounds on
             self._quiet_lo = s
             self._quiet_hi = min((math.floor(s / CHORD_QUANTUM_M + 0.5) + 0.5) * CHORD_QUANTUM_M,
-                                 route.segment_end(s),
-                                 route.segment_end(s - robot.r_eff) + robot.r_eff)
+                                 route.segment_end(s), route.segment_end(s - r_eff) + r_eff)
 
     def _frame_for(self, heading: tuple[float, float, float], roll: float) -> tuple:
         """Frame {2} of the device along ``heading`` rolled by ``roll``: its axes x, y, z
@@ -557,35 +586,37 @@ class VineSim:
         steel_pipes = self.sensors.steel_pipes
         steel = bool(steel_pipes) and self.world.route.leg_at(s).pipe in steel_pipes
         imu = self.imu.sample(t, self._q_true, steel)
-        faults: set[P.Fault] = set()
+        faults: list[P.Fault] = []
         if self._estop:
-            faults.add(P.Fault.ESTOP)
+            faults.append(P.Fault.ESTOP)
         if self._hb_lost:
-            faults.add(P.Fault.HEARTBEAT_LOST)
+            faults.append(P.Fault.HEARTBEAT_LOST)
         o, r_, a_, m_ = imu.orientation, imu.angular_rate, imu.linear_acceleration, imu.magnetic_field
         if not math.isfinite(o[0] + o[1] + o[2] + o[3] + r_[0] + r_[1] + r_[2] + a_[0] + a_[1]
                              + a_[2] + m_[0] + m_[1] + m_[2]):
-            faults.add(P.Fault.IMU_STALE)
+            faults.append(P.Fault.IMU_STALE)
             self._imu_same_since = None
         elif self.imu.stale:
             # the BNO055 reports no new fusion frame (its data registers stop updating)
             if self._imu_same_since is None:
                 self._imu_same_since = t
             if t - self._imu_same_since >= IMU_STALE_AFTER_S - 1e-9:
-                faults.add(P.Fault.IMU_STALE)
+                faults.append(P.Fault.IMU_STALE)
         else:
             self._imu_same_since = None
-        motors = self._motor_states()
+        dev = self.device
+        motors = self._motors if dev.version == self._motor_version else self._motor_states()
         if self._any_stalled:
-            faults.add(P.Fault.MOTOR_STALL)
-        pressure = self.pressure_sensor.read(self.pneumatics.pressure_pa)
-        sp = self.pneumatics.set_point_pa
+            faults.append(P.Fault.MOTOR_STALL)
+        pn = self.pneumatics
+        pressure = self.pressure_sensor.read(pn.pressure_pa)
+        sp = pn.set_point_pa
         band = max(300.0, 0.1 * sp)
         if abs(pressure - sp) > band:
             if self._p_bad_since is None:
                 self._p_bad_since = t
             if t - self._p_bad_since >= PRESSURE_FAULT_AFTER_S - 1e-9:
-                faults.add(P.Fault.PRESSURE_LOW if pressure < sp else P.Fault.PRESSURE_HIGH)
+                faults.append(P.Fault.PRESSURE_LOW if pressure < sp else P.Fault.PRESSURE_HIGH)
         else:
             self._p_bad_since = None
         env = None
@@ -593,14 +624,15 @@ class VineSim:
             # the sensing element's lag is integrated at its readings (air taken at the tip now)
             self.dht.update(t, self.climate.at(s))
             env = self.dht.reading(t)
-        count = self.encoder.count
-        tm = P.Telemetry(
-            t=t, imu=imu, encoder_count=count,
-            released_length_m=count / self.encoder.cpm, pressure_pa=pressure,
-            brace=self.brace.state, brace_grip=None, motors=motors,
-            environment=env, link_quality=1.0,
-            faults=self._faultsets.setdefault(frozenset(faults), frozenset(faults)) if faults
-            else _NO_FAULTS)
+        enc = self.encoder
+        count = enc.count
+        if faults:
+            key = frozenset(faults)
+            flags = self._faultsets.setdefault(key, key)
+        else:
+            flags = _NO_FAULTS
+        tm = P.Telemetry(t, imu, count, count / enc.cpm, pressure, self.brace.state, None,
+                         motors, env, 1.0, flags)
         if self._recorder is not None:
             self._recorder.telemetry(tm)
         return tm

@@ -79,6 +79,7 @@ class World:
         self._table = None
         self._need_key: tuple | None = None
         self._need = 0.0
+        self._lumen: Lumen | None = None
         self._branch_cache: dict[tuple[str, str], tuple[list[str], np.ndarray, np.ndarray]] = {}
 
     # ------------------------------------------------------------------ junctions
@@ -198,15 +199,19 @@ class World:
         joint = s - r.r_eff
         route = self.route
         leg = route.leg_at(s)
+        free = self.at_opening(s)
+        seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
+        key = (seg_j, seg_t, len(route.legs), leg.pipe, free, s if seg_j != seg_t else None)
+        last = self._lumen
+        if last is not None and last.key == key:
+            return last   # the same segments (and arc, across a vertex): the same walls
         cone = self._cone(leg.diameter)
         p0, p1 = route.point(joint), route.point(s)
         chord = (p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2])
         n = math.sqrt(chord[0] ** 2 + chord[1] ** 2 + chord[2] ** 2)
         axis = route.tangent(joint) if n < 1e-9 else (chord[0] / n, chord[1] / n, chord[2] / n)
-        free = self.at_opening(s)
-        seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
-        key = (seg_j, seg_t, len(route.legs), leg.pipe, free, s if seg_j != seg_t else None)
-        return Lumen(axis, cone, free, key)
+        self._lumen = Lumen(axis, cone, free, key)
+        return self._lumen
 
     def _cone(self, diameter: float) -> float:
         hit = self._cones.get(diameter)

@@ -124,6 +124,20 @@ def tip_direction(theta: Any, beta: Any, xp: Any = np) -> Any:
     return stack_components(xp, xp.sin(beta) * ct, -xp.sin(theta), xp.cos(beta) * ct)
 
 
+def joint_axes(theta: Any, beta: Any, xp: Any = np) -> tuple[Any, Any, Any]:
+    """The columns of :func:`joint_rotation` ``(theta, beta)`` (gamma = 0): the tip
+    section's x, y and z axes in frame {2}, each (3,) (or (3, ...) for arrays).
+    Symbolic-safe; the closed form of ``R_y(beta) R_x(theta)``, whose z column is
+    :func:`tip_direction`:
+    ``x = [cos b, 0, -sin b]``, ``y = [sin b sin t, cos t, cos b sin t]``.
+    """
+    ct, st, cb, sb = xp.cos(theta), xp.sin(theta), xp.cos(beta), xp.sin(beta)
+    x = stack_components(xp, cb, 0.0 * cb, -sb)
+    y = stack_components(xp, sb * st, ct, cb * st)
+    z = stack_components(xp, sb * ct, -st, cb * ct)
+    return x, y, z
+
+
 def joint_angles_from_direction(direction: np.ndarray) -> tuple[float, float]:
     """Closed-form inverse of :func:`tip_direction`: ``(theta, beta)`` in rad.
 

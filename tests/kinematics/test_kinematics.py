@@ -70,6 +70,21 @@ def test_rotations_are_right_handed():
                                k.rot_z(0.3) @ k.rot_y(0.2) @ k.rot_x(0.1))
 
 
+@given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
+def test_joint_axes_are_the_columns_of_the_joint_rotation(theta, beta):
+    x, y, z = k.joint_axes(theta, beta)
+    np.testing.assert_allclose(np.stack([x, y, z], axis=1), k.joint_rotation(theta, beta), atol=1e-15)
+    np.testing.assert_allclose(z, k.tip_direction(theta, beta), atol=0.0)
+
+
+def test_joint_axes_vectorise_over_angles():
+    theta, beta = np.array([0.0, -0.3, 0.7]), np.array([0.2, 0.0, -0.9])
+    axes = k.joint_axes(theta, beta)
+    for i in range(3):
+        np.testing.assert_allclose(np.stack([a[:, i] for a in axes], axis=1),
+                                   k.joint_rotation(theta[i], beta[i]), atol=1e-15)
+
+
 # ---------------------------------------------------------------- the soft-joint map
 def test_map_is_zero_at_the_calibrated_straight_pose():
     assert k.joint_angle_from_spool(ROBOT, 0.0) == pytest.approx(0.0, abs=1e-15)
