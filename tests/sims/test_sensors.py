@@ -7,9 +7,11 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
 
 from sims import SensorConfig
-from sims.sensors import quat_rotate
+from sims.sensors import RINT, quat_rotate
 from tests.sims.conftest import grow_to, keep_alive
 from vineplan import port as P
 
@@ -97,3 +99,13 @@ def test_pressure_reading_has_the_sensor_resolution(make_sim):
     sim.send(P.SetPressure(5500.0))
     tm = keep_alive(sim, 5.0)
     assert tm.pressure_pa % 25.0 == 0.0 and abs(tm.pressure_pa - 5500.0) < 100.0
+
+
+@given(st.floats(-2.0**51, 2.0**51, allow_nan=False) | st.floats(-1e4, 1e4)
+       | st.sampled_from([0.5, 1.5, 2.5, -0.5, -1.5, 1e-300, -0.0, 2251799813685247.5]))
+@example(0.49999999999999994)
+def test_rint_rounds_as_round_does(x):
+    # the sensors' quantisation: two additions instead of round()'s int, the same value
+    r = (x + RINT) - RINT
+    assert r == round(x)
+    assert math.copysign(1.0, r) == 1.0 or round(x) != 0     # no -0.0 where round() gives 0
