@@ -341,6 +341,16 @@ class Device:
                 dth, dbe = dth * MAX_NEWTON_STEP / step, dbe * MAX_NEWTON_STEP / step
             rn = residual(th + dth, be + dbe)
             if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
+                if abs(rn[0]) + abs(rn[1]) < abs(r[0]) + abs(r[1]):
+                    # the kept Jacobian still improves: take the step and correct it
+                    # along the step by the secant (Broyden's update, no residual spent)
+                    y0 = rn[0] - r[0] - (j11 * dth + j12 * dbe)
+                    y1 = rn[1] - r[1] - (j21 * dth + j22 * dbe)
+                    nn = dth * dth + dbe * dbe
+                    jac = (j11 + y0 * dth / nn, j12 + y0 * dbe / nn,
+                           j21 + y1 * dth / nn, j22 + y1 * dbe / nn)
+                    th, be, r = th + dth, be + dbe, rn
+                    continue
                 jac = None  # the kept Jacobian no longer serves: take a fresh one
                 it -= 1
                 continue
@@ -350,6 +360,13 @@ class Device:
                     break
                 dth, dbe = 0.5 * dth, 0.5 * dbe
                 rn = residual(th + dth, be + dbe)
+            if dth or dbe:
+                # and the Jacobian corrected along the step taken (Broyden's update)
+                y0 = rn[0] - r[0] - (j11 * dth + j12 * dbe)
+                y1 = rn[1] - r[1] - (j21 * dth + j22 * dbe)
+                nn = dth * dth + dbe * dbe
+                jac = (j11 + y0 * dth / nn, j12 + y0 * dbe / nn,
+                       j21 + y1 * dth / nn, j22 + y1 * dbe / nn)
             th, be, r = th + dth, be + dbe, rn
             fresh = False
         self._jac = jac
