@@ -39,6 +39,10 @@ class Truth:
 
     def to_record(self) -> dict[str, Any]:
         """Fields of a recording's ``"truth"`` line (vineplan.recording): all but ``t``."""
-        record = dataclasses.asdict(self)
-        del record["t"]
-        return record
+        # every field is a number, a string, None or a tuple of them: asdict's deep copy
+        # would give the same values
+        return {name: getattr(self, name) for name in _RECORD_FIELDS}
+
+
+#: the fields of a truth line, in order (all of Truth's but ``t``)
+_RECORD_FIELDS = tuple(f.name for f in dataclasses.fields(Truth) if f.name != "t")

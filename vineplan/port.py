@@ -211,7 +211,9 @@ class ImuSample:
         """True if every number of the sample is finite (a NaN from the sensor is not)."""
         values = (*self.orientation, *self.angular_rate, *self.linear_acceleration,
                   *self.magnetic_field, *(self.acceleration or ()))
-        return all(math.isfinite(v) for v in values)
+        # a finite sum has only finite terms (a NaN or an infinity carries through it);
+        # a non-finite one is checked term by term (finite terms may overflow). Per tick
+        return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True)

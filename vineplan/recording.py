@@ -32,6 +32,9 @@ from vineplan.errors import ModelFileError
 
 _COMMANDS = {t.__name__: t for t in P.COMMAND_TYPES}
 
+#: one JSON line: compact, no NaN (json.dumps with these options, its encoder made once)
+_ENCODE = json.JSONEncoder(separators=(",", ":"), sort_keys=False, allow_nan=False).encode
+
 
 #: dataclass type -> its field names (dataclasses.fields is slow on every call)
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
@@ -60,9 +63,63 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def _scalar(v: Any) -> Any:
+    """One number, string, bool or None as :func:`_clean` gives it."""
+    kind = type(v)
+    if kind is float:
+        return v if v - v == 0.0 else None     # finite, else None
+    if kind is int or kind is bool or v is None:
+        return v
+    return _clean(v)
+
+
+def _floats(values: Any) -> Any:
+    """A tuple of floats as :func:`_clean` gives it (a list; non-finite as None), on the
+    path without recursion where every element is a plain float."""
+    if type(values) is tuple:
+        out = [v for v in values if type(v) is float and v - v == 0.0]  # finite floats
+        if len(out) == len(values):
+            return out
+    return _clean(values)
+
+
 def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
-    """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN)."""
-    return _clean(tm)
+    """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN).
+
+    The fields of :class:`vineplan.port.Telemetry` written out, in their order (a
+    report is logged at every tick); anything but the port's own types takes the
+    generic :func:`_clean`, which gives the same data."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    if (type(tm) is not P.Telemetry or type(motors) is not tuple
+            or (imu is not None and type(imu) is not P.ImuSample)
+            or (env is not None and type(env) is not P.Environment)
+            or any(type(m) is not P.MotorState for m in motors)):
+        return _clean(tm)
+    return {
+        "t": _scalar(tm.t),
+        "imu": None if imu is None else {
+            "orientation": _floats(imu.orientation),
+            "angular_rate": _floats(imu.angular_rate),
+            "linear_acceleration": _floats(imu.linear_acceleration),
+            "magnetic_field": _floats(imu.magnetic_field),
+            "calibration": _clean(imu.calibration),
+            "acceleration": None if imu.acceleration is None else _floats(imu.acceleration),
+        },
+        "encoder_count": _scalar(tm.encoder_count),
+        "released_length_m": _scalar(tm.released_length_m),
+        "pressure_pa": _scalar(tm.pressure_pa),
+        "brace": _scalar(tm.brace),
+        "brace_grip": _scalar(tm.brace_grip),
+        "motors": [{"running": _scalar(m.running), "duty": _scalar(m.duty),
+                    "stalled": _scalar(m.stalled), "current_a": _scalar(m.current_a)}
+                   for m in motors],
+        "environment": None if env is None else {
+            "temperature_c": _scalar(env.temperature_c),
+            "relative_humidity": _scalar(env.relative_humidity)},
+        "link_quality": _scalar(tm.link_quality),
+        "faults": sorted(f.value if isinstance(f, P.Fault) else _clean(f) for f in tm.faults)
+        if tm.faults else [],
+    }
 
 
 def _nan(v: Any) -> float:
@@ -135,8 +192,7 @@ class Recorder:
 
     def write(self, record_type: str, t: float, **fields: Any) -> None:
         """One line: ``{"type": record_type, "t": t, **fields}``."""
-        line = json.dumps({"type": record_type, "t": float(t), **_clean(fields)},
-                          separators=(",", ":"), sort_keys=False, allow_nan=False)
+        line = _ENCODE({"type": record_type, "t": float(t), **_clean(fields)})
         self._stream.write(line + "\n")
         self._stream.flush()
         self.lines += 1

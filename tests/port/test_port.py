@@ -55,6 +55,11 @@ def test_imu_sample_knows_a_nan():
     good = P.ImuSample((1, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0))
     bad = P.ImuSample((math.nan, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0))
     assert good.is_finite() and not bad.is_finite()
+    # huge finite readings whose sum overflows are finite; infinities that cancel are not
+    assert P.ImuSample((1e308, 1e308, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)).is_finite()
+    assert not P.ImuSample((math.inf, -math.inf, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)).is_finite()
+    assert not P.ImuSample((1, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0), (3, 3, 3, 3),
+                           (0.0, math.nan, 0.0)).is_finite()
 
 
 def test_check_command_names_the_allowed_types():

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from vineplan import port as P
 from vineplan.errors import ModelFileError
@@ -74,3 +79,30 @@ def test_truncated_last_line_is_ignored_but_a_bad_middle_line_is_an_error(tmp_pa
     path.write_text('[1, 2]\n')
     with pytest.raises(ModelFileError, match='"type"'):
         list(read_recording(path))
+
+
+class _OtherTelemetry(P.Telemetry):
+    """Not the port's own type: telemetry_to_dict takes its generic path for it."""
+
+
+_num = st.floats(allow_nan=True, allow_infinity=True) | st.integers(-5, 5) \
+    | st.floats(-10, 10).map(np.float64)
+_vec3 = st.tuples(_num, _num, _num)
+
+
+@given(st.builds(
+    P.Telemetry, t=st.floats(0, 1e4), encoder_count=st.integers(0, 10**6),
+    imu=st.none() | st.builds(P.ImuSample, st.tuples(_num, _num, _num, _num), _vec3, _vec3, _vec3,
+                              st.tuples(*[st.integers(0, 3)] * 4), st.none() | _vec3),
+    released_length_m=_num, pressure_pa=_num, brace=st.sampled_from(P.BraceState),
+    brace_grip=st.none() | st.booleans(),
+    motors=st.tuples(*[st.builds(P.MotorState, st.booleans(), _num, st.booleans(),
+                                 st.none() | _num)] * 3),
+    environment=st.none() | st.builds(P.Environment, _num, _num),
+    link_quality=st.none() | _num, faults=st.frozensets(st.sampled_from(P.Fault))))
+def test_telemetry_dict_is_the_generic_one(tm):
+    # the per-tick fast path writes exactly what the generic dataclass walk writes
+    fields = {f.name: getattr(tm, f.name) for f in dataclasses.fields(tm)}
+    fast, generic = telemetry_to_dict(tm), telemetry_to_dict(_OtherTelemetry(**fields))
+    assert json.dumps(fast) == json.dumps(generic)
+    assert list(fast) == [f.name for f in dataclasses.fields(P.Telemetry)]
