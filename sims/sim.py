@@ -54,6 +54,10 @@ ROLL_TIME_CONSTANT_S = 0.3
 #: the roll model's inputs are rounded to these (rad, Pa) before it is evaluated
 ROLL_POSE_QUANTUM_RAD = 0.05
 ROLL_PRESSURE_QUANTUM_PA = 250.0
+#: the joint equilibrium is solved with the roll rounded to this (rad, 0.06 deg; the
+#: IMU's tilt noise is 0.1 deg): a rolling body re-solves it at each quantum, not at
+#: every step of its roll
+ROLL_SOLVE_QUANTUM_RAD = 1e-3
 #: firmware: the IMU is stale after this long without a new fusion frame (s)
 IMU_STALE_AFTER_S = 0.1
 #: a tendon holding more than this (N) holds the tip on its direction: "steered"
@@ -489,17 +493,20 @@ class VineSim:
             self._roll_target = self.roll
             self._roll_key = ("held", self.roll)
         roll = self.roll
-        a = self._frame_for(heading, roll)          # (3, 3) rows: world -> {2}
         lumen = w.lumen(s if s_q is None else s_q)
         ax = lumen.axis
-        a0, a1, a2 = a
-        walls = Walls((a0[0] * ax[0] + a0[1] * ax[1] + a0[2] * ax[2],
-                       a1[0] * ax[0] + a1[1] * ax[1] + a1[2] * ax[2],
-                       a2[0] * ax[0] + a2[1] * ax[1] + a2[2] * ax[2]), lumen.cone, lumen.free)
+        # the equilibrium sees gravity and the walls in {2} at the roll rounded to
+        # ROLL_SOLVE_QUANTUM_RAD (the body rolling on re-solves it at each quantum)
+        roll_q = ((roll / ROLL_SOLVE_QUANTUM_RAD + RINT) - RINT) * ROLL_SOLVE_QUANTUM_RAD
+        b0, b1, b2 = self._frame_for(heading, roll_q)
+        walls = Walls((b0[0] * ax[0] + b0[1] * ax[1] + b0[2] * ax[2],
+                       b1[0] * ax[0] + b1[1] * ax[1] + b1[2] * ax[2],
+                       b2[0] * ax[0] + b2[1] * ax[1] + b2[2] * ax[2]), lumen.cone, lumen.free)
         g = -models.STANDARD_GRAVITY
         solves = dev.solves
-        dev.solve((g * a0[2], g * a1[2], g * a2[2]), walls, key=(heading, roll, lumen.key),
+        dev.solve((g * b0[2], g * b1[2], g * b2[2]), walls, key=(heading, roll_q, lumen.key),
                   inputs=inputs)
+        a0, a1, a2 = self._frame_for(heading, roll)    # (3, 3) rows: world -> {2}
         if dev.solves != solves:
             inputs = dev.inputs_key()   # the solve moved the slack margins (and a back-driven spool)
         pose = dev.pose
