@@ -122,6 +122,78 @@ def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
     }
 
 
+#: JSON text of finite floats already written (float repr is the dear part of a log
+#: line; a log repeats most of its quantised sensor values), bounded
+_REPRS: dict[float, str] = {}
+_REPRS_MAX = 1 << 17
+
+
+def _json_value(v: Any) -> str:
+    """The JSON text ``_ENCODE(_clean(v))`` gives for one value, the common kinds fast."""
+    kind = type(v)
+    if kind is float:
+        if v - v != 0.0:
+            return "null"              # NaN, infinities: as _clean
+        if v == 0.0:
+            return float.__repr__(v)   # 0.0 and -0.0 are one dict key: not cached
+        text = _REPRS.get(v)
+        if text is None:
+            if len(_REPRS) >= _REPRS_MAX:
+                _REPRS.clear()
+            text = _REPRS[v] = float.__repr__(v)
+        return text
+    if v is None:
+        return "null"
+    if kind is bool:
+        return "true" if v else "false"
+    if kind is int:
+        return int.__repr__(v)
+    return _ENCODE(_clean(v))
+
+
+def _json_floats(values: Any) -> str:
+    if type(values) is tuple:
+        return "[" + ",".join([_json_value(v) for v in values]) + "]"
+    return _ENCODE(_clean(values))
+
+
+def telemetry_line(tm: P.Telemetry) -> str:
+    """The recording line of a telemetry report (no newline): exactly
+    ``Recorder.write("telemetry", tm.t, **fields)``'s text, written out for the port's
+    own types (a log line at every tick)."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    if (type(tm) is not P.Telemetry or type(motors) is not tuple
+            or (imu is not None and type(imu) is not P.ImuSample)
+            or (env is not None and type(env) is not P.Environment)
+            or any(type(m) is not P.MotorState for m in motors)):
+        d = telemetry_to_dict(tm)
+        return _ENCODE({"type": "telemetry", "t": float(d.pop("t")), **d})
+    jv, jf = _json_value, _json_floats
+    if imu is None:
+        imu_text = "null"
+    else:
+        imu_text = ('{"orientation":' + jf(imu.orientation) + ',"angular_rate":'
+                    + jf(imu.angular_rate) + ',"linear_acceleration":'
+                    + jf(imu.linear_acceleration) + ',"magnetic_field":'
+                    + jf(imu.magnetic_field) + ',"calibration":' + _ENCODE(_clean(imu.calibration))
+                    + ',"acceleration":' + ("null" if imu.acceleration is None
+                                            else jf(imu.acceleration)) + "}")
+    motors_text = ",".join([
+        '{"running":' + jv(m.running) + ',"duty":' + jv(m.duty) + ',"stalled":' + jv(m.stalled)
+        + ',"current_a":' + jv(m.current_a) + "}" for m in motors])
+    env_text = "null" if env is None else (
+        '{"temperature_c":' + jv(env.temperature_c) + ',"relative_humidity":'
+        + jv(env.relative_humidity) + "}")
+    faults = tm.faults
+    return ('{"type":"telemetry","t":' + jv(float(tm.t)) + ',"imu":' + imu_text
+            + ',"encoder_count":' + jv(tm.encoder_count)
+            + ',"released_length_m":' + jv(tm.released_length_m)
+            + ',"pressure_pa":' + jv(tm.pressure_pa) + ',"brace":' + jv(tm.brace)
+            + ',"brace_grip":' + jv(tm.brace_grip) + ',"motors":[' + motors_text + "]"
+            + ',"environment":' + env_text + ',"link_quality":' + jv(tm.link_quality)
+            + ',"faults":' + (_ENCODE(_clean(faults)) if faults else "[]") + "}")
+
+
 def _nan(v: Any) -> float:
     return math.nan if v is None else float(v)
 
@@ -198,8 +270,9 @@ class Recorder:
         self.lines += 1
 
     def telemetry(self, tm: P.Telemetry) -> None:
-        d = telemetry_to_dict(tm)
-        self.write("telemetry", d.pop("t"), **d)
+        self._stream.write(telemetry_line(tm) + "\n")
+        self._stream.flush()
+        self.lines += 1
 
     def command(self, t: float, command: P.Command) -> None:
         self.write("command", t, **command_to_dict(command))

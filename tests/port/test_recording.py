@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 
@@ -19,6 +20,7 @@ from vineplan.recording import (
     command_to_dict,
     read_recording,
     telemetry_from_dict,
+    telemetry_line,
     telemetry_to_dict,
 )
 
@@ -86,7 +88,7 @@ class _OtherTelemetry(P.Telemetry):
 
 
 _num = st.floats(allow_nan=True, allow_infinity=True) | st.integers(-5, 5) \
-    | st.floats(-10, 10).map(np.float64)
+    | st.floats(-10, 10).map(np.float64) | st.sampled_from([0.0, -0.0, 1 / 16384, 0.1, 5500.0])
 _vec3 = st.tuples(_num, _num, _num)
 
 
@@ -100,9 +102,17 @@ _vec3 = st.tuples(_num, _num, _num)
                                  st.none() | _num)] * 3),
     environment=st.none() | st.builds(P.Environment, _num, _num),
     link_quality=st.none() | _num, faults=st.frozensets(st.sampled_from(P.Fault))))
-def test_telemetry_dict_is_the_generic_one(tm):
-    # the per-tick fast path writes exactly what the generic dataclass walk writes
+def test_telemetry_dict_and_line_are_the_generic_ones(tm):
+    # the per-tick fast paths write exactly what the generic dataclass walk writes
     fields = {f.name: getattr(tm, f.name) for f in dataclasses.fields(tm)}
     fast, generic = telemetry_to_dict(tm), telemetry_to_dict(_OtherTelemetry(**fields))
     assert json.dumps(fast) == json.dumps(generic)
     assert list(fast) == [f.name for f in dataclasses.fields(P.Telemetry)]
+    lines = io.StringIO()
+    rec = Recorder(lines)
+    rec.telemetry(tm)                                   # the fast line
+    rec.write("telemetry", generic.pop("t"), **generic)  # the generic encoder
+    rec.telemetry(_OtherTelemetry(**fields))             # the fallback of the fast line
+    first, second, third = lines.getvalue().splitlines()
+    assert first == second == third
+    assert telemetry_line(tm) == first
