@@ -6,7 +6,9 @@ release, on to the goal), the paper's device, noisy sensors at their real rates
 (telemetry every 20 ms carrying the 100 Hz BNO055 frame, DHT22 every 2 s), polled as the
 supervisor will run it (every 20 ms, 50 Hz, a Heartbeat every 0.25 s). The simulator
 steps its physics at the poll rate, cut at events, skips the pose update where nothing
-changed and the joint equilibrium where its inputs did not (docs/simulator.md).
+changed and the joint equilibrium where its inputs (taut spool angles, gravity in {2} at
+the roll rounded to 1 mrad, the walls the tip touches) did not, and keeps its Newton
+Jacobian by Broyden updates (docs/simulator.md, "Clock and stepping").
 
 Printed: simulated seconds, wall seconds (best of ``REPEATS`` runs), telemetry reports,
 equilibrium solves, the realtime factor on wall and on process CPU time, and as a
