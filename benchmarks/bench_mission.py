@@ -14,6 +14,11 @@ is 50 Hz) to show where the time goes. Last line: ``inprocess_realtime_factor: N
 exit status 1 if the target is missed.
 
     .venv/bin/python benchmarks/bench_mission.py
+    .venv/bin/python benchmarks/bench_mission.py --against /tmp/mainref   # before/after
+
+``--against DIR``: another checkout of the project: the in-process mission with that
+code and with this one, alternated ``--rounds`` times in subprocesses (the same machine
+state for both); CPU and wall time of each and their ratio.
 """
 
 from __future__ import annotations
@@ -72,12 +77,61 @@ def virtual(workdir: Path, speed: float) -> tuple[float, float]:
     return wall, summary["sim_time_s"]
 
 
+def against(other: str, rounds: int, repeat: int) -> int:
+    """Alternate this code and the code in ``other`` (in-process mission); print both."""
+    import json
+    import os
+    import subprocess
+
+    here = Path(__file__).resolve().parents[1]
+    runs: dict[str, list[dict]] = {"other": [], "this": []}
+    for _ in range(rounds):
+        for name, root in (("other", Path(other).resolve()), ("this", here)):
+            env = dict(os.environ, PYTHONPATH=str(root))
+            out = subprocess.run([sys.executable, __file__, "--one", "--repeat", str(repeat)],
+                                 cwd=root, env=env, capture_output=True, text=True,
+                                 check=True).stdout
+            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    for name in ("other", "this"):
+        cpu = [r["cpu"] for r in runs[name]]
+        wall = [r["wall"] for r in runs[name]]
+        sim_s = runs[name][0]["simulated"]
+        print(f"{name:6s}: CPU {min(cpu):.3f}-{max(cpu):.3f} s (x{sim_s / min(cpu):.0f}), "
+              f"wall {min(wall):.3f}-{max(wall):.3f} s (x{sim_s / min(wall):.0f})")
+    ratio = min(r["cpu"] for r in runs["other"]) / min(r["cpu"] for r in runs["this"])
+    print(f"speed-up on CPU (best against best): {ratio:.2f}x")
+    return 0
+
+
+def one_run(repeat: int) -> int:
+    """The in-process mission ``repeat`` times in this process: the best as a JSON line."""
+    import json
+
+    best = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeat):
+            c0 = time.process_time()
+            wall, sim_s, _plan = in_process(Path(tmp))
+            cpu = time.process_time() - c0
+            if best is None or cpu < best["cpu"]:
+                best = {"cpu": cpu, "wall": wall, "simulated": sim_s}
+    print(json.dumps(best))
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--speed", type=float, default=10.0, help="virtual device time scale")
     ap.add_argument("--no-virtual", action="store_true")
+    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.one:
+        return one_run(args.repeat)
+    if args.against:
+        return against(args.against, args.rounds, args.repeat)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         runs = [in_process(work) for _ in range(args.repeat)]

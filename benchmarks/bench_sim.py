@@ -18,6 +18,12 @@ must end at the goal along the planned route (exit status 1 otherwise). Target: 
 realtime factor >= 1000 on a 2-core machine. The last line is ``realtime_factor: N``.
 
     .venv/bin/python benchmarks/bench_sim.py
+    .venv/bin/python benchmarks/bench_sim.py --against /tmp/mainref   # before/after
+
+``--against DIR``: another checkout of the project (e.g. ``git archive 0edd17b | tar -x
+-C /tmp/mainref``): the same open-loop run with that code (this script, its packages
+first on the path) and with this one, alternated ``--rounds`` times in subprocesses, so
+both see the same machine state; prints CPU and wall time of each and their ratio.
 """
 
 from __future__ import annotations
@@ -58,7 +64,54 @@ def telemetry_floor(n: int) -> float:
     return time.perf_counter() - t0
 
 
+def one_run() -> int:
+    """One timed run in this process, as a JSON line (for --against)."""
+    import json
+
+    sim, reports, wall, cpu = min((run_mission() for _ in range(REPEATS)), key=lambda r: r[3])
+    print(json.dumps({"cpu": cpu, "wall": wall, "simulated": sim.now()}))
+    return 0
+
+
+def against(other: str, rounds: int) -> int:
+    """Alternate this code and the code in ``other``; print both and the CPU ratio."""
+    import json
+    import os
+    import subprocess
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parents[1]
+    runs: dict[str, list[dict]] = {"other": [], "this": []}
+    for _ in range(rounds):
+        for name, root in (("other", Path(other).resolve()), ("this", here)):
+            env = dict(os.environ, PYTHONPATH=str(root))
+            out = subprocess.run([sys.executable, __file__, "--one"], cwd=root, env=env,
+                                 capture_output=True, text=True, check=True).stdout
+            runs[name].append(json.loads(out.strip().splitlines()[-1]))
+    for name in ("other", "this"):
+        cpu = [r["cpu"] for r in runs[name]]
+        wall = [r["wall"] for r in runs[name]]
+        sim_s = runs[name][0]["simulated"]
+        print(f"{name:6s}: CPU {min(cpu):.3f}-{max(cpu):.3f} s (x{sim_s / min(cpu):.0f}), "
+              f"wall {min(wall):.3f}-{max(wall):.3f} s (x{sim_s / min(wall):.0f})")
+    ratio = min(r["cpu"] for r in runs["other"]) / min(r["cpu"] for r in runs["this"])
+    print(f"speed-up on CPU (best against best): {ratio:.2f}x")
+    return 0
+
+
 def main() -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        return one_run()
+    if args.against:
+        return against(args.against, args.rounds)
+
     import vineplan
 
     best = None
