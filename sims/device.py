@@ -19,7 +19,10 @@
   ``equilibrium_residual``: tendon torques by virtual work, gravity, joint stiffness)
   plus contact: the pipe wall (a stiff penalty outside the directions the lumen
   allows, :class:`sims.world.Lumen`) and the rigid sections touching at the joint
-  limit. Solved by Newton's method from the previous pose, whenever an input changed.
+  limit. Solved by Newton's method from the previous pose, whenever an input changed;
+  its Jacobian is kept from solve to solve and corrected along every step by Broyden's
+  update (:func:`broyden_update`), fresh finite differences only where it no longer
+  improves the residual.
 """
 
 from __future__ import annotations
@@ -118,6 +121,19 @@ class Walls:
         if self.free:
             return -math.inf
         return _angle(d, self.axis) - self.cone
+
+
+def broyden_update(jac: tuple[float, float, float, float], step: tuple[float, float],
+                   change: tuple[float, float]) -> tuple[float, float, float, float]:
+    """Broyden's ("good") rank-one update of a 2x2 Jacobian ``(j11, j12, j21, j22)`` so
+    that it maps ``step`` (2,) to the residual's ``change`` (2,) over it (the secant);
+    unchanged across directions orthogonal to the step. ``step`` must not be zero."""
+    j11, j12, j21, j22 = jac
+    dx, dy = step
+    y0 = change[0] - (j11 * dx + j12 * dy)
+    y1 = change[1] - (j21 * dx + j22 * dy)
+    nn = dx * dx + dy * dy
+    return (j11 + y0 * dx / nn, j12 + y0 * dy / nn, j21 + y1 * dx / nn, j22 + y1 * dy / nn)
 
 
 def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
@@ -343,12 +359,8 @@ class Device:
             if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
                 if abs(rn[0]) + abs(rn[1]) < abs(r[0]) + abs(r[1]):
                     # the kept Jacobian still improves: take the step and correct it
-                    # along the step by the secant (Broyden's update, no residual spent)
-                    y0 = rn[0] - r[0] - (j11 * dth + j12 * dbe)
-                    y1 = rn[1] - r[1] - (j21 * dth + j22 * dbe)
-                    nn = dth * dth + dbe * dbe
-                    jac = (j11 + y0 * dth / nn, j12 + y0 * dbe / nn,
-                           j21 + y1 * dth / nn, j22 + y1 * dbe / nn)
+                    # along the step by the secant (no residual spent)
+                    jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
                     th, be, r = th + dth, be + dbe, rn
                     continue
                 jac = None  # the kept Jacobian no longer serves: take a fresh one
@@ -360,13 +372,8 @@ class Device:
                     break
                 dth, dbe = 0.5 * dth, 0.5 * dbe
                 rn = residual(th + dth, be + dbe)
-            if dth or dbe:
-                # and the Jacobian corrected along the step taken (Broyden's update)
-                y0 = rn[0] - r[0] - (j11 * dth + j12 * dbe)
-                y1 = rn[1] - r[1] - (j21 * dth + j22 * dbe)
-                nn = dth * dth + dbe * dbe
-                jac = (j11 + y0 * dth / nn, j12 + y0 * dbe / nn,
-                       j21 + y1 * dth / nn, j22 + y1 * dbe / nn)
+            if dth or dbe:   # and the Jacobian corrected along the step taken
+                jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
             th, be, r = th + dth, be + dbe, rn
             fresh = False
         self._jac = jac
