@@ -83,6 +83,15 @@ def _floats(values: Any) -> Any:
     return _clean(values)
 
 
+def _port_types(tm: P.Telemetry) -> bool:
+    """Whether a report is made of the port's own types only (the fast paths' case)."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    return (type(tm) is P.Telemetry and type(motors) is tuple
+            and (imu is None or type(imu) is P.ImuSample)
+            and (env is None or type(env) is P.Environment)
+            and all(type(m) is P.MotorState for m in motors))
+
+
 def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
     """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN).
 
@@ -90,10 +99,7 @@ def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
     report is logged at every tick); anything but the port's own types takes the
     generic :func:`_clean`, which gives the same data."""
     imu, motors, env = tm.imu, tm.motors, tm.environment
-    if (type(tm) is not P.Telemetry or type(motors) is not tuple
-            or (imu is not None and type(imu) is not P.ImuSample)
-            or (env is not None and type(env) is not P.Environment)
-            or any(type(m) is not P.MotorState for m in motors)):
+    if not _port_types(tm):
         return _clean(tm)
     return {
         "t": _scalar(tm.t),
@@ -162,10 +168,7 @@ def telemetry_line(tm: P.Telemetry) -> str:
     ``Recorder.write("telemetry", tm.t, **fields)``'s text, written out for the port's
     own types (a log line at every tick)."""
     imu, motors, env = tm.imu, tm.motors, tm.environment
-    if (type(tm) is not P.Telemetry or type(motors) is not tuple
-            or (imu is not None and type(imu) is not P.ImuSample)
-            or (env is not None and type(env) is not P.Environment)
-            or any(type(m) is not P.MotorState for m in motors)):
+    if not _port_types(tm):
         d = telemetry_to_dict(tm)
         return _ENCODE({"type": "telemetry", "t": float(d.pop("t")), **d})
     jv, jf = _json_value, _json_floats
