@@ -171,9 +171,6 @@ def small_rotation(rx: float, ry: float, rz: float) -> Quat:
 RINT = 6755399441055744.0
 
 
-def _q14(v: float) -> float:
-    return ((v * 16384.0 + RINT) - RINT) / 16384.0
-
 
 # ---------------------------------------------------------------- sensors
 class Imu:
