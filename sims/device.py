@@ -19,7 +19,10 @@
   ``equilibrium_residual``: tendon torques by virtual work, gravity, joint stiffness)
   plus contact: the pipe wall (a stiff penalty outside the directions the lumen
   allows, :class:`sims.world.Lumen`) and the rigid sections touching at the joint
-  limit. Solved by Newton's method from the previous pose, whenever an input changed.
+  limit. Solved by Newton's method from the previous pose, whenever an input changed;
+  its Jacobian is kept from solve to solve and corrected along every step by Broyden's
+  update (:func:`broyden_update`), fresh finite differences only where it no longer
+  improves the residual.
 """
 
 from __future__ import annotations
@@ -120,6 +123,19 @@ class Walls:
         return _angle(d, self.axis) - self.cone
 
 
+def broyden_update(jac: tuple[float, float, float, float], step: tuple[float, float],
+                   change: tuple[float, float]) -> tuple[float, float, float, float]:
+    """Broyden's ("good") rank-one update of a 2x2 Jacobian ``(j11, j12, j21, j22)`` so
+    that it maps ``step`` (2,) to the residual's ``change`` (2,) over it (the secant);
+    unchanged across directions orthogonal to the step. ``step`` must not be zero."""
+    j11, j12, j21, j22 = jac
+    dx, dy = step
+    y0 = change[0] - (j11 * dx + j12 * dy)
+    y1 = change[1] - (j21 * dx + j22 * dy)
+    nn = dx * dx + dy * dy
+    return (j11 + y0 * dx / nn, j12 + y0 * dy / nn, j21 + y1 * dx / nn, j22 + y1 * dy / nn)
+
+
 def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
     """Spool angles (rad, from the taut straight calibration) as the tendons are
     installed: each paid out just enough that the tip can reach its joint limit in the
@@ -149,6 +165,10 @@ class Device:
         self._jac: tuple[float, ...] | None = None
         self._short_at: tuple[float, float] | None = None
         self._short: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        self._arms: tuple = ()
+        self._straight = models.straight_tendon_length(robot)
+        self._gravity: tuple[float, float, float] | None = None
+        self._walls: Walls | None = None
         self._last_step: tuple[float, float] | None = None
         self._shortening = tuple(float(v) for v in models.tendon_shortening(robot, 0.0, 0.0))
         self.solves = 0
@@ -181,21 +201,34 @@ class Device:
         return self._next
 
     # ---------------------------------------------------------------- physics
+    def paths_at(self, theta: float, beta: float) -> tuple[tuple[float, float, float], tuple]:
+        """The tendons' shortening (m), (3,), and moment arms (3, 2) m/rad at (theta,
+        beta), from one evaluation of the tendon paths; the last pose's are kept."""
+        if (theta, beta) != self._short_at:
+            lengths, jac = models.tendon_lengths_and_jacobian(self.robot, theta, beta, FLOAT)
+            l0 = self._straight
+            self._short_at = (theta, beta)
+            self._short = (l0 - lengths[0], l0 - lengths[1], l0 - lengths[2])
+            self._arms = jac
+        return self._short, self._arms
+
     def shortening_at(self, theta: float, beta: float) -> tuple[float, float, float]:
         """The tendons' shortening (m), (3,), at (theta, beta); the last one is kept."""
-        if (theta, beta) != self._short_at:
-            self._short_at = (theta, beta)
-            self._short = models.tendon_shortening(self.robot, theta, beta, FLOAT)
-        return self._short
+        return self.paths_at(theta, beta)[0]
 
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        s = self.shortening_at(theta, beta)
+        """Tendon tensions (N), (3,), at (theta, beta) for the spool angles now."""
+        return self._tensions(self.shortening_at(theta, beta))
+
+    def _tensions(self, s: tuple[float, float, float]) -> tuple[float, float, float]:
         rm = self.robot.r_m
-        out = []
-        for j, m in enumerate(self.motors):
-            stretch = rm * m.phi - float(s[j])
-            out.append(TENDON_STIFFNESS * stretch if (m.tendon_intact and stretch > 0.0) else 0.0)
-        return (out[0], out[1], out[2])
+        m0, m1, m2 = self.motors
+        t0 = rm * m0.phi - s[0]
+        t1 = rm * m1.phi - s[1]
+        t2 = rm * m2.phi - s[2]
+        return (TENDON_STIFFNESS * t0 if (m0.tendon_intact and t0 > 0.0) else 0.0,
+                TENDON_STIFFNESS * t1 if (m1.tendon_intact and t1 > 0.0) else 0.0,
+                TENDON_STIFFNESS * t2 if (m2.tendon_intact and t2 > 0.0) else 0.0)
 
     def advance_motors(self, t: float, dt: float) -> None:
         """Turn the spools for ``dt`` s against the current tensions; stop expired ones."""
@@ -232,20 +265,38 @@ class Device:
             for j, m in enumerate(self.motors))
 
     def solve(self, gravity2: np.ndarray, walls: Walls, key: tuple,
-              max_iterations: int = 60) -> DevicePose:
+              max_iterations: int = 60, inputs: tuple | None = None) -> DevicePose:
         """Equilibrium joint angles for gravity ``gravity2`` (3,) m/s^2 in frame {2} and
-        the ``walls``. Skipped when the inputs are those of the last solve (``key``)."""
-        full_key = (self.inputs_key(), key)
+        the ``walls``. Skipped when the inputs are those of the last solve (``key``;
+        ``inputs``: :meth:`inputs_key` now, where the caller has it)."""
+        if inputs is None:
+            inputs = self.inputs_key()
+        full_key = (inputs, key)
         if full_key == self._key:
             return self.pose
+        g0, g1, g2_ = (float(gravity2[0]), float(gravity2[1]), float(gravity2[2]))
+        gravity = (g0, g1, g2_)
+        pose = self.pose
+        if (self._key is not None and self._key[0] == inputs and gravity == self._gravity
+                and self._walls is not None):
+            # the spool angles and gravity are those of the last (converged) solve: if the
+            # walls are too, or the tip touched neither the old walls nor the new ones
+            # (contact is the walls' only term in the residual), the last equilibrium
+            # holds as it is
+            if walls == self._walls or (not pose.contact and walls.penetration(
+                    models.tip_direction(pose.theta, pose.beta, FLOAT)) <= 0.0):
+                self._key = full_key
+                self._walls = walls
+                return pose
         self._key = full_key
+        self._gravity = gravity
+        self._walls = walls
         self.solves += 1
         robot = self.robot
         limit = robot.joint_limit
         k = CONTACT_STIFFNESS
 
         moment = models.gravity_moment(robot)
-        g0, g1, g2_ = (float(gravity2[0]), float(gravity2[1]), float(gravity2[2]))
 
         def residual(th: float, be: float) -> tuple[float, float]:
             """Net generalised torque (2,) N*m/rad at (th, be), contact included.
@@ -270,8 +321,9 @@ class Device:
                 # the rigid sections touch (the joint cone): pushed back towards e_z
                 sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
                 gz += k * over / moment / sb
-            q = models.equilibrium_residual(robot, th, be, self.tensions_at(th, be),
-                                            (gx, gy, gz), xp=FLOAT)
+            short, arms = self.paths_at(th, be)
+            q = models.equilibrium_residual(robot, th, be, self._tensions(short),
+                                            (gx, gy, gz), xp=FLOAT, jacobian=arms)
             return float(q[0]), float(q[1])
 
         def jacobian(th: float, be: float, r: tuple[float, float]) -> tuple[float, ...]:
@@ -305,6 +357,12 @@ class Device:
                 dth, dbe = dth * MAX_NEWTON_STEP / step, dbe * MAX_NEWTON_STEP / step
             rn = residual(th + dth, be + dbe)
             if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
+                if abs(rn[0]) + abs(rn[1]) < abs(r[0]) + abs(r[1]):
+                    # the kept Jacobian still improves: take the step and correct it
+                    # along the step by the secant (no residual spent)
+                    jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
+                    th, be, r = th + dth, be + dbe, rn
+                    continue
                 jac = None  # the kept Jacobian no longer serves: take a fresh one
                 it -= 1
                 continue
@@ -314,6 +372,8 @@ class Device:
                     break
                 dth, dbe = 0.5 * dth, 0.5 * dbe
                 rn = residual(th + dth, be + dbe)
+            if dth or dbe:   # and the Jacobian corrected along the step taken
+                jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
             th, be, r = th + dth, be + dbe, rn
             fresh = False
         self._jac = jac

@@ -32,6 +32,9 @@ from vineplan.errors import ModelFileError
 
 _COMMANDS = {t.__name__: t for t in P.COMMAND_TYPES}
 
+#: one JSON line: compact, no NaN (json.dumps with these options, its encoder made once)
+_ENCODE = json.JSONEncoder(separators=(",", ":"), sort_keys=False, allow_nan=False).encode
+
 
 #: dataclass type -> its field names (dataclasses.fields is slow on every call)
 _FIELD_NAMES: dict[type, tuple[str, ...]] = {}
@@ -60,9 +63,138 @@ def _clean(value: Any) -> Any:
     return value
 
 
+def _scalar(v: Any) -> Any:
+    """One number, string, bool or None as :func:`_clean` gives it."""
+    kind = type(v)
+    if kind is float:
+        return v if v - v == 0.0 else None     # finite, else None
+    if kind is int or kind is bool or v is None:
+        return v
+    return _clean(v)
+
+
+def _floats(values: Any) -> Any:
+    """A tuple of floats as :func:`_clean` gives it (a list; non-finite as None), on the
+    path without recursion where every element is a plain float."""
+    if type(values) is tuple:
+        out = [v for v in values if type(v) is float and v - v == 0.0]  # finite floats
+        if len(out) == len(values):
+            return out
+    return _clean(values)
+
+
+def _port_types(tm: P.Telemetry) -> bool:
+    """Whether a report is made of the port's own types only (the fast paths' case)."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    return (type(tm) is P.Telemetry and type(motors) is tuple
+            and (imu is None or type(imu) is P.ImuSample)
+            and (env is None or type(env) is P.Environment)
+            and all(type(m) is P.MotorState for m in motors))
+
+
 def telemetry_to_dict(tm: P.Telemetry) -> dict[str, Any]:
-    """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN)."""
-    return _clean(tm)
+    """A Telemetry as plain JSON data (a NaN becomes null: JSON has no NaN).
+
+    The fields of :class:`vineplan.port.Telemetry` written out, in their order (a
+    report is logged at every tick); anything but the port's own types takes the
+    generic :func:`_clean`, which gives the same data."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    if not _port_types(tm):
+        return _clean(tm)
+    return {
+        "t": _scalar(tm.t),
+        "imu": None if imu is None else {
+            "orientation": _floats(imu.orientation),
+            "angular_rate": _floats(imu.angular_rate),
+            "linear_acceleration": _floats(imu.linear_acceleration),
+            "magnetic_field": _floats(imu.magnetic_field),
+            "calibration": _clean(imu.calibration),
+            "acceleration": None if imu.acceleration is None else _floats(imu.acceleration),
+        },
+        "encoder_count": _scalar(tm.encoder_count),
+        "released_length_m": _scalar(tm.released_length_m),
+        "pressure_pa": _scalar(tm.pressure_pa),
+        "brace": _scalar(tm.brace),
+        "brace_grip": _scalar(tm.brace_grip),
+        "motors": [{"running": _scalar(m.running), "duty": _scalar(m.duty),
+                    "stalled": _scalar(m.stalled), "current_a": _scalar(m.current_a)}
+                   for m in motors],
+        "environment": None if env is None else {
+            "temperature_c": _scalar(env.temperature_c),
+            "relative_humidity": _scalar(env.relative_humidity)},
+        "link_quality": _scalar(tm.link_quality),
+        "faults": sorted(f.value if isinstance(f, P.Fault) else _clean(f) for f in tm.faults)
+        if tm.faults else [],
+    }
+
+
+#: JSON text of finite floats already written (float repr is the dear part of a log
+#: line; a log repeats most of its quantised sensor values), bounded
+_REPRS: dict[float, str] = {}
+_REPRS_MAX = 1 << 17
+
+
+def _json_value(v: Any) -> str:
+    """The JSON text ``_ENCODE(_clean(v))`` gives for one value, the common kinds fast."""
+    kind = type(v)
+    if kind is float:
+        if v - v != 0.0:
+            return "null"              # NaN, infinities: as _clean
+        if v == 0.0:
+            return float.__repr__(v)   # 0.0 and -0.0 are one dict key: not cached
+        text = _REPRS.get(v)
+        if text is None:
+            if len(_REPRS) >= _REPRS_MAX:
+                _REPRS.clear()
+            text = _REPRS[v] = float.__repr__(v)
+        return text
+    if v is None:
+        return "null"
+    if kind is bool:
+        return "true" if v else "false"
+    if kind is int:
+        return int.__repr__(v)
+    return _ENCODE(_clean(v))
+
+
+def _json_floats(values: Any) -> str:
+    if type(values) is tuple:
+        return "[" + ",".join([_json_value(v) for v in values]) + "]"
+    return _ENCODE(_clean(values))
+
+
+def telemetry_line(tm: P.Telemetry) -> str:
+    """The recording line of a telemetry report (no newline): exactly
+    ``Recorder.write("telemetry", tm.t, **fields)``'s text, written out for the port's
+    own types (a log line at every tick)."""
+    imu, motors, env = tm.imu, tm.motors, tm.environment
+    if not _port_types(tm):
+        d = telemetry_to_dict(tm)
+        return _ENCODE({"type": "telemetry", "t": float(d.pop("t")), **d})
+    jv, jf = _json_value, _json_floats
+    if imu is None:
+        imu_text = "null"
+    else:
+        imu_text = ('{"orientation":' + jf(imu.orientation) + ',"angular_rate":'
+                    + jf(imu.angular_rate) + ',"linear_acceleration":'
+                    + jf(imu.linear_acceleration) + ',"magnetic_field":'
+                    + jf(imu.magnetic_field) + ',"calibration":' + _ENCODE(_clean(imu.calibration))
+                    + ',"acceleration":' + ("null" if imu.acceleration is None
+                                            else jf(imu.acceleration)) + "}")
+    motors_text = ",".join([
+        '{"running":' + jv(m.running) + ',"duty":' + jv(m.duty) + ',"stalled":' + jv(m.stalled)
+        + ',"current_a":' + jv(m.current_a) + "}" for m in motors])
+    env_text = "null" if env is None else (
+        '{"temperature_c":' + jv(env.temperature_c) + ',"relative_humidity":'
+        + jv(env.relative_humidity) + "}")
+    faults = tm.faults
+    return ('{"type":"telemetry","t":' + jv(float(tm.t)) + ',"imu":' + imu_text
+            + ',"encoder_count":' + jv(tm.encoder_count)
+            + ',"released_length_m":' + jv(tm.released_length_m)
+            + ',"pressure_pa":' + jv(tm.pressure_pa) + ',"brace":' + jv(tm.brace)
+            + ',"brace_grip":' + jv(tm.brace_grip) + ',"motors":[' + motors_text + "]"
+            + ',"environment":' + env_text + ',"link_quality":' + jv(tm.link_quality)
+            + ',"faults":' + (_ENCODE(_clean(faults)) if faults else "[]") + "}")
 
 
 def _nan(v: Any) -> float:
@@ -135,15 +267,15 @@ class Recorder:
 
     def write(self, record_type: str, t: float, **fields: Any) -> None:
         """One line: ``{"type": record_type, "t": t, **fields}``."""
-        line = json.dumps({"type": record_type, "t": float(t), **_clean(fields)},
-                          separators=(",", ":"), sort_keys=False, allow_nan=False)
+        line = _ENCODE({"type": record_type, "t": float(t), **_clean(fields)})
         self._stream.write(line + "\n")
         self._stream.flush()
         self.lines += 1
 
     def telemetry(self, tm: P.Telemetry) -> None:
-        d = telemetry_to_dict(tm)
-        self.write("telemetry", d.pop("t"), **d)
+        self._stream.write(telemetry_line(tm) + "\n")
+        self._stream.flush()
+        self.lines += 1
 
     def command(self, t: float, command: P.Command) -> None:
         self.write("command", t, **command_to_dict(command))
