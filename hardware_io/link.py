@@ -24,7 +24,8 @@ Health (heartbeat age, error counters, sequence gaps, round-trip times) is
 ``health()``.
 
 Clock. ``now()`` is the host's monotonic clock since the link was built, times
-``speed`` (default 1). A virtual device run at the same ``speed`` keeps all device
+``speed`` (default 1), or the ``clock`` it is given (a dry run's shared
+hardware_io.clock.ScaledClock, which a stall of the process does not advance). A virtual device run at the same ``speed`` keeps all device
 timing (durations, heartbeat periods, report times) in proportion; the transport's own
 timeouts (``ack_timeout_s``, ``connect_timeout_s``) stay in wall seconds. A report's
 ``t`` is the device's time stamp mapped onto ``now()`` by the smallest observed offset
@@ -39,6 +40,7 @@ import statistics
 import threading
 import time
 from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Self
 
@@ -117,13 +119,15 @@ class SerialLink:
                  min_device_timeout_s: float = 0.5, queue_size: int = 10_000,
                  host: str = "vineplan", paper_full_scale: int = PP.PAPER_FULL_SCALE,
                  paper_silence_s: float = 1.0,
-                 serial_kwargs: dict | None = None):
+                 serial_kwargs: dict | None = None,
+                 clock: Callable[[], float] | None = None):
         if not speed > 0:
             raise InvalidInputError("speed", speed, "a time scale > 0")
         self.url = url
         self.protocol = check_protocol(protocol)
         self.baudrate = baudrate
-        self.speed = float(speed)
+        self.speed = float(getattr(clock, "speed", speed))
+        self._clock = clock
         self.ack_timeout_s = ack_timeout_s
         self.retries = retries
         self.connect_timeout_s = connect_timeout_s
@@ -416,6 +420,8 @@ class SerialLink:
         return self._caps
 
     def now(self) -> float:
+        if self._clock is not None:
+            return self._clock()
         return (time.monotonic() - self._t0) * self.speed
 
     def _check_open(self) -> None:

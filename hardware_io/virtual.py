@@ -6,6 +6,10 @@ opens ``device.path`` (the link, miniterm, a serial monitor) exactly as the firm
 would. It never imports the simulator: the CLI hands it one (``vineplan
 serve-virtual``), tests hand it a test double.
 
+``clock`` (a hardware_io.clock.ScaledClock, shared with the link) makes the device's
+time the dry run's shared clock: the device holds it to what its world has computed,
+and a stall of the process does not count (a stalled host is not a lost link).
+
 ``link_path`` gives the device a stable name (a symlink to the current pty), so
 ``unplug()`` (the pty disappears: the host's reads fail as a pulled USB cable makes
 them) and ``replug()`` (a new pty behind the same name) can be tested.
@@ -27,6 +31,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Self
 
+from hardware_io.clock import ScaledClock
 from hardware_io.firmware import Firmware
 from vineplan import port as P
 from vineplan.errors import InvalidInputError, LinkError
@@ -40,16 +45,19 @@ class VirtualDevice:
     """A virtual base station around ``port``. ``speed`` is device seconds per wall
     second (1: real time; 10: ten times faster, all timing in proportion). Keyword
     arguments go to Firmware (protocol, heartbeat_period_s, report_period_s, limits...);
-    a ready Firmware may be given instead of the port.
+    a ready Firmware may be given instead of the port. ``clock``: the shared
+    :class:`~hardware_io.clock.ScaledClock` of a dry run (its speed replaces ``speed``);
+    the device reports its world's progress to it after each step.
     """
 
     def __init__(self, port: P.RobotPort | Firmware, *, speed: float = 1.0,
                  link_path: str | os.PathLike | None = None, tick_s: float = 0.002,
-                 **firmware_kwargs):
+                 clock: ScaledClock | None = None, **firmware_kwargs):
         if not speed > 0:
             raise InvalidInputError("speed", speed, "a time scale > 0")
         self.firmware = port if isinstance(port, Firmware) else Firmware(port, **firmware_kwargs)
-        self.speed = float(speed)
+        self.speed = float(clock.speed if clock is not None else speed)
+        self.shared_clock = clock
         self.tick_s = tick_s
         self.link_path = None if link_path is None else Path(link_path)
         self.lock = threading.RLock()
@@ -117,7 +125,10 @@ class VirtualDevice:
     # ------------------------------------------------------------------ pacing
 
     def clock(self) -> float:
-        """Device time, s: wall time since construction times ``speed``."""
+        """Device time, s: the shared clock's, else wall time since construction times
+        ``speed``."""
+        if self.shared_clock is not None:
+            return self.shared_clock.now()
         return (time.monotonic() - self._t0) * self.speed
 
     def start(self) -> VirtualDevice:
@@ -140,6 +151,8 @@ class VirtualDevice:
             with self.lock:
                 master = self._master
                 out = fw.step(self.clock())
+                if self.shared_clock is not None:  # the world is computed up to here
+                    self.shared_clock.held_to(fw.now)
                 if master is not None:
                     self._queue(out)
             fds = [self._wake_r] + ([master] if master is not None else [])
@@ -192,6 +205,8 @@ class VirtualDevice:
         if self._thread is not None:
             self._thread.join(5.0)
             self._thread = None
+        if self.shared_clock is not None:
+            self.shared_clock.release()
 
     def close(self) -> None:
         """Stop the thread, remove the pty (and the link) and close the wrapped port."""

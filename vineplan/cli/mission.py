@@ -26,15 +26,16 @@ from vineplan.fault_injection import FAULT_KINDS, LINK_FAULTS, parse_inject
 #: heartbeat period (s, device clock) of the virtual device's firmware
 VIRTUAL_HEARTBEAT_S = 0.5
 #: the virtual firmware's dead man trips after this many periods without the host (the
-#: hardware default is 2.5): at x10 its 2.5 s of device time leave the host's heartbeats
-#: 250 ms of wall-time jitter on a loaded machine (125 ms tripped it now and then, the
-#: simulator behind the device thread being busy over a steer's joint equilibrium)
+#: hardware default is 2.5). Both ends run on one hardware_io.clock.ScaledClock, which
+#: neither a stall of the process nor a simulator falling behind advances, so what the
+#: margin covers is the host's own computing (an IK correction, the log), which the x10
+#: clock magnifies tenfold: 2.5 s of device time leave it 250 ms of wall time
 VIRTUAL_DEAD_MAN_PERIODS = 5.0
 #: the link declares the virtual device lost after this many silent heartbeat periods
-#: (the simulator behind it may take a while over a braced steer's joint equilibrium)
 VIRTUAL_DEVICE_TIMEOUT_PERIODS = 10.0
 #: the supervisor's link silence limit through the virtual device (s, port clock): the
-#: wall-paced link sees the host's scheduling jitter multiplied by the time scale
+#: device's reports may come up to the shared clock's lead (0.5 s) late, and the host's
+#: own scheduling jitter is multiplied by the time scale
 VIRTUAL_LINK_TIMEOUT_S = 2.0
 
 
@@ -139,16 +140,20 @@ def build_port(args: argparse.Namespace, robot: Any, network: Any, start: str):
         finally:
             sim.close()
         return
+    from hardware_io.clock import ScaledClock
     from hardware_io.link import SerialLink
     from hardware_io.virtual import VirtualDevice
 
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise InvalidInputError("--speed", args.speed, "a time scale > 0")
     config = dataclasses.replace(config, link_timeout_s=VIRTUAL_LINK_TIMEOUT_S)
-    # the firmware's dead man at 0.5 s periods (VIRTUAL_DEAD_MAN_PERIODS, 2.5 s to trip)
-    with VirtualDevice(sim, speed=args.speed, heartbeat_period_s=VIRTUAL_HEARTBEAT_S,
+    # both ends on one clock that a stall of this process or a simulator falling behind
+    # does not advance (hardware_io.clock); the firmware's dead man at 0.5 s periods
+    # (VIRTUAL_DEAD_MAN_PERIODS, 2.5 s to trip)
+    clock = ScaledClock(args.speed)
+    with VirtualDevice(sim, clock=clock, heartbeat_period_s=VIRTUAL_HEARTBEAT_S,
                        heartbeat_timeout_periods=VIRTUAL_DEAD_MAN_PERIODS) as dev:
-        port = SerialLink(dev.path, speed=args.speed, auto_heartbeat=False,
+        port = SerialLink(dev.path, clock=clock, auto_heartbeat=False,
                           device_timeout_periods=VIRTUAL_DEVICE_TIMEOUT_PERIODS)
 
         def truth() -> dict:
