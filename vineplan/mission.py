@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -72,7 +72,8 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
             "tip_direction": _vec(d.tip_direction),
             "spool_angles": None if d.spool_angles is None or d.kind == "passive"
             else _vec(d.spool_angles),
-            "brace": bool(d.brace), "pressure_pa": float(pressure), "alternatives": others}))
+            "brace": bool(d.brace), "pressure_pa": float(pressure), "alternatives": others,
+            "decision": i}))
     for k in range(1, len(plan.nodes) - 1):
         node, p_in, p_out = plan.nodes[k], plan.pipes[k - 1], plan.pipes[k]
         if (node, p_in) in seen_nodes or network.degree(node) < 3:
@@ -101,6 +102,16 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
         last["release_m"] = max(last["steer_start_m"],
                                 min(last["release_m"], float(plan.length_m) - RELEASE_MARGIN_M))
     return [Leg(index=i, **fields) for i, (_, fields) in enumerate(legs)]
+
+
+def heading_changes(legs: Sequence[Leg], legs_done: int) -> tuple[int, int]:
+    """(k, n): the plan's change of heading the mission is at, 1-based (the first not
+    yet passed; n once all are), and how many the plan has (its decisions, passive passes
+    included; the junctions the route goes straight through are legs but no change of
+    heading)."""
+    n = sum(1 for g in legs if g.decision is not None)
+    done = sum(1 for g in legs[:legs_done] if g.decision is not None)
+    return min(done + 1, n), n
 
 
 def _vec(v: Any) -> tuple[float, float, float]:
@@ -215,7 +226,10 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             reason=res.reason, start=plan.start, goal=plan.goal,
             planned_pipes=list(plan.pipes), wall_time_s=0.0,
             legs=len(legs), wrong_branch=None if res.wrong_branch is None else list(res.wrong_branch),
-            extra={"arc_m": round(arc, 6)})
+            extra={"arc_m": round(arc, 6),
+                   "changes_of_heading": sum(1 for g in legs[: res.legs_done]
+                                             if g.decision is not None),
+                   "changes_of_heading_planned": len(plan.decisions)})
         if replan and res.wrong_branch is not None:
             summary.extra["replan"] = replan_from(network, robot, res.wrong_branch, plan.goal)
         logged = summary.to_json()
@@ -243,4 +257,4 @@ def replan_from(network: Any, robot: Any, wrong: tuple[str, str, str], goal: str
             "length_m": new.length_m, "plan": new.to_dict()}
 
 
-__all__ = ["MissionResult", "legs_from_plan", "replan_from", "route_arcs", "run_mission", "unsteerable"]
+__all__ = ["MissionResult", "heading_changes", "legs_from_plan", "replan_from", "route_arcs", "run_mission", "unsteerable"]

@@ -132,7 +132,9 @@ class Leg:
     the tip direction to verify). ``tip_direction`` : (3,) unit in frame {2} of
     ``heading_in`` (the IK target). ``spool_angles`` : (3,) rad, right/left/up, None for
     a passive pass or where the IK had no answer. ``alternatives`` : (pipe id, (3,)
-    leaving heading) of the junction's other pipes, to tell a wrong branch.
+    leaving heading) of the junction's other pipes, to tell a wrong branch. ``decision``:
+    the index of the plan's decision (change of heading) the leg runs, None for a
+    junction the route goes straight through (no change of heading, watched only).
     """
 
     index: int
@@ -151,6 +153,7 @@ class Leg:
     brace: bool
     pressure_pa: float
     alternatives: tuple[tuple[str, tuple[float, float, float]], ...] = ()
+    decision: int | None = None
 
     @property
     def steers(self) -> bool:

@@ -2,9 +2,9 @@
 
 The main job: the 2D branching maze (Sec. VII-B) to its farthest feasible goal, planned,
 then run by the supervisor through the virtual serial device and the real link code
-(the simulator behind it, on a x10 clock); then the anti-gravity branch (Sec. VII-C),
-braced where the plan braces (the default body holds its pure up steer unbraced, so
-its plan does not), run against the simulator in-process. Each mission's plan, log and
+(the simulator behind it, both ends on one x10 clock, hardware_io.clock); then the
+anti-gravity branch (Sec. VII-C), braced where the plan braces (the default body holds
+its pure up steer unbraced, so its plan does not), the same way. Each mission's plan, log and
 pictures go to a folder under ``--out`` (default ``out/demo``). ``--tour`` adds the
 earlier tour (robot model, workspace, IK, planned routes with pictures) first.
 """
@@ -34,12 +34,12 @@ DEMO_ROUTES = (("maze2d", "IN", "GOAL"), ("antigravity", "IN", "UP_END"))
 
 
 #: (bundled network, goal or None for the farthest feasible end point, mode) the demo flies
-DEMO_MISSIONS = (("maze2d", None, "virtual"), ("antigravity", "UP_END", "sim"))
+DEMO_MISSIONS = (("maze2d", None, "virtual"), ("antigravity", "UP_END", "virtual"))
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the paper's autonomous missions, dry-run: maze through the "
-                       "virtual device, the anti-gravity branch as planned")
+    p = sub.add_parser("demo", help="the paper's autonomous missions, dry-run through the virtual "
+                       "device: the maze, then the anti-gravity branch")
     p.add_argument("--out", metavar="DIR", default="out/demo",
                    help="folder for the missions' files (default: out/demo)")
     p.add_argument("--speed", type=float, default=10.0, metavar="X",

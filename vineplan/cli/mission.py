@@ -175,8 +175,10 @@ class Progress:
     """The live view: one rewritten status line on a terminal, plain lines otherwise
     (on each change of state)."""
 
-    def __init__(self, stream: TextIO, n_legs: int):
-        self.stream, self.n = stream, n_legs
+    def __init__(self, stream: TextIO):
+        from vineplan.mission import heading_changes
+
+        self.stream, self.heading_changes = stream, heading_changes
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last_state = None
         self.last_wall = 0.0
@@ -187,9 +189,9 @@ class Progress:
             "ok" if tm is not None and sup.port.now() - tm.t < sup.cfg.link_timeout_s else "silent")
         pressure = f"{tm.pressure_pa / 1e3:5.2f} kPa" if tm is not None and \
             math.isfinite(tm.pressure_pa) else "  ?  kPa"
-        n = len(sup.legs)
+        k, n = self.heading_changes(sup.legs, sup.k)
         line = (f"t={sup.port.now():7.2f} s  {sup.state.value:<12} change of heading "
-                f"{min(sup.k + 1, n)}/{n}  grown {sup.arc_m:6.3f} m  {pressure}  link {link}")
+                f"{k}/{n}  grown {sup.arc_m:6.3f} m  {pressure}  link {link}")
         if self.tty:
             now = time.monotonic()
             if now - self.last_wall >= 0.1 or sup.state is not self.last_state:
@@ -209,7 +211,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     reached = " (goal reached)" if summary["goal_reached"] else ""
     lines = [(f"mission {summary['start']} -> {summary['goal']}: "
               f"{summary['final_state']}{reached}, reason {summary['reason']}"),
-             f"  changes of heading : {summary['junctions']} of {summary['legs']}",
+             f"  changes of heading : {summary.get('changes_of_heading', '?')} of "
+             f"{summary.get('changes_of_heading_planned', '?')} (junctions passed: "
+             f"{summary['junctions']} of {summary['legs']})",
              f"  pipes taken        : {' '.join(summary['pipes_taken'])}",
              f"  planned            : {' '.join(summary['planned_pipes'])}",
              f"  simulated time     : {summary['sim_time_s']:.2f} s",
@@ -248,7 +252,7 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None,
                               "faults": [], "reason": f"infeasible: {exc}"}), file=out)
         raise
     plan.save(folder / "plan.json")
-    view = Progress(sys.stderr if args.json else out, len(plan.decisions))
+    view = Progress(sys.stderr if args.json else out)
     with build_port(args, robot, network, start) as (port, truth, config):
         summary = run_mission(plan, robot, network, port, folder / "log.jsonl", config=config,
                               truth=truth, on_tick=view, replan=args.replan,
