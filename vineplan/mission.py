@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from vineplan import port as P
-from vineplan.errors import InfeasibleRouteError
+from vineplan.errors import InfeasibleRouteError, InvalidInputError
 from vineplan.kinematics import device_frame
 from vineplan.recording import Recorder
-from vineplan.supervisor import Leg, Supervisor, SupervisorConfig
+from vineplan.supervisor import Leg, NewRoute, RouteStretch, Supervisor, SupervisorConfig
 
 #: a leg releases at least this far (m of tip arc) before the next leg's steer start
 RELEASE_MARGIN_M = 0.01
@@ -162,7 +162,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                 on_tick: Callable[[Supervisor], None] | None = None,
                 truth: Callable[[], dict[str, Any]] | None = None,
                 safe_wait_s: float = 0.0, max_time_s: float | None = None,
-                replan: bool = False) -> MissionResult:
+                replan: bool | Callable[..., tuple[Any, dict[str, Any]]] = False,
+                localizer: Any = "map") -> MissionResult:
     """Run ``plan`` over ``port`` with the supervisor; write the log; return the summary.
 
     ``log`` : a :class:`~vineplan.recording.Recorder` or a path for ``log.jsonl``.
@@ -171,9 +172,14 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
     truth as a recording's truth fields (default: the port's own ``truth()`` when its
     capabilities say it has one), logged every TRUTH_PERIOD_S. ``safe_wait_s``
     : port time to wait in the latched safe state for a re-arm before ending.
-    ``replan``: after a wrong branch, plan again from the node ahead of the robot (the
-    far end of the pipe it took) to the goal; the summary's ``replan`` says whether a
-    route exists and which (the robot stays stopped: running it is the caller's call).
+    ``replan``: after a wrong branch, plan again from where the robot is
+    (:func:`replan_from`: the pipes it took, the localization's pipe) to the goal and go
+    on along the new route; without one the mission stops with the planner's reason
+    (the summary's ``replan`` lists each re-plan); a callable with
+    :func:`replan_from`'s signature replaces it. ``localizer``: ``"map"`` (default)
+    the map-matching filter on the plan's route (:class:`vineplan.localization.MapMatcher`,
+    seeded from ``meta["seed"]``), None for odometry and the IMU alone, or any estimator
+    with ``update(telemetry)``.
     """
     rec = log if isinstance(log, Recorder) else Recorder(log)
     owned = not isinstance(log, Recorder)
@@ -189,7 +195,26 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                   legs=[{"junction": g.junction, "kind": g.kind, "steer_start_m": g.steer_start_m,
                          "release_m": g.release_m, "brace": g.brace} for g in legs],
                   port=port.capabilities.name, **(meta or {}))
-        sup = Supervisor(port, robot, legs, plan.length_m, config=config, recorder=rec)
+        if isinstance(localizer, str):
+            from vineplan.localization import make_estimator
+
+            localizer = make_estimator(localizer, network, route=list(plan.pipes),
+                                       start=plan.start, robot=robot,
+                                       seed=int((meta or {}).get("seed") or 0))
+        current = {"plan": plan}
+
+        def replanner(s: Supervisor, wrong: tuple[str, str, str], est: Any) -> NewRoute:
+            how = replan if callable(replan) else replan_from
+            new, info = how(network, robot, current["plan"], wrong, est)
+            if unsteerable(new):
+                raise InfeasibleRouteError(new.start, new.goal, unsteerable(new))
+            current["plan"] = new
+            return NewRoute(tuple(legs_from_plan(new, robot, network)), new.length_m,
+                            route_stretches(new, network), info)
+
+        sup = Supervisor(port, robot, legs, plan.length_m, config=config, recorder=rec,
+                         localizer=localizer, route=route_stretches(plan, network),
+                         replanner=replanner if replan else None)
         truth = truth if truth is not None else _truth_of(port)
         taken: list[str] = []
         last_truth = [-math.inf]
@@ -206,6 +231,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                 on_tick(s)
 
         res = sup.run(max_time_s=max_time_s, safe_wait_s=safe_wait_s, on_tick=tick)
+        first, plan = plan, current["plan"]  # the route flown last (re-planned or not)
+        legs = list(sup.legs)
         if truth is not None:
             tick(sup)
         if truth is not None:
@@ -230,8 +257,11 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                    "changes_of_heading": sum(1 for g in legs[: res.legs_done]
                                              if g.decision is not None),
                    "changes_of_heading_planned": len(plan.decisions)})
+        if res.wrong_branch_by is not None:
+            summary.extra["wrong_branch_by"] = res.wrong_branch_by
         if replan and res.wrong_branch is not None:
-            summary.extra["replan"] = replan_from(network, robot, res.wrong_branch, plan.goal)
+            summary.extra["replan"] = res.replans
+            summary.extra["first_planned_pipes"] = list(first.pipes)
         logged = summary.to_json()
         logged.pop("wall_time_s")  # the log depends on nothing but the seed
         rec.write("event", res.t, name="summary", **logged)
@@ -242,19 +272,70 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
             rec.close()
 
 
-def replan_from(network: Any, robot: Any, wrong: tuple[str, str, str], goal: str) -> dict[str, Any]:
-    """A new plan from the node ahead of a wrong branch (junction, expected, seen pipe)."""
-    from vineplan.errors import VineplanError
+def route_stretches(plan: Any, network: Any) -> tuple[RouteStretch, ...]:
+    """The plan's pipes as the localization meets them (:class:`RouteStretch`: pipe, the
+    node the tip moves towards, tip arc where it enters, length)."""
+    arcs = route_arcs(plan, network)
+    return tuple(RouteStretch(pid, plan.nodes[i + 1], float(arcs[i]), float(arcs[i + 1] - arcs[i]))
+                 for i, pid in enumerate(plan.pipes))
+
+
+def taken_prefix(plan: Any, network: Any, wrong: tuple[str, str, str],
+                 estimate: Any = None, confidence: float = 0.9) -> list[str]:
+    """The pipes the robot took after a wrong branch (junction, expected, seen pipe):
+    the plan's up to the junction, then the pipe it is in: the localization's where it
+    names, with ``confidence``, one of the junction's pipes, else ``seen``."""
+    junction, expected, seen = wrong
+    j = next((i for i in range(1, len(plan.nodes) - 1)
+              if plan.nodes[i] == junction and plan.pipes[i] == expected), None)
+    if j is None:
+        raise InvalidInputError("wrong branch", wrong, f"a junction and pipe of the plan "
+                                f"{' '.join(plan.pipes)}")
+    if (estimate is not None and estimate.pipe is not None and estimate.confidence is not None
+            and estimate.confidence >= confidence and estimate.pipe != plan.pipes[j - 1]
+            and estimate.pipe in network.pipes_at(junction)):
+        seen = estimate.pipe
+    return [*plan.pipes[:j], seen]
+
+
+def replan_from(network: Any, robot: Any, plan: Any, wrong: tuple[str, str, str],
+                estimate: Any = None) -> tuple[Any, dict[str, Any]]:
+    """Plan again after a wrong branch (junction, expected pipe, seen pipe), from where
+    the robot is: its body lies along the pipes it took (:func:`taken_prefix`, the
+    localization's pipe), so the new route must begin with them. The planner has no
+    start inside a pipe, so it plans from the plan's start on the network without the
+    pipes the body cannot take any more (those at the junctions it passed, but for the
+    ones it took): the cheapest feasible route that begins the way the robot went.
+    Returns (plan, info); raises InfeasibleRouteError with the planner's reason."""
+    from vineplan.network.model import PipeNetwork
     from vineplan.planner import plan_route
 
-    junction, _, seen = wrong
-    ahead = network.other_end(seen, junction)
-    try:
-        new = plan_route(network, robot, ahead, goal)
-    except VineplanError as exc:
-        return {"from": ahead, "feasible": False, "reason": str(exc)}
-    return {"from": ahead, "feasible": True, "pipes": [seen, *new.pipes],
-            "length_m": new.length_m, "plan": new.to_dict()}
+    prefix = taken_prefix(plan, network, wrong, estimate)
+    junction = wrong[0]
+    ahead = network.other_end(prefix[-1], junction)
+    passed = {n for n in plan.nodes[: len(prefix)]} - {ahead}
+    pipes = [network.pipes[p] for p in network.pipes
+             if p in prefix or not ({network.pipes[p].start, network.pipes[p].end} & passed)]
+    ends = {n for p in pipes for n in (p.start, p.end)}
+    sub = PipeNetwork(network.name, [network.nodes[n] for n in network.nodes if n in ends],
+                      pipes, description=network.description)
+    info = {"feasible": False, "taken": prefix, "ahead": ahead}
+    new = plan_route(sub, robot, plan.start, plan.goal)
+    if list(new.pipes[: len(prefix)]) != prefix:  # a loop back through a junction passed
+        raise InfeasibleRouteError(plan.start, plan.goal, [(
+            junction, f"no route on that begins with {' '.join(prefix)}")])
+    info.update(feasible=True, pipes=list(new.pipes), length_m=float(new.length_m))
+    return new, info
 
 
-__all__ = ["MissionResult", "heading_changes", "legs_from_plan", "replan_from", "route_arcs", "run_mission", "unsteerable"]
+__all__ = [
+    "MissionResult",
+    "heading_changes",
+    "legs_from_plan",
+    "replan_from",
+    "route_arcs",
+    "route_stretches",
+    "run_mission",
+    "taken_prefix",
+    "unsteerable",
+]

@@ -39,6 +39,8 @@ from vineplan.supervisor_table import (
     TIMEOUT_EXIT,
     TRANSITIONS,
     Leg,
+    NewRoute,
+    RouteStretch,
     State,
     SupervisorConfig,
     SupervisorResult,
@@ -47,6 +49,8 @@ from vineplan.supervisor_table import (
 )
 
 S = State
+#: states in which the tip grows along a pipe: the localization is fed only then
+_GROWING = (S.PREFLIGHT, S.PASSIVE, S.APPROACH, S.GROW_THROUGH)
 
 
 # ----------------------------------------------------------------------------- spools
@@ -81,11 +85,21 @@ class Supervisor:
     """Runs ``legs`` (:class:`Leg`, route order) over ``port`` to the route end at
     ``length_m`` (tip arc, m). ``recorder`` gets every state change, event, command and
     telemetry report. Operator requests (:meth:`estop`, :meth:`rearm`, :meth:`abort`)
-    are thread-safe and handled at the next tick (``config.tick_s`` of port time)."""
+    are thread-safe and handled at the next tick (``config.tick_s`` of port time).
+
+    ``localizer``: a tip estimator with ``update(telemetry) -> Estimate`` naming a pipe
+    and its probability (:class:`vineplan.localization.MapMatcher`), fed the reports;
+    with ``route`` (:class:`RouteStretch` per pipe) its confident estimates correct the
+    odometry's arc (steer starts, releases, checks) and a confident pipe off the route
+    is a wrong branch. ``replanner(supervisor, wrong, estimate) -> NewRoute`` (raising
+    a VineplanError with the reason when there is none): after a wrong branch the
+    tendons are released and the mission goes on along the new route."""
 
     def __init__(self, port: P.RobotPort, robot: Any, legs: list[Leg] | tuple[Leg, ...],
                  length_m: float, *, config: SupervisorConfig | None = None,
-                 recorder: Recorder | None = None, gearmotor: Gearmotor | None = None):
+                 recorder: Recorder | None = None, gearmotor: Gearmotor | None = None,
+                 localizer: Any = None, route: tuple[RouteStretch, ...] | list[RouteStretch] = (),
+                 replanner: Any = None):
         self.port, self.robot = port, robot
         self.legs = tuple(legs)
         self.length_m = float(length_m)
@@ -132,6 +146,20 @@ class Supervisor:
         self._hb_period = min(self.cfg.heartbeat_period_s,
                               device_hb / 2.0 if device_hb else math.inf)
         self._grace_until = -math.inf
+        self.loc = localizer
+        self.estimate: Any = None
+        self._route = tuple(route)
+        self._route_pipes = {r.pipe for r in self._route}
+        self._replanner = replanner
+        self._odo_arc = 0.0
+        self._arc_offset = 0.0
+        self._loc_t = -math.inf
+        self._off_route = 0                 # updates in a row naming _off_route_pipe_id
+        self._off_route_t: float | None = None
+        self._off_route_pipe_id: str | None = None
+        self.wrong_branch_by: str | None = None
+        self.replans: list[dict[str, Any]] = []
+        self._new_route: NewRoute | None = None
 
     # --- operator ------------------------------------------------------------------
     @property
@@ -186,6 +214,11 @@ class Supervisor:
             "leg done": self._after_release == "leg",
             "retry after a stall": self._after_release == "retry",
             "abort": self._after_release == "abort",
+            "replan": self._replanner is not None and len(self.replans) < self.cfg.max_replans,
+            "no replan": not (self._replanner is not None
+                              and len(self.replans) < self.cfg.max_replans),
+            "replanned": self._after_release == "replan" and self._new_route is not None,
+            "no new route: abort": self._after_release == "replan" and self._new_route is None,
         }
         for t in rows:
             if t.guard.startswith("resume "):
@@ -356,6 +389,8 @@ class Supervisor:
             self._send(P.StopMotors())
         elif event == "tip_passed":
             self._after_release = "leg"
+        elif event == "wrong_branch":
+            self._after_release = "replan"
         elif event != "sensors_ok":  # a resumed release keeps its purpose
             self._after_release = "abort"
         self._feed_to(0.0)
@@ -460,7 +495,10 @@ class Supervisor:
         if math.isfinite(tm.released_length_m):
             if self._released0 is None:
                 self._released0 = tm.released_length_m
-            self.arc_m = (tm.released_length_m - self._released0) / 2.0
+            self._odo_arc = (tm.released_length_m - self._released0) / 2.0
+        if self.loc is not None and self.state in _GROWING and tm.t - self._loc_t >= self.cfg.loc_period_s:
+            self._localize(tm)
+        self.arc_m = self._odo_arc + self._arc_offset
         if self.rec is not None:
             self.rec.telemetry(tm)
 
@@ -523,13 +561,19 @@ class Supervisor:
             return wrong
         leg = self._leg()
         if leg is None:
-            return "at_goal" if self.arc_m >= self.length_m - self.cfg.goal_tolerance_m else None
+            return "at_goal" if self._at_goal() else None
         if not leg.steers:  # a passive pass: grow through and count it
             if self.arc_m >= leg.junction_m:
                 self.k += 1
                 self._log("event", name="passed", junction=leg.junction, leg=self.k - 1)
             return None
         return "near_steer_start" if self.arc_m >= leg.steer_start_m - self.cfg.slow_zone_m else None
+
+    def _at_goal(self) -> bool:
+        """The route's end, by the arc, or the odometry's where it is ahead: at a dead end
+        the map-matching particles pile up against the end and their mean lags it (13 mm
+        on the anti-gravity rig), while the tip cannot grow past it."""
+        return max(self.arc_m, self._odo_arc) >= self.length_m - self.cfg.goal_tolerance_m
 
     def _grown_to(self, arc_name: str, event: str) -> str | None:
         """``event`` once the tip reaches the leg's ``arc_name`` arc; a wrong branch first."""
@@ -639,6 +683,8 @@ class Supervisor:
         if self._after_release == "leg":
             self.k += 1
             self._stall_retries = 0
+        elif self._after_release == "replan":
+            self._replan()
         return "released"
 
     def check_arc(self, j: int) -> float:
@@ -655,8 +701,13 @@ class Supervisor:
         return min(arc, self.length_m - self.cfg.goal_tolerance_m)
 
     def _check_branch(self) -> str | None:
-        """Wrong branch: once the tip section lies in the next pipe (:meth:`check_arc`),
-        its IMU heading is off the planned pipe and nearer one of the junction's others."""
+        """Wrong branch: the localization is sure of a pipe off the route
+        (:meth:`_off_route_pipe`), or once the tip section lies in the next pipe
+        (:meth:`check_arc`) its IMU heading is off the planned pipe and nearer one of the
+        junction's others."""
+        seen = self._off_route_pipe()
+        if seen is not None:
+            return seen
         tm = self.tm
         j = self._checked_leg + 1
         if j >= len(self.legs) or j > self.k:
@@ -672,10 +723,132 @@ class Supervisor:
         near = sorted((heading_error(h, np.asarray(d)), pid) for pid, d in leg.alternatives)
         if off > self.cfg.wrong_branch_angle and near and near[0][0] < off:
             self.wrong_branch = (leg.junction, leg.to_pipe, near[0][1])
+            self.wrong_branch_by = "imu"
             self._log("event", name="wrong_branch_seen", junction=leg.junction,
-                      expected=leg.to_pipe, seen=near[0][1], off_deg=math.degrees(off))
+                      expected=leg.to_pipe, seen=near[0][1], off_deg=math.degrees(off), by="imu")
             return "wrong_branch"
         return None
+
+    # --- localization and re-planning ------------------------------------------------
+    def _localize(self, tm: P.Telemetry) -> None:
+        """Feed the localization (while the tip grows: a steer turns the IMU without the
+        tip moving along a pipe, which the filter reads as travel; it integrates the
+        odometry over the reports it skips). A confident estimate in the pipe leading to
+        the next leg's junction fixes the arc while the tip grows passively towards it
+        (passive, approach): that places the steer start."""
+        try:
+            est = self.loc.update(tm)
+        except VineplanError as exc:  # a broken estimator: odometry alone from here on
+            self._log("event", name="localization_failed", error=str(exc))
+            self.loc = None
+            return
+        self._loc_t = tm.t
+        self.estimate = est
+        fix = self._route_arc(est) if self.state in (S.PASSIVE, S.APPROACH) else None
+        leg = self._leg()
+        if fix is not None and not (leg is not None and est.pipe == leg.from_pipe
+                                    and est.to_node == leg.junction):
+            fix = None  # only towards the junction ahead: the steer start's placement
+        if fix is not None and abs(fix - self._odo_arc - self._arc_offset) > self.cfg.loc_arc_tol_m:
+            self._log("event", name="arc_fix", pipe=est.pipe, arc_m=fix,
+                      odometry_m=self._odo_arc + self._arc_offset)
+            self._arc_offset = fix - self._odo_arc
+
+    def _confident(self, est: Any) -> bool:
+        return (est is not None and est.pipe is not None and est.confidence is not None
+                and est.confidence >= self.cfg.loc_confidence)
+
+    def _route_arc(self, est: Any) -> float | None:
+        """The tip arc (m) along the route of a confident estimate in a route pipe
+        (entered from its planned end), None otherwise; of a pipe the route passes twice,
+        the pass nearest the current arc."""
+        if not self._confident(est) or est.pipe_arc_m is None:
+            return None
+        arc = self._odo_arc + self._arc_offset
+        passes = [r for r in self._route if r.pipe == est.pipe and r.to_node == est.to_node]
+        if not passes:
+            return None
+        r = min(passes, key=lambda r: abs(r.start_m + est.pipe_arc_m - arc))
+        return r.start_m + min(float(est.pipe_arc_m), r.length_m)
+
+    def _off_route_pipe(self) -> str | None:
+        """``wrong_branch`` once the localization has named the same pipe off the route
+        with confidence for ``loc_wrong_updates`` updates in a row, the pipe is one of the
+        other pipes of the junction just passed and the tip section lies in it
+        (:meth:`check_arc`: while it spans the junction the filter, like the IMU, may
+        take a steered tip for one in the wrong pipe). Only in passive growth: after a
+        steer the filter may hold on to a pipe of an earlier junction for a while
+        (seen on the maze), which is no news about the junction just passed."""
+        est = self.estimate
+        if not self._route_pipes or not self._confident(est) or est.pipe in self._route_pipes:
+            self._off_route = 0
+            return None
+        if self.state not in (S.PASSIVE, S.APPROACH):
+            return None  # a steered tip growing through: the IMU's check (check_arc)
+        if est.t == self._off_route_t:
+            return None
+        self._off_route_t = est.t
+        self._off_route = self._off_route + 1 if est.pipe == self._off_route_pipe_id else 1
+        self._off_route_pipe_id = est.pipe
+        if self._off_route < self.cfg.loc_wrong_updates:
+            return None
+        passed = [j for j, g in enumerate(self.legs[: self.k + 1]) if g.junction_m <= self.arc_m]
+        if not passed or self.arc_m < self.check_arc(passed[-1]) or not any(
+                pid == est.pipe for pid, _ in self.legs[passed[-1]].alternatives):
+            return None  # not a pipe of the junction just passed, or the tip section not in it
+        leg = self.legs[passed[-1]]
+        self.wrong_branch = (leg.junction, leg.to_pipe, est.pipe)
+        self.wrong_branch_by = "localization"
+        self._log("event", name="wrong_branch_seen", junction=leg.junction,
+                  expected=leg.to_pipe, seen=est.pipe, by="localization",
+                  confidence=float(est.confidence), to_node=est.to_node,
+                  remaining_m=est.remaining_m)
+        return "wrong_branch"
+
+    def _replan(self) -> None:
+        """Ask the replanner for a route on from where the robot is; it runs on a worker
+        thread while this one keeps the heartbeat going on the port's clock (a simulator's
+        stands still meanwhile, so a dry run stays deterministic)."""
+        self._new_route = None
+        answer: dict[str, Any] = {}
+
+        def work() -> None:
+            try:
+                answer["route"] = self._replanner(self, self.wrong_branch, self.estimate)
+            except VineplanError as exc:
+                answer["error"] = str(exc)
+
+        worker = threading.Thread(target=work, name="vineplan-replan", daemon=True)
+        worker.start()
+        while worker.is_alive():
+            worker.join(0.005)
+            if self.port.now() - self._last_hb >= self._hb_period:
+                self._last_hb = self.port.now()
+                try:
+                    self.port.send(P.Heartbeat())
+                except LinkError:
+                    break
+        worker.join()
+        new = answer.get("route")
+        info = dict(new.info) if new is not None else {"feasible": False,
+                                                       "reason": answer.get("error", "")}
+        info.setdefault("feasible", new is not None)
+        info["wrong_branch"] = list(self.wrong_branch or ())
+        self.replans.append(info)
+        self._log("event", name="replan", **info)
+        if new is None:
+            self._reason = "no_route_after_wrong_branch"
+            return
+        self._new_route = new
+        self.legs, self.length_m = tuple(new.legs), float(new.length_m)
+        self._route = tuple(new.route)
+        self._route_pipes = {r.pipe for r in self._route}
+        self.k = next((i for i, g in enumerate(self.legs) if g.junction_m > self.arc_m),
+                      len(self.legs))
+        self._checked_leg = self.k - 1
+        self._off_route = 0
+        self._stall_retries = 0
+        self._reason = ""
 
     def run(self, *, max_time_s: float | None = None, safe_wait_s: float = 0.0,
             on_tick: Any = None) -> SupervisorResult:
@@ -685,8 +858,8 @@ class Supervisor:
         t0 = self.port.now()
         if self.state is S.IDLE:
             self.start()
-        budget = max_time_s if max_time_s is not None else self._budget()
         while self.state not in TERMINAL:
+            budget = max_time_s if max_time_s is not None else self._budget()
             if self.port.now() - t0 > budget:
                 self._reason = "mission_time_budget"
                 if self.state in ACTIVE:
@@ -704,7 +877,7 @@ class Supervisor:
         c = self.cfg
         per_leg = 4 * c.timeout_margin_s + sum(c.fixed_timeouts.values())
         return (c.timeout_factor * self.length_m / (c.approach_feed_m_s / 2.0)
-                + per_leg * (len(self.legs) + 1))
+                + per_leg * (len(self.legs) + 1)) * (1 + len(self.replans))
 
     def result(self) -> SupervisorResult:
         return SupervisorResult(
@@ -713,7 +886,8 @@ class Supervisor:
             reason=self._reason or ("goal" if self.state is S.DONE else self.state.value),
             faults=list(self.faults), legs_done=min(self.k, len(self.legs)),
             legs=len(self.legs), t=self.port.now(), arc_m=self.arc_m,
-            wrong_branch=self.wrong_branch)
+            wrong_branch=self.wrong_branch, wrong_branch_by=self.wrong_branch_by,
+            replans=list(self.replans))
 
 
 def _resume_point(state: State) -> State:

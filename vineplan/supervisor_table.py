@@ -90,7 +90,10 @@ def _table() -> tuple[Transition, ...]:
             rows.append(T(s, "sensor_fault", S.HOLD, "fault hold"))
         rows.append(T(s, "timeout", TIMEOUT_EXIT[s]))
     for s in (S.APPROACH, S.GROW_THROUGH, S.PASSIVE):
-        rows.append(T(s, "wrong_branch", S.ABORTED))
+        rows += [T(s, "wrong_branch", S.RELEASE, "replan"),
+                 T(s, "wrong_branch", S.ABORTED, "no replan")]
+    rows += [T(S.RELEASE, "released", S.PASSIVE, "replanned"),
+             T(S.RELEASE, "released", S.ABORTED, "no new route: abort")]
     return tuple(rows)
 
 
@@ -196,9 +199,49 @@ class SupervisorConfig:
     fixed_timeouts: dict[str, float] = field(default_factory=lambda: {
         "preflight": 15.0, "hold": 30.0, "brace": 8.0, "verify": 5.0})
     ik_backend: str = "fast"
+    #: the localization estimate (map matching) is used where it names a pipe with at
+    #: least this probability: its arc corrects the odometry's, and a pipe off the route
+    #: for ``loc_wrong_updates`` updates in a row is a wrong branch
+    loc_confidence: float = 0.9
+    #: the localization's arc replaces the odometry's only where they differ by more
+    #: than this (m): the filter's own error on the simulator is 1.5 mm mean, 6.3 mm
+    #: max on a passive run (docs/localization.md) and reaches 1 cm after the maze's
+    #: steers, the odometry's there is none, and a steer started 2 mm early can miss a
+    #: maze junction's opening; an encoder slipping 10 % drifts past it in 20 cm
+    loc_arc_tol_m: float = 0.02
+    loc_wrong_updates: int = 5
+    #: port time between two updates of the localization (s; it integrates the odometry
+    #: in between): 25 Hz, a fifth of the cost of every 50 Hz report (estimate)
+    loc_period_s: float = 0.04
+    #: re-plans after wrong branches (with a replanner) before the mission aborts
+    max_replans: int = 3
     #: spool angles (rad, right/left/up) at power-on from the straight taut pose: how the
     #: tendons were installed (calibration data; 0 = tied taut, as the paper's, Sec. V-B)
     spool_start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class RouteStretch:
+    """One pipe of the route as the localization meets it: the tip enters ``pipe`` at
+    tip arc ``start_m`` (m from the route's start) and moves towards node ``to_node``;
+    ``length_m`` its length (m)."""
+
+    pipe: str
+    to_node: str
+    start_m: float
+    length_m: float
+
+
+@dataclass(frozen=True)
+class NewRoute:
+    """What a replanner hands back after a wrong branch: the legs, route length (m,
+    tip arc from the original start) and stretches of a route that begins with the pipes
+    the robot took; ``info`` goes to the log and the summary."""
+
+    legs: tuple[Leg, ...]
+    length_m: float
+    route: tuple[RouteStretch, ...]
+    info: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -206,7 +249,8 @@ class SupervisorResult:
     """How a run ended: ``final_state`` (done, aborted or safe), ``reason`` (the event
     or fault that ended it), ``faults`` [(t, name)], ``legs_done`` of ``legs``, ``t``
     (port clock at the end, s), ``arc_m`` (estimated tip arc length, m), ``wrong_branch``
-    (junction, expected pipe, seen pipe) when one was taken."""
+    (junction, expected pipe, seen pipe) when one was taken, ``wrong_branch_by`` what
+    saw it ("localization" or "imu"), ``replans`` the re-plans' info, in order."""
 
     final_state: str
     reason: str
@@ -216,6 +260,8 @@ class SupervisorResult:
     t: float
     arc_m: float
     wrong_branch: tuple[str, str, str] | None = None
+    wrong_branch_by: str | None = None
+    replans: list[dict] = field(default_factory=list)
 
 
 __all__ = [
@@ -226,6 +272,8 @@ __all__ = [
     "TIMEOUT_EXIT",
     "TRANSITIONS",
     "Leg",
+    "NewRoute",
+    "RouteStretch",
     "State",
     "SupervisorConfig",
     "SupervisorResult",

@@ -33,14 +33,16 @@ def plans(robot):
 @pytest.fixture
 def fly(robot, plans, tmp_path):
     """fly(network, start, goal, faults={kind: t}, seed=0, grip=True, robot=default,
-    edit=None) -> (summary, records, plan); ``edit(plan) -> plan`` changes the plan flown."""
+    edit=None, config=None, **run_mission options) -> (summary, records, plan);
+    ``edit(plan) -> plan`` changes the plan flown; ``config`` replaces the supervisor's
+    (default: the simulator's installed tendon slack)."""
     import sims
     from sims.device import installed_spool_angles
 
     default = robot
 
     def run(name, start, goal, faults=None, *, seed=0, grip=True, log=None, robot=None,
-            edit=None, **kw):
+            edit=None, config=None, **kw):
         robot = robot or default
         net, plan = plans(name, start, goal, robot)
         plan = edit(plan) if edit is not None else plan
@@ -57,7 +59,8 @@ def fly(robot, plans, tmp_path):
         port = LinkFaults(sim, {k: t for k, t in faults.items() if k in LINK_FAULTS}, seed=seed)
         log = log or tmp_path / "log.jsonl"
         summary = run_mission(plan, robot, net, port, log,
-                              config=SupervisorConfig(spool_start=installed_spool_angles(robot)),
+                              config=config or SupervisorConfig(
+                                  spool_start=installed_spool_angles(robot)),
                               truth=lambda: sim.truth().to_record(), **kw)
         return summary, list(read_recording(log)), plan
     return run

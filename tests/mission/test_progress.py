@@ -42,7 +42,7 @@ def test_the_progress_counts_the_plans_changes_of_heading(maze_legs):
 
 
 def test_the_summary_says_changes_of_heading_and_junctions(fly):
-    summary, _, plan = fly("maze2d", "IN", "GOAL")
+    summary, _, _ = fly("maze2d", "IN", "GOAL")
     data = summary.to_json()
     assert data["changes_of_heading"] == data["changes_of_heading_planned"] == 3
     assert data["junctions"] == data["legs"] == 7

@@ -111,9 +111,11 @@ def test_a_wrong_branch_stops_and_reports_where(robot, planned, tmp_path):
     # the straightened tip takes J2's straight-on dead end S2 instead of M3
     summary, records, sup = fly(robot, planned, tmp_path, faults={"tendon-snap": 29.0},
                                 replan=True)
-    assert summary.final_state == "aborted" and summary.reason == "wrong_branch"
-    # re-planning from where the robot is: X2, the dead end ahead, has no way to GOAL
-    assert summary.extra["replan"]["from"] == "X2" and not summary.extra["replan"]["feasible"]
+    # re-planning from where the robot is (in S2): X2, the dead end ahead, has no way
+    # to GOAL, so the mission stops with the planner's reason after the release
+    assert summary.final_state == "aborted" and summary.reason == "no_route_after_wrong_branch"
+    (replan,) = summary.extra["replan"]
+    assert not replan["feasible"] and "GOAL" in replan["reason"]
     assert summary.wrong_branch == ["J2", "M3", "S2"]
     assert summary.pipes_taken[-1] == "S2"
     seen = [r for r in records if r["type"] == "event" and r["name"] == "wrong_branch_seen"]

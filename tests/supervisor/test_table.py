@@ -44,7 +44,12 @@ def test_sensor_faults_hold(state):
 def test_wrong_branch_only_while_growing():
     sources = {t.source for t in TRANSITIONS if t.event == "wrong_branch"}
     assert sources == {S.APPROACH, S.GROW_THROUGH, S.PASSIVE}
-    assert all(t.target is S.ABORTED for t in TRANSITIONS if t.event == "wrong_branch")
+    # stop, or with a replanner release the tendons and go on along the new route
+    assert {(t.target, t.guard) for t in TRANSITIONS if t.event == "wrong_branch"} == {
+        (S.ABORTED, "no replan"), (S.RELEASE, "replan")}
+    assert {(t.target, t.guard) for t in TRANSITIONS if t.source is S.RELEASE
+            and t.event == "released" and ("replan" in t.guard or "new route" in t.guard)} == {
+        (S.PASSIVE, "replanned"), (S.ABORTED, "no new route: abort")}
 
 
 def test_terminal_states_only_leave_for_safe():

@@ -211,9 +211,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     reached = " (goal reached)" if summary["goal_reached"] else ""
     lines = [(f"mission {summary['start']} -> {summary['goal']}: "
               f"{summary['final_state']}{reached}, reason {summary['reason']}"),
-             f"  changes of heading : {summary.get('changes_of_heading', '?')} of "
-             f"{summary.get('changes_of_heading_planned', '?')} (junctions passed: "
-             f"{summary['junctions']} of {summary['legs']})",
+             (f"  changes of heading : {summary.get('changes_of_heading', '?')} of "
+              f"{summary.get('changes_of_heading_planned', '?')} (junctions passed: "
+              f"{summary['junctions']} of {summary['legs']})"),
              f"  pipes taken        : {' '.join(summary['pipes_taken'])}",
              f"  planned            : {' '.join(summary['planned_pipes'])}",
              f"  simulated time     : {summary['sim_time_s']:.2f} s",
