@@ -69,3 +69,16 @@ def test_mission_through_the_virtual_device(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert status == 0 and summary["success"], summary
     assert summary["pipes_taken"] == ["P1", "P2", "P3", "P4", "P5", "P6"]
+
+
+def test_replan_on_the_command_line_stops_with_the_planners_reason(tmp_path, capsys):
+    # the tendons snap as the tip grows through J2 (verified at 32.8 s): the straightened
+    # tip takes the dead end S2, from where no route reaches GOAL
+    status = main(["mission", "maze2d", "--goal", "GOAL", "--sim", "--inject", "tendon-snap@33",
+                   "--replan", "--out", str(tmp_path), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert status == 1 and summary["final_state"] == "aborted"
+    assert summary["wrong_branch"] == ["J2", "M3", "S2"]
+    assert summary["reason"] == "no_route_after_wrong_branch"
+    (replan,) = summary["replan"]
+    assert replan["feasible"] is False and "GOAL" in replan["reason"]

@@ -58,7 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, default=10.0, metavar="X",
                    help="--virtual: simulated seconds per wall second (default: 10)")
     p.add_argument("--replan", action="store_true",
-                   help="after a wrong branch, plan again from the node ahead (reported, not run)")
+                   help="after a wrong branch, re-plan from where the robot is and go on "
+                   "to the goal (stop with the planner's reason when no route exists)")
     p.add_argument("--no-brace-grip", action="store_true",
                    help="simulate a robot whose brace cannot grip (bracing disabled)")
     p.set_defaults(func=run)
