@@ -153,6 +153,7 @@ class Supervisor:
         self._replanner = replanner
         self._odo_arc = 0.0
         self._arc_offset = 0.0
+        self._odometry_off = False          # the odometry was once off by > loc_arc_tol_m
         self._loc_t = -math.inf
         self._off_route = 0                 # updates in a row naming _off_route_pipe_id
         self._off_route_t: float | None = None
@@ -734,8 +735,11 @@ class Supervisor:
         """Feed the localization (while the tip grows: a steer turns the IMU without the
         tip moving along a pipe, which the filter reads as travel; it integrates the
         odometry over the reports it skips). A confident estimate in the pipe leading to
-        the next leg's junction fixes the arc while the tip grows passively towards it
-        (passive, approach): that places the steer start."""
+        the next leg's junction (after the last, the route's last pipe) fixes the arc while
+        the tip grows towards it (passive, approach): that places the steer start, and
+        once the odometry was found off there by more than ``loc_arc_tol_m``, also finds
+        the goal and, growing through, in the planned pipe after the junction, places
+        the release (after a steer the filter is least sure: it alone never starts it)."""
         try:
             est = self.loc.update(tm)
         except VineplanError as exc:  # a broken estimator: odometry alone from here on
@@ -744,14 +748,27 @@ class Supervisor:
             return
         self._loc_t = tm.t
         self.estimate = est
-        fix = self._route_arc(est) if self.state in (S.PASSIVE, S.APPROACH) else None
+        fix = self._route_arc(est)
         leg = self._leg()
-        if fix is not None and not (leg is not None and est.pipe == leg.from_pipe
-                                    and est.to_node == leg.junction):
-            fix = None  # only towards the junction ahead: the steer start's placement
-        if fix is not None and abs(fix - self._odo_arc - self._arc_offset) > self.cfg.loc_arc_tol_m:
+        if self.state is S.GROW_THROUGH and leg is not None:  # into the pipe after it
+            towards = next(((r.pipe, r.to_node) for r in self._route if r.pipe == leg.to_pipe
+                            and r.start_m >= leg.junction_m - 1e-9), None)
+        else:
+            towards = ((leg.from_pipe, leg.junction) if leg is not None else
+                       (self._route[-1].pipe, self._route[-1].to_node) if self._route else None)
+        if fix is not None and (est.pipe, est.to_node) != towards:
+            fix = None  # only towards the junction ahead (the steer start), the goal, or
+            # growing through into the planned pipe (the release)
+        if fix is None:
+            return
+        if self.state is not S.GROW_THROUGH and leg is not None and \
+                abs(fix - self._odo_arc - self._arc_offset) > self.cfg.loc_arc_tol_m:
+            # the odometry is off by more than the filter's error: from here on the
+            # filter's arc is followed wherever it applies
             self._log("event", name="arc_fix", pipe=est.pipe, arc_m=fix,
                       odometry_m=self._odo_arc + self._arc_offset)
+            self._odometry_off = True
+        if self._odometry_off:
             self._arc_offset = fix - self._odo_arc
 
     def _confident(self, est: Any) -> bool:

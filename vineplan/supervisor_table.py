@@ -203,8 +203,8 @@ class SupervisorConfig:
     #: least this probability: its arc corrects the odometry's, and a pipe off the route
     #: for ``loc_wrong_updates`` updates in a row is a wrong branch
     loc_confidence: float = 0.9
-    #: the localization's arc replaces the odometry's only where they differ by more
-    #: than this (m): the filter's own error on the simulator is 1.5 mm mean, 6.3 mm
+    #: the localization's arc replaces the odometry's once they differ by more than
+    #: this (m; from then on wherever it applies): the filter's own error on the simulator is 1.5 mm mean, 6.3 mm
     #: max on a passive run (docs/localization.md) and reaches 1 cm after the maze's
     #: steers, the odometry's there is none, and a steer started 2 mm early can miss a
     #: maze junction's opening; an encoder slipping 10 % drifts past it in 20 cm

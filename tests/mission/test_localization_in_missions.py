@@ -91,3 +91,47 @@ def test_replan_goes_on_to_the_goal_when_a_route_exists(fly, plans):
     states = [r["name"] for r in records if r["type"] == "state"]
     i = states.index("release")
     assert "done" == states[-1] and states[i + 1] == "passive"
+
+
+class TruthLocalizer:
+    """A perfect localization (the simulator's ground truth in the estimator's shape):
+    tests what the supervisor does with an estimate, apart from the filter's accuracy."""
+
+    def __init__(self, sim, stretches):
+        self.sim, self.stretches = sim, stretches
+
+    def update(self, tm):
+        from vineplan.localization import Estimate
+
+        truth = self.sim.truth().to_record()
+        here = [r for r in self.stretches if r.pipe == truth["pipe"]
+                and r.start_m <= truth["arc_m"] + 1e-9]
+        if not here:
+            return Estimate(tm.t, truth["tip_position"], truth["tip_heading"], truth["arc_m"])
+        r = here[-1]
+        s = truth["arc_m"] - r.start_m
+        return Estimate(tm.t, truth["tip_position"], truth["tip_heading"], truth["arc_m"],
+                        pipe=r.pipe, confidence=1.0, to_node=r.to_node,
+                        remaining_m=max(r.length_m - s, 0.0), pipe_arc_m=s)
+
+
+@pytest.mark.parametrize("use_estimate", [True, False], ids=["estimate", "odometry"])
+def test_the_estimate_places_the_steer_start_where_the_odometry_slips(plans, robot, tmp_path,
+                                                                     use_estimate):
+    # the base encoder loses 20 % of the material from 2 s on: by odometry alone the tip
+    # is 5 cm past J2's steer start when the supervisor steers, and takes the dead end S2
+    import sims
+    from sims.device import installed_spool_angles
+    from vineplan.mission import route_stretches, run_mission
+
+    net, plan = plans("maze2d", "IN", "GOAL")
+    sim = sims.VineSim(robot, net, start="IN", seed=0,
+                       faults=[sims.EncoderSlip(at_t=2.0, fraction=0.2)])
+    loc = TruthLocalizer(sim, route_stretches(plan, net)) if use_estimate else None
+    summary = run_mission(plan, robot, net, sim, tmp_path / "log.jsonl", localizer=loc,
+                          config=SupervisorConfig(spool_start=installed_spool_angles(robot)),
+                          truth=lambda: sim.truth().to_record())
+    if use_estimate:  # every steer start placed by the estimate, the goal found by it
+        assert summary.success and summary.pipes_taken == list(plan.pipes), summary
+    else:
+        assert summary.pipes_taken == ["M1", "M2", "S2"] and not summary.goal_reached, summary

@@ -2,7 +2,8 @@
 
 Invariants: never growing while a fault is latched; the safe state one event away from
 every state; no actuator command after safe until re-armed; every command one the plan,
-the operator or the safety reflexes asked for.
+the operator or the safety reflexes asked for. Events include wrong branches, with a
+replanner that finds a route (the same one again) or not.
 """
 
 from __future__ import annotations
@@ -22,11 +23,13 @@ from hypothesis.stateful import (
 
 from tests.supervisor.conftest import make_port
 from vineplan import port as P
-from vineplan.mission import legs_from_plan
+from vineplan.errors import InfeasibleRouteError
+from vineplan.mission import legs_from_plan, route_stretches
 from vineplan.supervisor import (
     ACTUATOR_COMMANDS,
     TRANSITIONS,
     State,
+    NewRoute,
     Supervisor,
     SupervisorConfig,
 )
@@ -47,7 +50,9 @@ def machine_class(soft_roll, braced):
             """Start the mission and let it run through ``warm`` state changes, so the
             random events also meet it deep in its cycle."""
             self.port = make_port(robot, net, plan.start, seed=seed)
-            self.sup = Supervisor(self.port, robot, legs, plan.length_m, config=cfg)
+            self.route_found = True
+            self.sup = Supervisor(self.port, robot, legs, plan.length_m, config=cfg,
+                                  route=route_stretches(plan, net), replanner=self.replanner)
             self.sup.start()
             self.operator_rearms = 0
             for _ in range(warm):
@@ -57,6 +62,24 @@ def machine_class(soft_roll, braced):
             for _ in range(n):
                 self.sup.tick()
                 VISITED.add(self.sup.state)
+
+        def replanner(self, sup, wrong, estimate):
+            REPLANNED.add(self.route_found)
+            if not self.route_found:
+                raise InfeasibleRouteError(plan.start, plan.goal, [(wrong[0], "no way on")])
+            return NewRoute(tuple(legs), plan.length_m, route_stretches(plan, net))
+
+        @rule(found=st.booleans())
+        def wrong_branch(self, found):
+            """The tip is seen in another pipe; the re-plan finds a route or not."""
+            if self.sup.state in (S.APPROACH, S.GROW_THROUGH, S.PASSIVE):
+                self.route_found = found
+                leg = self.sup.legs[min(self.sup.k, len(self.sup.legs) - 1)]
+                self.sup.wrong_branch = (leg.junction, leg.to_pipe, "elsewhere")
+                self.sup.fire("wrong_branch")
+                assert self.sup.state in (S.RELEASE, S.ABORTED)
+                VISITED.add(self.sup.state)
+                self.until_the_state_changes()
 
         @rule(n=st.integers(1, 400))
         def let_time_pass(self, n):
@@ -97,6 +120,7 @@ def machine_class(soft_roll, braced):
         def operator_abort(self):
             self.sup.abort()
             self.sup.tick()
+            VISITED.add(self.sup.state)
 
         @rule(kind=st.sampled_from(["motor-stall", "pressure-leak", "imu-freeze", "tendon-snap"]))
         def robot_fault(self, kind):
@@ -161,6 +185,7 @@ def machine_class(soft_roll, braced):
 
 
 VISITED: set[State] = set()
+REPLANNED: set[bool] = set()
 
 
 def test_supervisor_invariants_hold_over_random_event_sequences(machine_class):
@@ -169,3 +194,4 @@ def test_supervisor_invariants_hold_over_random_event_sequences(machine_class):
         suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]))
     # the sequences got the mission through its cycle and its fault exits
     assert {S.HOLD, S.BRACE, S.STEER, S.SAFE, S.ABORTED, S.RELEASE} <= VISITED, VISITED
+    assert REPLANNED  # wrong branches met the replanner (flying on: tests/mission)
