@@ -657,12 +657,13 @@ class Supervisor:
         frame = device_frame(np.asarray(leg.heading_in))
         gravity = world_to_device(np.asarray(leg.heading_in), np.array([0, 0, -STANDARD_GRAVITY]))
         target = corrected_target(np.asarray(leg.target), measured, frame)
-        try:
-            sol = solve_ik(self.robot, target, gravity=gravity, backend=self.cfg.ik_backend,
-                           warm_start=self._ik_warm)
-        except VineplanError as exc:
-            self._log("event", name="ik_failed", error=str(exc))
+        answer = self._keeping_heartbeat(lambda: solve_ik(
+            self.robot, target, gravity=gravity, backend=self.cfg.ik_backend,
+            warm_start=self._ik_warm))
+        if "error" in answer:
+            self._log("event", name="ik_failed", error=answer["error"])
             return
+        sol = answer["value"]
         self._ik_warm = sol
         self._goal = np.asarray(sol.spool_angles, dtype=float)
         self._loads = np.maximum(np.asarray(sol.motor_torques, dtype=float), 0.0)
@@ -822,20 +823,22 @@ class Supervisor:
                   remaining_m=est.remaining_m)
         return "wrong_branch"
 
-    def _replan(self) -> None:
-        """Ask the replanner for a route on from where the robot is; it runs on a worker
-        thread while this one keeps the heartbeat going on the port's clock (a simulator's
-        stands still meanwhile, so a dry run stays deterministic)."""
-        self._new_route = None
+    def _keeping_heartbeat(self, work: Any) -> dict[str, Any]:
+        """Run ``work()`` (an IK solve, a re-plan) on a worker thread while this one keeps
+        the host's heartbeat going on the port's clock: a long computation is not a dead
+        host (the device's dead man would trip; through the virtual device at x10 a
+        300 ms IK solve is 3 s of its clock). A simulator's clock stands still meanwhile,
+        so a dry run stays deterministic. Returns {"value": ...} or {"error": text} for
+        a VineplanError."""
         answer: dict[str, Any] = {}
 
-        def work() -> None:
+        def run() -> None:
             try:
-                answer["route"] = self._replanner(self, self.wrong_branch, self.estimate)
+                answer["value"] = work()
             except VineplanError as exc:
                 answer["error"] = str(exc)
 
-        worker = threading.Thread(target=work, name="vineplan-replan", daemon=True)
+        worker = threading.Thread(target=run, name="vineplan-supervisor-work", daemon=True)
         worker.start()
         while worker.is_alive():
             worker.join(0.005)
@@ -846,7 +849,15 @@ class Supervisor:
                 except LinkError:
                     break
         worker.join()
-        new = answer.get("route")
+        return answer
+
+    def _replan(self) -> None:
+        """Ask the replanner for a route on from where the robot is (on a worker thread,
+        :meth:`_keeping_heartbeat`)."""
+        self._new_route = None
+        answer = self._keeping_heartbeat(
+            lambda: self._replanner(self, self.wrong_branch, self.estimate))
+        new = answer.get("value")
         info = dict(new.info) if new is not None else {"feasible": False,
                                                        "reason": answer.get("error", "")}
         info.setdefault("feasible", new is not None)

@@ -8,6 +8,7 @@ import time
 
 import pytest
 
+from hardware_io import codec as C
 from hardware_io.clock import ScaledClock
 from hardware_io.firmware import Firmware
 from tests.hardware_io.doubles import SensorPort
@@ -69,13 +70,17 @@ def _host_and_device(clock):
     fw = Firmware(SensorPort(), heartbeat_period_s=0.5, heartbeat_timeout_periods=5.0)
     host = connect(fw)
     state = {"hb": -1.0}
+    decoder = C.Decoder()
+
+    def take(data):
+        host.reports += [f.body for f in decoder.feed(data) if isinstance(f.body, C.StateReport)]
 
     def live(wall, seconds, heartbeats=True):
         end = wall.t + seconds
         while wall.t < end:
             wall.t += 0.01
             now = clock()
-            host._take(fw.step(now))            # the device's step first, then its input
+            take(fw.step(now))                  # the device's step first, then its input
             if hasattr(clock, "held_to"):
                 clock.held_to(fw.now)
             if heartbeats and now - state["hb"] >= 0.2:

@@ -28,8 +28,8 @@ from vineplan.mission import legs_from_plan, route_stretches
 from vineplan.supervisor import (
     ACTUATOR_COMMANDS,
     TRANSITIONS,
-    State,
     NewRoute,
+    State,
     Supervisor,
     SupervisorConfig,
 )
