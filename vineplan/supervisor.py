@@ -90,7 +90,7 @@ class Supervisor:
     ``localizer``: a tip estimator with ``update(telemetry) -> Estimate`` naming a pipe
     and its probability (:class:`vineplan.localization.MapMatcher`), fed the reports;
     with ``route`` (:class:`RouteStretch` per pipe) its confident estimates correct the
-    odometry's arc (steer starts, releases, checks) and a confident pipe off the route
+    odometry's arc towards each junction (the steer starts) and a confident pipe off the route
     is a wrong branch. ``replanner(supervisor, wrong, estimate) -> NewRoute`` (raising
     a VineplanError with the reason when there is none): after a wrong branch the
     tendons are released and the mission goes on along the new route."""
@@ -736,11 +736,11 @@ class Supervisor:
         """Feed the localization (while the tip grows: a steer turns the IMU without the
         tip moving along a pipe, which the filter reads as travel; it integrates the
         odometry over the reports it skips). A confident estimate in the pipe leading to
-        the next leg's junction (after the last, the route's last pipe) fixes the arc while
-        the tip grows towards it (passive, approach): that places the steer start, and
-        once the odometry was found off there by more than ``loc_arc_tol_m``, also finds
-        the goal and, growing through, in the planned pipe after the junction, places
-        the release (after a steer the filter is least sure: it alone never starts it)."""
+        the next leg's junction fixes the arc while the tip grows towards it (passive,
+        approach) once it is off the odometry's by more than ``loc_arc_tol_m``, and from
+        then on: that places the steer start. Releases and the goal stay the odometry's
+        (after a steer the filter is least sure: through the virtual device it read 2 cm
+        ahead in the maze's last pipe and ended the mission short of the goal)."""
         try:
             est = self.loc.update(tm)
         except VineplanError as exc:  # a broken estimator: odometry alone from here on
@@ -749,21 +749,11 @@ class Supervisor:
             return
         self._loc_t = tm.t
         self.estimate = est
-        fix = self._route_arc(est)
+        fix = self._route_arc(est) if self.state in (S.PASSIVE, S.APPROACH) else None
         leg = self._leg()
-        if self.state is S.GROW_THROUGH and leg is not None:  # into the pipe after it
-            towards = next(((r.pipe, r.to_node) for r in self._route if r.pipe == leg.to_pipe
-                            and r.start_m >= leg.junction_m - 1e-9), None)
-        else:
-            towards = ((leg.from_pipe, leg.junction) if leg is not None else
-                       (self._route[-1].pipe, self._route[-1].to_node) if self._route else None)
-        if fix is not None and (est.pipe, est.to_node) != towards:
-            fix = None  # only towards the junction ahead (the steer start), the goal, or
-            # growing through into the planned pipe (the release)
-        if fix is None:
-            return
-        if self.state is not S.GROW_THROUGH and leg is not None and \
-                abs(fix - self._odo_arc - self._arc_offset) > self.cfg.loc_arc_tol_m:
+        if fix is None or leg is None or (est.pipe, est.to_node) != (leg.from_pipe, leg.junction):
+            return  # only towards the junction ahead: the steer start's placement
+        if abs(fix - self._odo_arc - self._arc_offset) > self.cfg.loc_arc_tol_m:
             # the odometry is off by more than the filter's error: from here on the
             # filter's arc is followed wherever it applies
             self._log("event", name="arc_fix", pipe=est.pipe, arc_m=fix,

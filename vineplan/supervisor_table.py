@@ -204,11 +204,12 @@ class SupervisorConfig:
     #: for ``loc_wrong_updates`` updates in a row is a wrong branch
     loc_confidence: float = 0.9
     #: the localization's arc replaces the odometry's once they differ by more than
-    #: this (m; from then on wherever it applies): the filter's own error on the simulator is 1.5 mm mean, 6.3 mm
-    #: max on a passive run (docs/localization.md) and reaches 1 cm after the maze's
-    #: steers, the odometry's there is none, and a steer started 2 mm early can miss a
-    #: maze junction's opening; an encoder slipping 10 % drifts past it in 20 cm
-    loc_arc_tol_m: float = 0.02
+    #: this (m; from then on, towards each junction): the filter's own error on the
+    #: simulator is 1.5 mm mean, 6.3 mm max on a passive run (docs/localization.md) and
+    #: reaches 2 cm after the maze's steers, the odometry's there is none, and a steer
+    #: started 2 mm early can miss a maze junction's opening; an encoder slipping 20 %
+    #: is 5 cm off at the maze's J2
+    loc_arc_tol_m: float = 0.03
     loc_wrong_updates: int = 5
     #: port time between two updates of the localization (s; it integrates the odometry
     #: in between): 25 Hz, a fifth of the cost of every 50 Hz report (estimate)

@@ -131,7 +131,8 @@ def test_the_estimate_places_the_steer_start_where_the_odometry_slips(plans, rob
     summary = run_mission(plan, robot, net, sim, tmp_path / "log.jsonl", localizer=loc,
                           config=SupervisorConfig(spool_start=installed_spool_angles(robot)),
                           truth=lambda: sim.truth().to_record())
-    if use_estimate:  # every steer start placed by the estimate, the goal found by it
-        assert summary.success and summary.pipes_taken == list(plan.pipes), summary
+    if use_estimate:  # every steer start placed by the estimate: every branch taken
+        assert summary.pipes_taken == list(plan.pipes), summary
+        assert "verify_failed" not in summary.faults
     else:
         assert summary.pipes_taken == ["M1", "M2", "S2"] and not summary.goal_reached, summary
