@@ -26,15 +26,16 @@ from vineplan.fault_injection import FAULT_KINDS, LINK_FAULTS, parse_inject
 #: heartbeat period (s, device clock) of the virtual device's firmware
 VIRTUAL_HEARTBEAT_S = 0.5
 #: the virtual firmware's dead man trips after this many periods without the host (the
-#: hardware default is 2.5): at x10 its 2.5 s of device time leave the host's heartbeats
-#: 250 ms of wall-time jitter on a loaded machine (125 ms tripped it now and then, the
-#: simulator behind the device thread being busy over a steer's joint equilibrium)
+#: hardware default is 2.5). Both ends run on one hardware_io.clock.ScaledClock, which
+#: neither a stall of the process nor a simulator falling behind advances, so what the
+#: margin covers is the host's own computing (an IK correction, the log), which the x10
+#: clock magnifies tenfold: 2.5 s of device time leave it 250 ms of wall time
 VIRTUAL_DEAD_MAN_PERIODS = 5.0
 #: the link declares the virtual device lost after this many silent heartbeat periods
-#: (the simulator behind it may take a while over a braced steer's joint equilibrium)
 VIRTUAL_DEVICE_TIMEOUT_PERIODS = 10.0
 #: the supervisor's link silence limit through the virtual device (s, port clock): the
-#: wall-paced link sees the host's scheduling jitter multiplied by the time scale
+#: device's reports may come up to the shared clock's lead (0.5 s) late, and the host's
+#: own scheduling jitter is multiplied by the time scale
 VIRTUAL_LINK_TIMEOUT_S = 2.0
 
 
@@ -57,7 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=float, default=10.0, metavar="X",
                    help="--virtual: simulated seconds per wall second (default: 10)")
     p.add_argument("--replan", action="store_true",
-                   help="after a wrong branch, plan again from the node ahead (reported, not run)")
+                   help="after a wrong branch, re-plan from where the robot is and go on "
+                   "to the goal (stop with the planner's reason when no route exists)")
     p.add_argument("--no-brace-grip", action="store_true",
                    help="simulate a robot whose brace cannot grip (bracing disabled)")
     p.set_defaults(func=run)
@@ -139,16 +141,20 @@ def build_port(args: argparse.Namespace, robot: Any, network: Any, start: str):
         finally:
             sim.close()
         return
+    from hardware_io.clock import ScaledClock
     from hardware_io.link import SerialLink
     from hardware_io.virtual import VirtualDevice
 
     if not (math.isfinite(args.speed) and args.speed > 0):
         raise InvalidInputError("--speed", args.speed, "a time scale > 0")
     config = dataclasses.replace(config, link_timeout_s=VIRTUAL_LINK_TIMEOUT_S)
-    # the firmware's dead man at 0.5 s periods (VIRTUAL_DEAD_MAN_PERIODS, 2.5 s to trip)
-    with VirtualDevice(sim, speed=args.speed, heartbeat_period_s=VIRTUAL_HEARTBEAT_S,
+    # both ends on one clock that a stall of this process or a simulator falling behind
+    # does not advance (hardware_io.clock); the firmware's dead man at 0.5 s periods
+    # (VIRTUAL_DEAD_MAN_PERIODS, 2.5 s to trip)
+    clock = ScaledClock(args.speed)
+    with VirtualDevice(sim, clock=clock, heartbeat_period_s=VIRTUAL_HEARTBEAT_S,
                        heartbeat_timeout_periods=VIRTUAL_DEAD_MAN_PERIODS) as dev:
-        port = SerialLink(dev.path, speed=args.speed, auto_heartbeat=False,
+        port = SerialLink(dev.path, clock=clock, auto_heartbeat=False,
                           device_timeout_periods=VIRTUAL_DEVICE_TIMEOUT_PERIODS)
 
         def truth() -> dict:
@@ -170,8 +176,10 @@ class Progress:
     """The live view: one rewritten status line on a terminal, plain lines otherwise
     (on each change of state)."""
 
-    def __init__(self, stream: TextIO, n_legs: int):
-        self.stream, self.n = stream, n_legs
+    def __init__(self, stream: TextIO):
+        from vineplan.mission import heading_changes
+
+        self.stream, self.heading_changes = stream, heading_changes
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.last_state = None
         self.last_wall = 0.0
@@ -182,9 +190,9 @@ class Progress:
             "ok" if tm is not None and sup.port.now() - tm.t < sup.cfg.link_timeout_s else "silent")
         pressure = f"{tm.pressure_pa / 1e3:5.2f} kPa" if tm is not None and \
             math.isfinite(tm.pressure_pa) else "  ?  kPa"
-        n = len(sup.legs)
+        k, n = self.heading_changes(sup.legs, sup.k)
         line = (f"t={sup.port.now():7.2f} s  {sup.state.value:<12} change of heading "
-                f"{min(sup.k + 1, n)}/{n}  grown {sup.arc_m:6.3f} m  {pressure}  link {link}")
+                f"{k}/{n}  grown {sup.arc_m:6.3f} m  {pressure}  link {link}")
         if self.tty:
             now = time.monotonic()
             if now - self.last_wall >= 0.1 or sup.state is not self.last_state:
@@ -204,7 +212,9 @@ def format_summary(summary: dict[str, Any]) -> str:
     reached = " (goal reached)" if summary["goal_reached"] else ""
     lines = [(f"mission {summary['start']} -> {summary['goal']}: "
               f"{summary['final_state']}{reached}, reason {summary['reason']}"),
-             f"  changes of heading : {summary['junctions']} of {summary['legs']}",
+             (f"  changes of heading : {summary.get('changes_of_heading', '?')} of "
+              f"{summary.get('changes_of_heading_planned', '?')} (junctions passed: "
+              f"{summary['junctions']} of {summary['legs']})"),
              f"  pipes taken        : {' '.join(summary['pipes_taken'])}",
              f"  planned            : {' '.join(summary['planned_pipes'])}",
              f"  simulated time     : {summary['sim_time_s']:.2f} s",
@@ -243,7 +253,7 @@ def run(args: argparse.Namespace, network: Any = None, robot: Any = None,
                               "faults": [], "reason": f"infeasible: {exc}"}), file=out)
         raise
     plan.save(folder / "plan.json")
-    view = Progress(sys.stderr if args.json else out, len(plan.decisions))
+    view = Progress(sys.stderr if args.json else out)
     with build_port(args, robot, network, start) as (port, truth, config):
         summary = run_mission(plan, robot, network, port, folder / "log.jsonl", config=config,
                               truth=truth, on_tick=view, replan=args.replan,
