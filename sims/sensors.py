@@ -272,7 +272,7 @@ class Imu:
                (((bf[2] + mn * n[11]) * 16e6 + R) - R) / 16e6)
         cal = (2, 3, 3, 1) if steel else (3, 3, 3, 3)
         self._t, self._q_prev = tk, q_true
-        self._last = ImuSample(q, rate, acc, mag, cal)
+        self._last = ImuSample.of(q, rate, acc, mag, cal)
         self._last_key = key
         return self._last
 

@@ -638,7 +638,7 @@ class VineSim:
             flags = self._faultsets.setdefault(key, key)
         else:
             flags = _NO_FAULTS
-        tm = P.Telemetry(t, imu, count, count / enc.cpm, pressure, self.brace.state, None,
+        tm = P.Telemetry.of(t, imu, count, count / enc.cpm, pressure, self.brace.state, None,
                          motors, env, 1.0, flags)
         if self._recorder is not None:
             self._recorder.telemetry(tm)

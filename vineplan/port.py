@@ -38,6 +38,10 @@ from typing import Protocol, Union, runtime_checkable
 
 from vineplan.errors import InvalidInputError
 
+# the fast constructors (``Telemetry.of``, ``ImuSample.of``) fill a bare instance's
+# ``__dict__``, past the frozen dataclass's ``__setattr__``
+_new = object.__new__
+
 #: Motor indices, as the paper's firmware numbers them.
 MOTOR_RIGHT, MOTOR_LEFT, MOTOR_UP = 0, 1, 2
 MOTOR_NAMES = ("right", "left", "up")
@@ -215,6 +219,26 @@ class ImuSample:
         # a non-finite one is checked term by term (finite terms may overflow). Per tick
         return math.isfinite(sum(values)) or all(math.isfinite(v) for v in values)
 
+    @classmethod
+    def of(cls, orientation: tuple[float, float, float, float],
+           angular_rate: tuple[float, float, float],
+           linear_acceleration: tuple[float, float, float],
+           magnetic_field: tuple[float, float, float],
+           calibration: tuple[int, int, int, int] = (3, 3, 3, 3),
+           acceleration: tuple[float, float, float] | None = None) -> ImuSample:
+        """The sample ``ImuSample(...)`` gives (equal, same hash), built without the
+        frozen ``__init__``'s one ``object.__setattr__`` per field (a third of the cost),
+        for a simulator's frame path. It checks nothing (``__init__`` checks nothing)."""
+        o = _new(cls)
+        d = o.__dict__
+        d["orientation"] = orientation
+        d["angular_rate"] = angular_rate
+        d["linear_acceleration"] = linear_acceleration
+        d["magnetic_field"] = magnetic_field
+        d["calibration"] = calibration
+        d["acceleration"] = acceleration
+        return o
+
 
 @dataclass(frozen=True)
 class MotorState:
@@ -258,6 +282,31 @@ class Telemetry:
     environment: Environment | None = None
     link_quality: float | None = None
     faults: frozenset[Fault] = field(default_factory=frozenset)
+
+    @classmethod
+    def of(cls, t: float, imu: ImuSample | None, encoder_count: int,
+           released_length_m: float, pressure_pa: float, brace: BraceState,
+           brace_grip: bool | None, motors: tuple[MotorState, MotorState, MotorState],
+           environment: Environment | None, link_quality: float | None,
+           faults: frozenset[Fault]) -> Telemetry:
+        """The report ``Telemetry(...)`` gives with every field passed (equal, same
+        hash), built without the frozen ``__init__``'s per-field ``object.__setattr__``
+        (a third of the cost), for a simulator's per-report path. No checks (as
+        ``__init__``)."""
+        o = _new(cls)
+        d = o.__dict__
+        d["t"] = t
+        d["imu"] = imu
+        d["encoder_count"] = encoder_count
+        d["released_length_m"] = released_length_m
+        d["pressure_pa"] = pressure_pa
+        d["brace"] = brace
+        d["brace_grip"] = brace_grip
+        d["motors"] = motors
+        d["environment"] = environment
+        d["link_quality"] = link_quality
+        d["faults"] = faults
+        return o
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import pickle
 
 import pytest
 
@@ -60,6 +62,28 @@ def test_imu_sample_knows_a_nan():
     assert not P.ImuSample((math.inf, -math.inf, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0)).is_finite()
     assert not P.ImuSample((1, 0, 0, 0), (0, 0, 0), (0, 0, 0), (0, 0, 0), (3, 3, 3, 3),
                            (0.0, math.nan, 0.0)).is_finite()
+
+
+@pytest.mark.parametrize("cls", [P.Telemetry, P.ImuSample])
+def test_fast_constructor_gives_the_same_frozen_object(cls):
+    # a distinct value per field, from the dataclass's own field list: a field added to
+    # the class and forgotten by ``of`` fails here
+    values = {f.name: ("value", i) for i, f in enumerate(dataclasses.fields(cls))}
+    fast, slow = cls.of(**values), cls(**values)
+    assert type(fast) is cls
+    assert fast == slow and hash(fast) == hash(slow) and repr(fast) == repr(slow)
+    assert dataclasses.astuple(fast) == tuple(values.values())
+    assert pickle.loads(pickle.dumps(fast)) == slow
+    first = dataclasses.fields(cls)[0].name
+    assert dataclasses.replace(fast, **{first: 0}) != slow
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(fast, first, 0)
+
+
+def test_fast_imu_sample_takes_the_defaults():
+    args = ((1.0, 0.0, 0.0, 0.0), (0.0, 0.1, 0.0), (0.0, 0.0, 0.2), (2e-5, 0.0, -4e-5))
+    assert P.ImuSample.of(*args) == P.ImuSample(*args)
+    assert P.ImuSample.of(*args).acceleration is None
 
 
 def test_check_command_names_the_allowed_types():
