@@ -171,6 +171,7 @@ class VineSim:
         self._frames: dict[tuple, tuple] = {}
         self._rolls: dict[tuple, float] = {}
         self._fast_key: tuple | None = None
+        self._key_inputs: tuple | None = None   # the motors' part of the fast key
         self._r_eff = self.robot.r_eff
         self._quiet_at: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
@@ -441,9 +442,12 @@ class VineSim:
         # what moves the pose (_update_pose's fast key): the motors (in this step: the
         # last one of a run too), the brace, the roll on its way, the tip leaving its
         # quiet zone. The body pressure enters the roll model where the pose is updated
-        if motors_ran or self._brace_moving or self.roll != self._roll_target \
+        # A motor turning a slack tendon changes only its spool angle, which the fast key
+        # leaves out (Device.inputs_key): nothing else moved, the key is the last one
+        if self._brace_moving or self.roll != self._roll_target \
                 or self._fast_key is None or moved < 0 \
-                or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi):
+                or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi) \
+                or (motors_ran and self.device.inputs_key() != self._key_inputs):
             self._update_pose(dt)
         self._brace_moving = brace.next_event(t + dt) != math.inf
 
@@ -524,6 +528,7 @@ class VineSim:
         self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, opening, len(route.legs), braced,
                           self._resting, inputs, pose.theta, pose.beta, roll)
+        self._key_inputs = inputs
         if (s, s_q, len(route.legs)) != self._quiet_at:
             self._quiet_zone(s, s_q)
 
