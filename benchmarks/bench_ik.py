@@ -10,6 +10,11 @@ what those cost.
 The first call of each backend (building, and for "fast" compiling or loading the cached
 library) is excluded from the figures. Targets: ipopt median <= 1.5 ms, fast median
 <= 100 us, fast >= 10x quicker than SLSQP.
+Then :data:`N_COLD` cold solves of random directions (no warm start, the planner's and the
+CLI's case): medians over all and over the targets not reached (the multi-start path),
+and for "fast" the same unreached targets without its IPOPT solve from the seed
+(``search(..., cross_check=False)``, the strategy before issue 8's fuzz run), so the
+cross-check's cost is a ratio measured in the same run.
 """
 
 from __future__ import annotations
@@ -21,16 +26,19 @@ import numpy as np
 from scipy.optimize import minimize
 
 import vineplan
-from vineplan.ik import EFFORT_WEIGHT, solve_ik
+from vineplan.ik import EFFORT_WEIGHT, normalised_target, solve_ik
+from vineplan.ik_backends import engine, search
 from vineplan.kinematics import (
     joint_angles_from_direction,
     joint_cone_margin,
     spool_angles,
     tip_direction,
 )
-from vineplan.statics import equilibrium_residual, tension_limit
+from vineplan.statics import HORIZONTAL_GRAVITY, equilibrium_residual, gravity_moment, tension_limit
 
 N = 1000
+#: cold solves of random directions (seeded)
+N_COLD = 200
 
 
 def sweep(n: int = N) -> np.ndarray:
@@ -83,6 +91,36 @@ def bench_slsqp(robot, targets) -> tuple[list[float], np.ndarray]:
     return times, np.array(out)
 
 
+def bench_cold(robot, n: int = N_COLD) -> None:
+    """Cold solves of ``n`` seeded random directions; prints medians (us) per backend."""
+    targets = np.random.default_rng(20261214).normal(size=(n, 3))
+    unreached, times = {}, {}
+    for backend in ("ipopt", "fast"):
+        solve_ik(robot, targets[0], backend=backend)  # build / load, not timed
+        ts, missed = [], []
+        for d in targets:
+            t0 = time.perf_counter()
+            sol = solve_ik(robot, d, backend=backend)
+            ts.append(time.perf_counter() - t0)
+            missed.append(not sol.reachable)
+        times[backend], unreached[backend] = np.array(ts) * 1e6, np.array(missed)
+    fast, plain = engine(robot, "fast"), []
+    for d in targets[unreached["fast"]]:  # the same search without the IPOPT cross-check
+        target = normalised_target(d)
+        p = np.concatenate([target, gravity_moment(robot, 0.0) * HORIZONTAL_GRAVITY])
+        t0 = time.perf_counter()
+        search(fast, target, p, None, cross_check=False)
+        plain.append(time.perf_counter() - t0)
+    plain_med = float(np.median(plain)) * 1e6 if plain else math.nan
+    print(f"cold: {n} random directions, {int(unreached['fast'].sum())} not reached")
+    for backend in ("ipopt", "fast"):
+        t, m = times[backend], unreached[backend]
+        print(f"  {backend}: median {np.median(t):.0f} us, not reached {np.median(t[m]):.0f} us")
+    fast_missed = float(np.median(times["fast"][unreached["fast"]]))
+    print(f"  fast not reached without the IPOPT cross-check: {plain_med:.0f} us "
+          f"(ratio with/without {fast_missed / plain_med:.2f}x)")
+
+
 def bench_closed_form(robot, targets) -> list[float]:
     times = []
     for d in targets:
@@ -132,6 +170,7 @@ def main() -> None:
           f"fast >= 10x quicker than slsqp: {rows['slsqp'][0] >= 10 * rows['fast'][0]}")
     for name in ("ipopt", "fast", "slsqp", "closed_form"):
         print(f"{name}_median_us: {rows[name][0]:.0f}")
+    bench_cold(robot)
 
 
 if __name__ == "__main__":

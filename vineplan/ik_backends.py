@@ -131,7 +131,9 @@ class Engine:
                 solver.set_constant(i, b)
         self._evaluate = BufferedFunction(evaluate)
         self._zeros = (np.zeros(NX), np.zeros(NG))
-        axis = np.linspace(-self.robot.joint_limit, self.robot.joint_limit, GRID_SEEDS)
+        # exactly symmetric about beta = 0, so every grid pose's mirror image is a grid pose
+        half = np.linspace(0.0, self.robot.joint_limit, (GRID_SEEDS + 1) // 2)[1:]
+        axis = np.concatenate([-half[::-1], [0.0], half])
         grid = np.array([(t, b) for t in axis for b in axis])
         self._grid = grid[in_joint_cone(self.robot, grid[:, 0], grid[:, 1], passive=True)]
         self._grid_directions = tip_direction(self._grid[:, 0], self._grid[:, 1]).T
@@ -207,22 +209,48 @@ class Engine:
         return x0, *self._zeros
 
     def grid_seeds(self, target: np.ndarray, p: np.ndarray):
-        """The GRID_STARTS poses of a coarse grid of the cone that hold in equilibrium and
-        point nearest the target (several: ties and neighbouring basins, e.g. mirror images)."""
+        """Starts from a coarse grid of the cone: the GRID_STARTS poses that hold in
+        equilibrium and point nearest the target (several: ties and neighbouring basins),
+        each followed by its left-right mirror image (beta -> -beta) when that holds too.
+
+        The mirror images make the start set mirror-symmetric: the mirrored problem
+        (target and gravity mirrored) gets the mirrored starts, so it finds the mirrored
+        answer, however the nearest grid poses' ties are broken."""
         order = np.argsort(-(self._grid_directions @ target), kind="stable")
         chosen: list[np.ndarray] = []
+        picked = 0
         for i in order:
-            if any(np.max(np.abs(self._grid[i] - c)) < GRID_SEPARATION for c in chosen):
+            if self._near_chosen(self._grid[i], chosen):
                 continue
-            x0 = np.zeros(NX)
-            x0[0:2] = self._grid[i]
-            pose = self.pose(x0, p)
-            if pose.holds:
-                x0[2:5] = pose.tensions / self.problem.f_max
-                yield x0, *self._zeros
-                chosen.append(self._grid[i])
-                if len(chosen) == GRID_STARTS:
-                    return
+            first = self._grid_start(self._grid[i], p)
+            if first is None:
+                continue
+            chosen.append(self._grid[i])
+            yield first
+            mirror = self._grid[i] * (1.0, -1.0)
+            if not self._near_chosen(mirror, chosen):
+                second = self._grid_start(mirror, p)
+                if second is not None:
+                    chosen.append(mirror)
+                    yield second
+            picked += 1
+            if picked == GRID_STARTS:
+                return
+
+    @staticmethod
+    def _near_chosen(angles: np.ndarray, chosen: list[np.ndarray]) -> bool:
+        return any(np.max(np.abs(angles - c)) < GRID_SEPARATION for c in chosen)
+
+    def _grid_start(self, angles: np.ndarray, p: np.ndarray) -> State | None:
+        """A start at grid joint angles (2,) rad with their least-effort tensions, or None
+        when no tensions in bounds hold them."""
+        x0 = np.zeros(NX)
+        x0[0:2] = angles
+        pose = self.pose(x0, p)
+        if not pose.holds:
+            return None
+        x0[2:5] = pose.tensions / self.problem.f_max
+        return x0, *self._zeros
 
     def branch_restart(self, x: np.ndarray, p: np.ndarray) -> State | None:
         """The same pose with the tensions of the other branch, if there is one."""
@@ -250,15 +278,17 @@ def better(a: Run, b: Run) -> bool:
 
 
 def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
-           second_opinion: Engine | None = None) -> Run:
+           second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
     """The search strategy of one solve: the best :class:`Run` for ``target``.
 
     ``target`` (3,) unit in frame {2}, ``p`` the problem's parameters, ``warm`` the solver
     state of an earlier answer or None. The closed form decides whenever it holds in
     equilibrium (exact, global). Otherwise: the warm start, then the seed from the clipped
     closed form; outside the workspace (cold) also the grid starts nearest the target, a
-    restart on the other tension branch, and the ``second_opinion`` engine's search
-    finished by this one's solver.
+    restart on the other tension branch; for the compiled SQP (an engine with a
+    ``fallback``), when ``cross_check``, one IPOPT solve from the seed; for IPOPT the
+    ``second_opinion`` engine's search finished by this one's solver. The best run
+    (:func:`better`) of all of them is the answer.
     """
     exact = engine.closed_form(target, p)
     if exact is not None:
@@ -286,6 +316,15 @@ def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None
             branched = engine.attempt("cold", restart, p, target)
             if better(branched, best):
                 best = branched
+    if warm is None and not best.reached and cross_check and engine.fallback is not None:
+        # the compiled SQP's active-set steps and IPOPT's barrier path leave the seed for
+        # different basins (straight back, the SQP slides down the droop's symmetry line
+        # where IPOPT breaks sideways to a contact point): one IPOPT solve from the seed
+        # as well, kept when it is nearer
+        alt = engine.fallback.run("cold", engine.seed(target, p), p, target)
+        if better(alt, best):
+            best = alt._replace(status=f"{alt.status} (IPOPT from the seed; the compiled "
+                                       f"SQP's starts: {best.error - alt.error:.3g} rad farther)")
     if warm is None and not best.reached and second_opinion is not None:
         best = _second_opinion(engine, second_opinion, best, target, p)
     return best
@@ -297,7 +336,7 @@ def _second_opinion(engine: Engine, other: Engine, best: Run, target: np.ndarray
     basin than an active-set SQP takes (e.g. onto the torque limit instead of the joint
     limit): run the other engine's search, let this engine finish from its answer, and
     keep the better KKT point."""
-    sqp = search(other, target, p, None)
+    sqp = search(other, target, p, None, cross_check=False)  # this engine's seed run is done
     if not sqp.converged or not better(sqp, best):
         return best
     finished = engine.run("cold", sqp.state, p, target)

@@ -269,6 +269,10 @@ def test_inside_fk_of_ik_is_identity_and_equals_closed_form(backend, theta, beta
 
 @fixture_ok(100)
 @given(v=unit_vectors)
+# make fuzz: straight back, a little down; the compiled SQP's starts all stopped on the
+# cone's edge 0.0045 rad farther than the nearest pose (next to the right tendon's contact
+# point), which IPOPT reaches from the seed
+@example(v=(0.0, -0.015625, -1.0))
 def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
     sol = solve_ik(ROBOT, v, backend=backend)
     assert sol.converged
@@ -282,6 +286,10 @@ def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
 @fixture_ok(80)
 @given(v=unit_vectors, g=st.tuples(*[st.floats(-9.81, 9.81)] * 3))
 @example(v=(0.265625, 0.0, -1.0), g=(5.0, -1.0, 0.0))  # issue 8: two mirrored nearest poses
+# make fuzz: straight down with gravity up and sideways; the grid starts nearest the target
+# were not mirror images of each other, so one side found the pose on the cone's edge at
+# the tendon's limit (1.5711 rad) and the other only the hanging tip (1.6237 rad)
+@example(v=(0.0, -1.0, 0.0), g=(0.5, 1.0, 0.0))
 def test_left_right_mirror_symmetry(backend, v, g):
     """Mirroring target and gravity left-right mirrors the problem, so the nearest error
     is the same. The pose mirrors too where it is unique: inside the workspace (the
