@@ -139,6 +139,10 @@ class Engine:
         self._grid_directions = tip_direction(self._grid[:, 0], self._grid[:, 1]).T
 
     # ------------------------------------------------------------------ evaluations
+    def zero_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh zero multipliers (lam_x (NX,), lam_g (NG,)) for a start of one's own."""
+        return np.zeros(NX), np.zeros(NG)
+
     def pose(self, x: np.ndarray, p: np.ndarray) -> Pose:
         """The :class:`Pose` at the joint angles of ``x``."""
         return Pose.from_flat(self._evaluate(x, p, *self._zeros)[0][1])
@@ -213,9 +217,9 @@ class Engine:
         equilibrium and point nearest the target (several: ties and neighbouring basins),
         each followed by its left-right mirror image (beta -> -beta) when that holds too.
 
-        The mirror images make the start set mirror-symmetric: the mirrored problem
-        (target and gravity mirrored) gets the mirrored starts, so it finds the mirrored
-        answer, however the nearest grid poses' ties are broken."""
+        The mirror images cover the basins on the other side of the droop's symmetry
+        line (make fuzz found nearest poses only they lead to); the left-right symmetry
+        of the answers themselves comes from :func:`search`."""
         order = np.argsort(-(self._grid_directions @ target), kind="stable")
         chosen: list[np.ndarray] = []
         picked = 0
@@ -277,9 +281,51 @@ def better(a: Run, b: Run) -> bool:
     return (a.converged, -a.error) > (b.converged, -b.error)
 
 
+#: the left-right mirror (frame {2}'s x -> -x) of a target (3,) and of the parameters
+#: p = (target, gravity moment) (6,); of x = (theta, beta, f_right, f_left, f_up): the
+#: permutation and signs below
+MIRROR_TARGET = np.array([-1.0, 1.0, 1.0])
+MIRROR_P = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, 1.0])
+MIRROR_X_ORDER = np.array([0, 1, 3, 2, 4])
+MIRROR_X_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0])
+
+
 def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
            second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
-    """The search strategy of one solve: the best :class:`Run` for ``target``.
+    """The best :class:`Run` for ``target``: :func:`search_side` on the problem's
+    right-hand side.
+
+    The device is left-right symmetric (the right and left tendons are mirror images,
+    the up tendon and the centre of mass lie in the mirror plane): mirroring target and
+    gravity (x -> -x in frame {2}) mirrors the answer (beta -> -beta, right and left
+    tendons swapped). A local solver is not mirror-symmetric in floating point, so a cold
+    solve of a left-hand problem (target x < 0, or x = 0 with gravity's x < 0) is solved
+    as its mirror image and mirrored back: the two sides then give the same answer by
+    construction (make fuzz found mirrored problems whose local searches ended in
+    different optima). Warm starts keep their own side (the earlier answer's basin).
+    """
+    if warm is None and (target[0] < 0.0 or (target[0] == 0.0 and p[3] < 0.0)):
+        run = search_side(engine, target * MIRROR_TARGET, p * MIRROR_P, None,
+                          second_opinion=second_opinion, cross_check=cross_check)
+        return _mirrored(engine, run, target, p)
+    return search_side(engine, target, p, warm, second_opinion=second_opinion,
+                       cross_check=cross_check)
+
+
+def _mirrored(engine: Engine, run: Run, target: np.ndarray, p: np.ndarray) -> Run:
+    """The mirror image of ``run`` (a run of the mirrored problem) as a run of the
+    problem (``target``, ``p``): mirrored joint angles and tensions, the pose evaluated
+    there, the multipliers left to the next solve (zero, like any cold start)."""
+    x = run.state[0][MIRROR_X_ORDER] * MIRROR_X_SIGN
+    pose = engine.pose(x, p)
+    error = angle_between(pose.direction, target)
+    return Run(run.reached, run.converged, error, run.status, (x, *engine.zero_multipliers()), pose)
+
+
+def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
+                second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
+    """The search strategy of one solve, on the problem as given: the best
+    :class:`Run` for ``target``.
 
     ``target`` (3,) unit in frame {2}, ``p`` the problem's parameters, ``warm`` the solver
     state of an earlier answer or None. The closed form decides whenever it holds in
@@ -336,7 +382,7 @@ def _second_opinion(engine: Engine, other: Engine, best: Run, target: np.ndarray
     basin than an active-set SQP takes (e.g. onto the torque limit instead of the joint
     limit): run the other engine's search, let this engine finish from its answer, and
     keep the better KKT point."""
-    sqp = search(other, target, p, None, cross_check=False)  # this engine's seed run is done
+    sqp = search_side(other, target, p, None, cross_check=False)  # this engine's seed run is done
     if not sqp.converged or not better(sqp, best):
         return best
     finished = engine.run("cold", sqp.state, p, target)
@@ -459,4 +505,4 @@ def _compile(functions: list, name: str, library: Path) -> None:
 
 
 __all__ = ["BufferedFunction", "Engine", "Run", "better", "cache_dir", "compiled_sqp",
-           "engine", "search"]
+           "engine", "search", "search_side"]

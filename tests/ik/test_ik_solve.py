@@ -273,6 +273,9 @@ def test_inside_fk_of_ik_is_identity_and_equals_closed_form(backend, theta, beta
 # cone's edge 0.0045 rad farther than the nearest pose (next to the right tendon's contact
 # point), which IPOPT reaches from the seed
 @example(v=(0.0, -0.015625, -1.0))
+# make fuzz: the SQP's 3 nearest grid starts stopped 2.2e-4 rad farther; the grid starts'
+# mirror images lead to the nearest pose
+@example(v=(0.08984375, 0.453125, -0.875))
 def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
     sol = solve_ik(ROBOT, v, backend=backend)
     assert sol.converged
@@ -290,6 +293,12 @@ def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
 # were not mirror images of each other, so one side found the pose on the cone's edge at
 # the tendon's limit (1.5711 rad) and the other only the hanging tip (1.6237 rad)
 @example(v=(0.0, -1.0, 0.0), g=(0.5, 1.0, 0.0))
+# make fuzz, after mirrored grid starts: the local solvers themselves are not mirror-
+# symmetric in floating point (2.1707 vs 2.1568 rad with IPOPT, 2.1660 vs 2.1565 with the
+# SQP); a left-hand problem is now solved as its mirror image (ik_backends.search)
+@example(v=(-0.03723226620217468, 0.0, -0.5319156782367419), g=(6.4610812360108785, 4.548126449763648, 8.8125))
+@example(v=(-0.03723226620217468, 0.0, -0.5319156782367419), g=(6.4610812360108785, 3.0, 1.75))
+@example(v=(0.0, 1.0, 0.0), g=(0.5918, 0.0, 0.0))  # a target in the mirror plane: 0.655298 vs 0.655306
 def test_left_right_mirror_symmetry(backend, v, g):
     """Mirroring target and gravity left-right mirrors the problem, so the nearest error
     is the same. The pose mirrors too where it is unique: inside the workspace (the
