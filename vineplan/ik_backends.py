@@ -131,12 +131,18 @@ class Engine:
                 solver.set_constant(i, b)
         self._evaluate = BufferedFunction(evaluate)
         self._zeros = (np.zeros(NX), np.zeros(NG))
-        axis = np.linspace(-self.robot.joint_limit, self.robot.joint_limit, GRID_SEEDS)
+        # exactly symmetric about beta = 0, so every grid pose's mirror image is a grid pose
+        half = np.linspace(0.0, self.robot.joint_limit, (GRID_SEEDS + 1) // 2)[1:]
+        axis = np.concatenate([-half[::-1], [0.0], half])
         grid = np.array([(t, b) for t in axis for b in axis])
         self._grid = grid[in_joint_cone(self.robot, grid[:, 0], grid[:, 1], passive=True)]
         self._grid_directions = tip_direction(self._grid[:, 0], self._grid[:, 1]).T
 
     # ------------------------------------------------------------------ evaluations
+    def zero_multipliers(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fresh zero multipliers (lam_x (NX,), lam_g (NG,)) for a start of one's own."""
+        return np.zeros(NX), np.zeros(NG)
+
     def pose(self, x: np.ndarray, p: np.ndarray) -> Pose:
         """The :class:`Pose` at the joint angles of ``x``."""
         return Pose.from_flat(self._evaluate(x, p, *self._zeros)[0][1])
@@ -207,22 +213,48 @@ class Engine:
         return x0, *self._zeros
 
     def grid_seeds(self, target: np.ndarray, p: np.ndarray):
-        """The GRID_STARTS poses of a coarse grid of the cone that hold in equilibrium and
-        point nearest the target (several: ties and neighbouring basins, e.g. mirror images)."""
+        """Starts from a coarse grid of the cone: the GRID_STARTS poses that hold in
+        equilibrium and point nearest the target (several: ties and neighbouring basins),
+        each followed by its left-right mirror image (beta -> -beta) when that holds too.
+
+        The mirror images cover the basins on the other side of the droop's symmetry
+        line (make fuzz found nearest poses only they lead to); the left-right symmetry
+        of the answers themselves comes from :func:`search`."""
         order = np.argsort(-(self._grid_directions @ target), kind="stable")
         chosen: list[np.ndarray] = []
+        picked = 0
         for i in order:
-            if any(np.max(np.abs(self._grid[i] - c)) < GRID_SEPARATION for c in chosen):
+            if self._near_chosen(self._grid[i], chosen):
                 continue
-            x0 = np.zeros(NX)
-            x0[0:2] = self._grid[i]
-            pose = self.pose(x0, p)
-            if pose.holds:
-                x0[2:5] = pose.tensions / self.problem.f_max
-                yield x0, *self._zeros
-                chosen.append(self._grid[i])
-                if len(chosen) == GRID_STARTS:
-                    return
+            first = self._grid_start(self._grid[i], p)
+            if first is None:
+                continue
+            chosen.append(self._grid[i])
+            yield first
+            mirror = self._grid[i] * (1.0, -1.0)
+            if not self._near_chosen(mirror, chosen):
+                second = self._grid_start(mirror, p)
+                if second is not None:
+                    chosen.append(mirror)
+                    yield second
+            picked += 1
+            if picked == GRID_STARTS:
+                return
+
+    @staticmethod
+    def _near_chosen(angles: np.ndarray, chosen: list[np.ndarray]) -> bool:
+        return any(np.max(np.abs(angles - c)) < GRID_SEPARATION for c in chosen)
+
+    def _grid_start(self, angles: np.ndarray, p: np.ndarray) -> State | None:
+        """A start at grid joint angles (2,) rad with their least-effort tensions, or None
+        when no tensions in bounds hold them."""
+        x0 = np.zeros(NX)
+        x0[0:2] = angles
+        pose = self.pose(x0, p)
+        if not pose.holds:
+            return None
+        x0[2:5] = pose.tensions / self.problem.f_max
+        return x0, *self._zeros
 
     def branch_restart(self, x: np.ndarray, p: np.ndarray) -> State | None:
         """The same pose with the tensions of the other branch, if there is one."""
@@ -249,16 +281,60 @@ def better(a: Run, b: Run) -> bool:
     return (a.converged, -a.error) > (b.converged, -b.error)
 
 
+#: the left-right mirror (frame {2}'s x -> -x) of a target (3,) and of the parameters
+#: p = (target, gravity moment) (6,); of x = (theta, beta, f_right, f_left, f_up): the
+#: permutation and signs below
+MIRROR_TARGET = np.array([-1.0, 1.0, 1.0])
+MIRROR_P = np.array([-1.0, 1.0, 1.0, -1.0, 1.0, 1.0])
+MIRROR_X_ORDER = np.array([0, 1, 3, 2, 4])
+MIRROR_X_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0])
+
+
 def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
-           second_opinion: Engine | None = None) -> Run:
-    """The search strategy of one solve: the best :class:`Run` for ``target``.
+           second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
+    """The best :class:`Run` for ``target``: :func:`search_side` on the problem's
+    right-hand side.
+
+    The device is left-right symmetric (the right and left tendons are mirror images,
+    the up tendon and the centre of mass lie in the mirror plane): mirroring target and
+    gravity (x -> -x in frame {2}) mirrors the answer (beta -> -beta, right and left
+    tendons swapped). A local solver is not mirror-symmetric in floating point, so a cold
+    solve of a left-hand problem (target x < 0, or x = 0 with gravity's x < 0) is solved
+    as its mirror image and mirrored back: the two sides then give the same answer by
+    construction (make fuzz found mirrored problems whose local searches ended in
+    different optima). Warm starts keep their own side (the earlier answer's basin).
+    """
+    if warm is None and (target[0] < 0.0 or (target[0] == 0.0 and p[3] < 0.0)):
+        run = search_side(engine, target * MIRROR_TARGET, p * MIRROR_P, None,
+                          second_opinion=second_opinion, cross_check=cross_check)
+        return _mirrored(engine, run, target, p)
+    return search_side(engine, target, p, warm, second_opinion=second_opinion,
+                       cross_check=cross_check)
+
+
+def _mirrored(engine: Engine, run: Run, target: np.ndarray, p: np.ndarray) -> Run:
+    """The mirror image of ``run`` (a run of the mirrored problem) as a run of the
+    problem (``target``, ``p``): mirrored joint angles and tensions, the pose evaluated
+    there, the multipliers left to the next solve (zero, like any cold start)."""
+    x = run.state[0][MIRROR_X_ORDER] * MIRROR_X_SIGN
+    pose = engine.pose(x, p)
+    error = angle_between(pose.direction, target)
+    return Run(run.reached, run.converged, error, run.status, (x, *engine.zero_multipliers()), pose)
+
+
+def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
+                second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
+    """The search strategy of one solve, on the problem as given: the best
+    :class:`Run` for ``target``.
 
     ``target`` (3,) unit in frame {2}, ``p`` the problem's parameters, ``warm`` the solver
     state of an earlier answer or None. The closed form decides whenever it holds in
     equilibrium (exact, global). Otherwise: the warm start, then the seed from the clipped
     closed form; outside the workspace (cold) also the grid starts nearest the target, a
-    restart on the other tension branch, and the ``second_opinion`` engine's search
-    finished by this one's solver.
+    restart on the other tension branch; for the compiled SQP (an engine with a
+    ``fallback``), when ``cross_check``, one IPOPT solve from the seed; for IPOPT the
+    ``second_opinion`` engine's search finished by this one's solver. The best run
+    (:func:`better`) of all of them is the answer.
     """
     exact = engine.closed_form(target, p)
     if exact is not None:
@@ -286,6 +362,15 @@ def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None
             branched = engine.attempt("cold", restart, p, target)
             if better(branched, best):
                 best = branched
+    if warm is None and not best.reached and cross_check and engine.fallback is not None:
+        # the compiled SQP's active-set steps and IPOPT's barrier path leave the seed for
+        # different basins (straight back, the SQP slides down the droop's symmetry line
+        # where IPOPT breaks sideways to a contact point): one IPOPT solve from the seed
+        # as well, kept when it is nearer
+        alt = engine.fallback.run("cold", engine.seed(target, p), p, target)
+        if better(alt, best):
+            best = alt._replace(status=f"{alt.status} (IPOPT from the seed; the compiled "
+                                       f"SQP's starts: {best.error - alt.error:.3g} rad farther)")
     if warm is None and not best.reached and second_opinion is not None:
         best = _second_opinion(engine, second_opinion, best, target, p)
     return best
@@ -297,7 +382,7 @@ def _second_opinion(engine: Engine, other: Engine, best: Run, target: np.ndarray
     basin than an active-set SQP takes (e.g. onto the torque limit instead of the joint
     limit): run the other engine's search, let this engine finish from its answer, and
     keep the better KKT point."""
-    sqp = search(other, target, p, None)
+    sqp = search_side(other, target, p, None, cross_check=False)  # this engine's seed run is done
     if not sqp.converged or not better(sqp, best):
         return best
     finished = engine.run("cold", sqp.state, p, target)
@@ -420,4 +505,4 @@ def _compile(functions: list, name: str, library: Path) -> None:
 
 
 __all__ = ["BufferedFunction", "Engine", "Run", "better", "cache_dir", "compiled_sqp",
-           "engine", "search"]
+           "engine", "search", "search_side"]
