@@ -212,8 +212,10 @@ class SupervisorConfig:
     loc_arc_tol_m: float = 0.03
     loc_wrong_updates: int = 5
     #: port time between two updates of the localization (s; it integrates the odometry
-    #: in between): 25 Hz, a fifth of the cost of every 50 Hz report (estimate)
-    loc_period_s: float = 0.04
+    #: in between): 10 Hz, so loc_wrong_updates (5) span half a second of growth into a
+    #: wrong branch; at 25 Hz the filter took a quarter of an in-process mission's time
+    #: (README, measured figures)
+    loc_period_s: float = 0.1
     #: re-plans after wrong branches (with a replanner) before the mission aborts
     max_replans: int = 3
     #: spool angles (rad, right/left/up) at power-on from the straight taut pose: how the
