@@ -131,9 +131,7 @@ class Engine:
                 solver.set_constant(i, b)
         self._evaluate = BufferedFunction(evaluate)
         self._zeros = (np.zeros(NX), np.zeros(NG))
-        # exactly symmetric about beta = 0, so every grid pose's mirror image is a grid pose
-        half = np.linspace(0.0, self.robot.joint_limit, (GRID_SEEDS + 1) // 2)[1:]
-        axis = np.concatenate([-half[::-1], [0.0], half])
+        axis = np.linspace(-self.robot.joint_limit, self.robot.joint_limit, GRID_SEEDS)
         grid = np.array([(t, b) for t in axis for b in axis])
         self._grid = grid[in_joint_cone(self.robot, grid[:, 0], grid[:, 1], passive=True)]
         self._grid_directions = tip_direction(self._grid[:, 0], self._grid[:, 1]).T
@@ -213,48 +211,22 @@ class Engine:
         return x0, *self._zeros
 
     def grid_seeds(self, target: np.ndarray, p: np.ndarray):
-        """Starts from a coarse grid of the cone: the GRID_STARTS poses that hold in
-        equilibrium and point nearest the target (several: ties and neighbouring basins),
-        each followed by its left-right mirror image (beta -> -beta) when that holds too.
-
-        The mirror images cover the basins on the other side of the droop's symmetry
-        line (make fuzz found nearest poses only they lead to); the left-right symmetry
-        of the answers themselves comes from :func:`search`."""
+        """The GRID_STARTS poses of a coarse grid of the cone that hold in equilibrium and
+        point nearest the target (several: ties and neighbouring basins, e.g. mirror images)."""
         order = np.argsort(-(self._grid_directions @ target), kind="stable")
         chosen: list[np.ndarray] = []
-        picked = 0
         for i in order:
-            if self._near_chosen(self._grid[i], chosen):
+            if any(np.max(np.abs(self._grid[i] - c)) < GRID_SEPARATION for c in chosen):
                 continue
-            first = self._grid_start(self._grid[i], p)
-            if first is None:
-                continue
-            chosen.append(self._grid[i])
-            yield first
-            mirror = self._grid[i] * (1.0, -1.0)
-            if not self._near_chosen(mirror, chosen):
-                second = self._grid_start(mirror, p)
-                if second is not None:
-                    chosen.append(mirror)
-                    yield second
-            picked += 1
-            if picked == GRID_STARTS:
-                return
-
-    @staticmethod
-    def _near_chosen(angles: np.ndarray, chosen: list[np.ndarray]) -> bool:
-        return any(np.max(np.abs(angles - c)) < GRID_SEPARATION for c in chosen)
-
-    def _grid_start(self, angles: np.ndarray, p: np.ndarray) -> State | None:
-        """A start at grid joint angles (2,) rad with their least-effort tensions, or None
-        when no tensions in bounds hold them."""
-        x0 = np.zeros(NX)
-        x0[0:2] = angles
-        pose = self.pose(x0, p)
-        if not pose.holds:
-            return None
-        x0[2:5] = pose.tensions / self.problem.f_max
-        return x0, *self._zeros
+            x0 = np.zeros(NX)
+            x0[0:2] = self._grid[i]
+            pose = self.pose(x0, p)
+            if pose.holds:
+                x0[2:5] = pose.tensions / self.problem.f_max
+                yield x0, *self._zeros
+                chosen.append(self._grid[i])
+                if len(chosen) == GRID_STARTS:
+                    return
 
     def branch_restart(self, x: np.ndarray, p: np.ndarray) -> State | None:
         """The same pose with the tensions of the other branch, if there is one."""

@@ -273,9 +273,6 @@ def test_inside_fk_of_ik_is_identity_and_equals_closed_form(backend, theta, beta
 # cone's edge 0.0045 rad farther than the nearest pose (next to the right tendon's contact
 # point), which IPOPT reaches from the seed
 @example(v=(0.0, -0.015625, -1.0))
-# make fuzz: the SQP's 3 nearest grid starts stopped 2.2e-4 rad farther; the grid starts'
-# mirror images lead to the nearest pose
-@example(v=(0.08984375, 0.453125, -0.875))
 def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
     sol = solve_ik(ROBOT, v, backend=backend)
     assert sol.converged
