@@ -75,28 +75,9 @@ def one_run() -> int:
 
 def against(other: str, rounds: int) -> int:
     """Alternate this code and the code in ``other``; print both and the CPU ratio."""
-    import json
-    import os
-    import subprocess
-    from pathlib import Path
+    from against import compare_trees
 
-    here = Path(__file__).resolve().parents[1]
-    runs: dict[str, list[dict]] = {"other": [], "this": []}
-    for _ in range(rounds):
-        for name, root in (("other", Path(other).resolve()), ("this", here)):
-            env = dict(os.environ, PYTHONPATH=str(root))
-            out = subprocess.run([sys.executable, __file__, "--one"], cwd=root, env=env,
-                                 capture_output=True, text=True, check=True).stdout
-            runs[name].append(json.loads(out.strip().splitlines()[-1]))
-    for name in ("other", "this"):
-        cpu = [r["cpu"] for r in runs[name]]
-        wall = [r["wall"] for r in runs[name]]
-        sim_s = runs[name][0]["simulated"]
-        print(f"{name:6s}: CPU {min(cpu):.3f}-{max(cpu):.3f} s (x{sim_s / min(cpu):.0f}), "
-              f"wall {min(wall):.3f}-{max(wall):.3f} s (x{sim_s / min(wall):.0f})")
-    ratio = min(r["cpu"] for r in runs["other"]) / min(r["cpu"] for r in runs["this"])
-    print(f"speed-up on CPU (best against best): {ratio:.2f}x")
-    return 0
+    return compare_trees(__file__, other, rounds)
 
 
 def main() -> int:
