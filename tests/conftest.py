@@ -70,16 +70,6 @@ def robot() -> vineplan.Robot:
     return vineplan.load_robot()
 
 
-@pytest.fixture(scope="session")
-def soft_roll(robot) -> vineplan.Robot:
-    """The default robot on a body too soft in torsion to hold a 45 deg up steer upright
-    unbraced (roll_stiffness 0.004 < m c g sin 45 = 0.0081 N*m/rad: the tip falls over
-    sideways), so an up steer needs the brace (statics.unbraced_steer_ok). The default
-    body (0.2 N*m/rad) holds it: there the brace follows from the roll, not the direction.
-    The planner's, the supervisor's and the missions' braced cases use it."""
-    return robot.with_(roll_stiffness=0.004)
-
-
 @pytest.fixture(scope="session", autouse=True)
 def _private_solver_cache(tmp_path_factory):
     """Compile the "fast" IK backend into a temporary cache, not the user's: the IK,

@@ -23,8 +23,10 @@ and along a route, from the robot model's limits alone (docs/planner.md):
   planner, cached by key); gentler turns are the paper's demonstrated cases.
 * **Brace.** Considered for an active steer up (against gravity) or out of the
   horizontal plane, and needed there only where the body, left unbraced, would roll
-  out of tolerance (:func:`vineplan.statics.unbraced_steer_ok`); possible only where
-  the pipe the robot is in is no wider than ``brace_diameter``.
+  out of tolerance (:func:`vineplan.statics.unbraced_steer_ok`) at the body pressure
+  the steer is made at (:func:`steer_pressure`: an up steer vented, as the paper's
+  anti-gravity sequence); possible only where the pipe the robot is in is no wider
+  than ``brace_diameter``.
 * **Route.** Capstan tail tension ``T0 exp(sum mu phi)`` and its growth pressure against
   ``max_pressure``; total length against ``tail_length``.
 
@@ -66,6 +68,10 @@ from vineplan.transitions import (
 HORIZONTAL_TOLERANCE = math.radians(5.0)
 #: an up component of the steer (|theta|) below this is "level", not against gravity
 LEVEL_TOLERANCE = math.radians(1.0)
+#: body pressure (Pa) an up steer is made at: the paper's anti-gravity sequence stops
+#: the pressure before it braces and steers up ("the pressure was reduced to 0 kPa",
+#: Sec. VII-C); its maze turns were steered at the operating pressure (Sec. VII-B)
+UP_STEER_PRESSURE_PA = 0.0
 
 # transition kinds
 PASSIVE, ACTIVE, COMPLIANT = 0, 1, 2
@@ -278,17 +284,37 @@ def steer_command(robot: Robot, direction: np.ndarray, gravity: np.ndarray
     return tc, bc, reached, residual
 
 
+def steer_vented(theta: Any) -> Any:
+    """Whether a steer command of joint angle ``theta`` (rad, float or (T,)) is made with
+    the body vented: an up steer (against gravity, ``theta < -LEVEL_TOLERANCE``) follows
+    the paper's anti-gravity sequence (stop pressure, brace, steer up, pressurise;
+    Sec. VII-C). bool or (T,) bool. The planner's brace rule and the supervisor's cycle
+    (``mission.legs_from_plan``: the leg's ``vent``) both take it from here."""
+    up = np.asarray(theta, dtype=float) < -LEVEL_TOLERANCE
+    return bool(up) if up.ndim == 0 else up
+
+
+def steer_pressure(robot: Robot, theta: Any) -> Any:
+    """Body pressure (Pa, float or (T,)) a steer of joint angle ``theta`` (rad) is made at:
+    :data:`UP_STEER_PRESSURE_PA` where :func:`steer_vented`, else the robot's
+    ``operating_pressure``."""
+    p = np.where(steer_vented(theta), UP_STEER_PRESSURE_PA, robot.operating_pressure)
+    return float(p) if p.ndim == 0 else p
+
+
 def _rolls_unbraced(robot: Robot, theta: np.ndarray, beta: np.ndarray, gravity: np.ndarray,
                     diameter: np.ndarray) -> np.ndarray:
     """(T,) bool: the unbraced body would roll out of tolerance for these steers
-    (``not statics.unbraced_steer_ok``), evaluated once per distinct (theta, beta,
-    gravity, diameter) row (bit patterns, :func:`_row_classes`): the rule is a function of
-    the pose alone, elementwise. ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in
-    frame {2}; ``diameter`` (T,) m."""
+    (``not statics.unbraced_steer_ok``) at the pressure they are made at
+    (:func:`steer_pressure`), evaluated once per distinct (theta, beta, gravity,
+    diameter) row (bit patterns, :func:`_row_classes`): the rule is a function of the pose
+    alone, elementwise. ``theta``, ``beta`` (T,) rad; ``gravity`` (T, 3) m/s^2 in frame
+    {2}; ``diameter`` (T,) m."""
     rows = np.column_stack((theta, beta, gravity, diameter))
     first, inverse = _row_classes(rows.view(np.int64))
     uniq = rows[first]
-    ok = unbraced_steer_ok(robot, uniq[:, 0], uniq[:, 1], uniq[:, 2:5], uniq[:, 5])
+    ok = unbraced_steer_ok(robot, uniq[:, 0], uniq[:, 1], uniq[:, 2:5], uniq[:, 5],
+                           pressure_pa=steer_pressure(robot, uniq[:, 0]))
     return ~np.asarray(ok, dtype=bool)[inverse]
 
 
@@ -415,10 +441,11 @@ def _steering_rules(robot: Robot, e_head: np.ndarray, e_dia: np.ndarray, e_count
         normal = np.cross(h_in[act], h_out[act])
         nn = np.linalg.norm(normal, axis=1)
         tilted = (nn > 1e-9) & (np.abs(normal[:, 2]) < np.cos(HORIZONTAL_TOLERANCE) * nn)
-        up = tc < -LEVEL_TOLERANCE
+        up = steer_vented(tc)
         by_gravity = (tc > LEVEL_TOLERANCE) & (np.abs(bc) <= LEVEL_TOLERANCE)
         # ... but only where the body, left unbraced, would roll out of tolerance
-        # (statics.unbraced_steer_ok: roll equilibrium against the pipe's clearance)
+        # (statics.unbraced_steer_ok: roll equilibrium against the pipe's clearance) at
+        # the pressure of the steer (an up steer vented: steer_pressure)
         # (asked only for the steers that would be braced, once per distinct pose: the
         # roll scan is a (256, T) grid, far the costliest rule on a big network)
         consider = np.flatnonzero(up | (tilted & ~by_gravity))
@@ -594,6 +621,7 @@ __all__ = [
     "LEVEL_TOLERANCE",
     "PASSIVE",
     "R_SELECT",
+    "UP_STEER_PRESSURE_PA",
     "PipeTable",
     "TransitionTable",
     "droop_ok",
@@ -606,6 +634,8 @@ __all__ = [
     "route_reasons",
     "route_tension",
     "steer_command",
+    "steer_pressure",
+    "steer_vented",
     "transition_reason",
     "transition_table",
     "within_limits",

@@ -21,6 +21,7 @@ import numpy as np
 
 from vineplan import port as P
 from vineplan.errors import InfeasibleRouteError, InvalidInputError
+from vineplan.feasibility import steer_vented
 from vineplan.kinematics import device_frame
 from vineplan.recording import Recorder
 from vineplan.supervisor import Leg, NewRoute, RouteStretch, Supervisor, SupervisorConfig
@@ -47,7 +48,9 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
     seen too).
 
     Arc lengths, headings, brace, spool angles and pressures are the plan's
-    (``segment_pressures_pa``: a leg grows on at the pressure of the stretch after it).
+    (``segment_pressures_pa``: a leg grows on at the pressure of the stretch after it);
+    an up steer vents (``vent``, :func:`vineplan.feasibility.steer_vented`, the pressure
+    the planner's brace rule assumed).
     """
     arcs = route_arcs(plan, network)
     pressures = list(getattr(plan, "segment_pressures_pa", ()) or ())
@@ -73,7 +76,7 @@ def legs_from_plan(plan: Any, robot: Any, network: Any) -> list[Leg]:
             "spool_angles": None if d.spool_angles is None or d.kind == "passive"
             else _vec(d.spool_angles),
             "brace": bool(d.brace), "pressure_pa": float(pressure), "alternatives": others,
-            "decision": i}))
+            "decision": i, "vent": d.kind != "passive" and steer_vented(float(d.theta))}))
     for k in range(1, len(plan.nodes) - 1):
         node, p_in, p_out = plan.nodes[k], plan.pipes[k - 1], plan.pipes[k]
         if (node, p_in) in seen_nodes or network.degree(node) < 3:
@@ -193,7 +196,8 @@ def run_mission(plan: Any, robot: Any, network: Any, port: P.RobotPort,
                   start=plan.start, goal=plan.goal, pipes=list(plan.pipes),
                   nodes=list(plan.nodes), length_m=plan.length_m,
                   legs=[{"junction": g.junction, "kind": g.kind, "steer_start_m": g.steer_start_m,
-                         "release_m": g.release_m, "brace": g.brace} for g in legs],
+                         "release_m": g.release_m, "brace": g.brace, "vent": g.vent}
+                        for g in legs],
                   port=port.capabilities.name, **(meta or {}))
         if isinstance(localizer, str):
             from vineplan.localization import make_estimator

@@ -550,10 +550,13 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
 
 
 def unbraced_steer_ok(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
-                      pipe_diameter: Any = None) -> Any:
+                      pipe_diameter: Any = None, pressure_pa: Any = None) -> Any:
     """Can the steer (theta, beta) be held with the brace retracted? bool or (T,) bool.
 
     True where the roll it causes (:func:`roll_equilibrium`) stays within
-    :func:`roll_tolerance`. Same arguments and shapes as :func:`roll_equilibrium`.
+    :func:`roll_tolerance`. Same arguments and shapes as :func:`roll_equilibrium`;
+    ``pressure_pa`` is the body pressure the steer is made at (None: the operating
+    pressure).
     """
-    return roll_equilibrium(robot, theta, beta, gravity, pipe_diameter).within_tolerance
+    return roll_equilibrium(robot, theta, beta, gravity, pipe_diameter,
+                            pressure_pa=pressure_pa).within_tolerance

@@ -208,6 +208,8 @@ class Supervisor:
         guard = {
             "brace": self.legs[self.k].brace if self.k < len(self.legs) else False,
             "no brace": not (self.k < len(self.legs) and self.legs[self.k].brace),
+            "vent": self._vents(),
+            "no vent": not self._vents(),
             "re-steers left": self._resteer,
             "no re-steer left: abort": not self._resteer,
             "stall retries left": self._stall_retries < self.cfg.max_stall_retries,
@@ -293,6 +295,20 @@ class Supervisor:
     def _leg(self) -> Leg | None:
         return self.legs[self.k] if self.k < len(self.legs) else None
 
+    def _vents(self) -> bool:
+        """The current leg steers with the body vented (an up steer, or braced)."""
+        leg = self._leg()
+        return leg is not None and (leg.vent or leg.brace)
+
+    def _resume_point(self, state: State) -> State:
+        """Where a mission resumes after a fault hold or a re-arm: steering re-steers, the
+        planned hold redoes the brace (the steer where the leg only vents), the brace
+        redoes the brace, growth states continue."""
+        leg = self._leg()
+        hold = S.BRACE if leg is not None and leg.brace else S.STEER
+        return {S.VERIFY: S.STEER, S.HOLD: hold, S.PREFLIGHT: S.PASSIVE, S.IDLE: S.PASSIVE,
+                S.DONE: S.PASSIVE, S.ABORTED: S.PASSIVE}.get(state, state)
+
     def _leg_pressure(self) -> float:
         leg = self._leg()
         p = leg.pressure_pa if leg is not None else (
@@ -303,10 +319,10 @@ class Supervisor:
         previous = self.state
         if target is S.SAFE and previous is not S.SAFE and not (
                 previous is S.HOLD and self._resume is not None):
-            self._resume = _resume_point(previous)
+            self._resume = self._resume_point(previous)
         if target is S.HOLD and event in ("sensor_fault", "rearm"):
             if event == "sensor_fault":
-                self._resume = _resume_point(previous)
+                self._resume = self._resume_point(previous)
             self._ok_since = None
         if target is S.HOLD and event == "at_steer_start":
             self._resume = None
@@ -346,17 +362,20 @@ class Supervisor:
                 self._send(P.Heartbeat())
                 self._last_hb = self.port.now()
             self._send(P.StopMotors())
-        else:  # the planned hold: pressure to 0 before bracing (Sec. VII-C)
+        else:  # the planned hold: pressure to 0 before bracing and steering up (Sec. VII-C)
             self._pressure_to(0.0)
 
     def _on_brace(self, event: str) -> None:
+        self._pressure_to(0.0)  # also when resumed after a fault hold (pressure kept)
         self._send(P.Brace(True))
 
     def _on_steer(self, event: str) -> None:
         leg = self._leg()
         assert leg is not None and leg.spool_angles is not None
         self._feed_to(0.0)  # at the junction's opening: steer, then grow through
-        if event in ("at_steer_start", "braced", "released"):
+        if self._vents():   # the anti-gravity sequence steers vented (Sec. VII-C)
+            self._pressure_to(0.0)
+        if event in ("at_steer_start", "braced", "vented", "released"):
             self._resteers = 0
             self._goal = np.asarray(leg.spool_angles, dtype=float)
             self._ik_warm = None
@@ -908,11 +927,6 @@ class Supervisor:
             replans=list(self.replans))
 
 
-def _resume_point(state: State) -> State:
-    """Where a mission resumes after a fault hold or a re-arm: steering re-steers, the
-    planned hold and the brace redo the brace, growth states continue."""
-    return {S.VERIFY: S.STEER, S.HOLD: S.BRACE, S.PREFLIGHT: S.PASSIVE, S.IDLE: S.PASSIVE,
-            S.DONE: S.PASSIVE, S.ABORTED: S.PASSIVE}.get(state, state)
 
 
 __all__ = [

@@ -60,9 +60,10 @@ def _table() -> tuple[Transition, ...]:
         T(S.PREFLIGHT, "ready", S.PASSIVE),
         T(S.PASSIVE, "near_steer_start", S.APPROACH),
         T(S.PASSIVE, "at_goal", S.DONE),
-        T(S.APPROACH, "at_steer_start", S.HOLD, "brace"),
-        T(S.APPROACH, "at_steer_start", S.STEER, "no brace"),
-        T(S.HOLD, "vented", S.BRACE),
+        T(S.APPROACH, "at_steer_start", S.HOLD, "vent"),
+        T(S.APPROACH, "at_steer_start", S.STEER, "no vent"),
+        T(S.HOLD, "vented", S.BRACE, "brace"),
+        T(S.HOLD, "vented", S.STEER, "no brace"),
         T(S.BRACE, "braced", S.STEER),
         T(S.STEER, "pulses_done", S.VERIFY),
         T(S.VERIFY, "on_target", S.GROW_THROUGH),
@@ -138,6 +139,9 @@ class Leg:
     leaving heading) of the junction's other pipes, to tell a wrong branch. ``decision``:
     the index of the plan's decision (change of heading) the leg runs, None for a
     junction the route goes straight through (no change of heading, watched only).
+    ``brace``: extend the brace before steering. ``vent``: steer with the body vented
+    (the paper's anti-gravity sequence: an up steer, ``feasibility.steer_vented``, the
+    pressure the planner's brace rule assumed); a braced leg vents too (Sec. VII-C).
     """
 
     index: int
@@ -157,6 +161,7 @@ class Leg:
     pressure_pa: float
     alternatives: tuple[tuple[str, tuple[float, float, float]], ...] = ()
     decision: int | None = None
+    vent: bool = False
 
     @property
     def steers(self) -> bool:

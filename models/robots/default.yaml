@@ -90,7 +90,7 @@ brace:
   roll_stiffness:        # torsional stiffness about the body axis while the brace is retracted (locked when braced)
     value: 0.2
     unit: N*m/rad
-    source: "estimate: the mount twists the inflated LDPE body behind it; a 50 mm body of ~50 um LDPE (G ~ 90 MPa) has GJ = 2 pi R^3 t G ~ 0.44 N*m^2/rad, over the ~2 m of body behind the tip that is not held by wall contact that is 0.22 N*m/rad; consistent with the paper steering its 45 deg maze turns unbraced (Sec. VI-C), which the roll tolerance of docs/robot_model.md allows above 0.11 N*m/rad; 0.2 taken"
+    source: "estimate: the mount twists the inflated LDPE body behind it; a 50 mm body of ~50 um LDPE (G ~ 90 MPa) has GJ = 2 pi R^3 t G ~ 0.44 N*m^2/rad, over the ~2 m of body behind the tip that is not held by wall contact that is 0.22 N*m/rad; consistent with the paper steering its 45 deg maze turns unbraced (Sec. VI-C), which the roll tolerance of docs/robot_model.md allows above 0.11 N*m/rad, and with it bracing the vented anti-gravity up steer (Sec. VII-C): vented (statics.VENTED_ROLL_FRACTION, 2 %) the body keeps 4 mN*m/rad, below the 8.1 mN*m/rad the raised 45 deg tip needs, for any value below 0.41 N*m/rad; 0.2 taken"
 
 growth:
   body_diameter:

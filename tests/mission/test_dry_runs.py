@@ -1,11 +1,12 @@
 """End-to-end dry runs through the simulator: every bundled network to every feasible
-goal, one run per fault kind, the anti-gravity branch as the default plan flies it
-(unbraced) and, for a body soft in torsion, with a brace that grips and one that does
-not, a steer left out seen as a wrong branch, and the same log from the same seed."""
+goal, one run per fault kind, the anti-gravity branch with the paper's braced sequence,
+with the brace taken out of the plan and with a brace that does not grip, a steer left
+out seen as a wrong branch, and the same log from the same seed."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
@@ -67,35 +68,71 @@ def _brace_commands(records):
             if r["type"] == "command" and r["command"] == "Brace"]
 
 
-@pytest.mark.parametrize("grip", [True, False], ids=["brace-grips", "brace-slips"])
-def test_the_anti_gravity_branch_follows_its_unbraced_plan(fly, grip):
-    # the default body holds the pure up steer unbraced (no roll torque in the roll
-    # model, docs/planner.md), so the plan does not brace and the brace plays no part
-    summary, records, plan = fly("antigravity", "IN", "UP_END", grip=grip)
-    assert [(d.junction, d.brace) for d in plan.steers] == [("ELBOW", False)]
-    assert summary.success and summary.pipes_taken == ["FEED", "UP"], summary
-    names = _states(records)
-    assert "hold" not in names and "brace" not in names
-    assert names[names.index("steer"):names.index("steer") + 3] == ["steer", "verify",
-                                                                      "grow_through"]
-    assert True not in _brace_commands(records)
+def _order(records):
+    """The anti-gravity sequence's commands in the order sent: vent, brace, up pulse,
+    pressurise, brace released."""
+    seq = []
+    for r in records:
+        if r["type"] != "command":
+            continue
+        c, f = r["command"], r["fields"]
+        if c == "SetPressure":
+            seq.append("vent" if f["pa"] == 0.0 else "pressurise")
+        elif c == "Brace":
+            seq.append("brace" if f["extend"] else "unbrace")
+        elif c == "MotorPWM" and f["motor"] == 2 and f["duty"] > 0:
+            seq.append("steer up")
+    return seq
 
 
-def test_a_body_soft_in_torsion_braces_on_the_anti_gravity_branch_and_succeeds(fly, soft_roll):
-    summary, records, plan = fly("antigravity", "IN", "UP_END", robot=soft_roll)
+def test_the_anti_gravity_branch_runs_the_papers_braced_sequence(fly):
+    # the paper's sequence (Sec. VII-C): stop pressure, brace, steer up, pressurise,
+    # release after the tip section passes; the vented body could not hold the up steer
+    # unbraced (docs/robot_model.md), so the default plan braces
+    summary, records, plan = fly("antigravity", "IN", "UP_END")
     assert [(d.junction, d.brace) for d in plan.steers] == [("ELBOW", True)]
     assert summary.success and summary.pipes_taken == ["FEED", "UP"], summary
     names = _states(records)
     i = names.index("hold")
-    assert names[i:i + 4] == ["hold", "brace", "steer", "verify"]
-    braces = _brace_commands(records)
-    assert True in braces and braces[-1] is False  # extended, then released
+    assert names[i:i + 6] == ["hold", "brace", "steer", "verify", "grow_through", "release"]
+    seq = _order(records)
+    j = seq.index("vent")
+    assert [k for n, k in enumerate(seq) if n >= j and (n == 0 or k != seq[n - 1])][:5] == \
+        ["vent", "brace", "steer up", "pressurise", "unbrace"]
+    # released once the tip section has passed the elbow: the tip end past r_eff + the
+    # joint spacing beyond the node (the leg's release arc)
+    unbrace_t = next(r["t"] for r in records if r["type"] == "command"
+                     and r["command"] == "Brace" and not r["fields"]["extend"] and r["t"] > 1.0)
+    arc = [r["arc_m"] for r in records if r["type"] == "truth" and r["t"] <= unbrace_t][-1]
+    assert arc >= [g for g in records[0]["legs"] if g["junction"] == "ELBOW"][0]["release_m"] - 0.005
+    # the brace held the roll while the tip was up
+    assert max(abs(r["roll"]) for r in records if r["type"] == "truth") < math.radians(1.0)
 
 
-def test_without_a_gripping_brace_it_fails_safely(fly, soft_roll):
-    summary, records, _ = fly("antigravity", "IN", "UP_END", grip=False, robot=soft_roll)
+def test_an_unbraced_up_steer_rolls_over_and_fails_safely(fly):
+    # the brace taken out of the plan: the supervisor still vents for the up steer
+    # (the pressure the planner's rule assumed), the vented body rolls over under the
+    # raised tip, verify sees the tip off target, re-steers, and aborts before growing
+    def unbraced(plan):
+        return dataclasses.replace(plan, decisions=tuple(
+            dataclasses.replace(d, brace=False) for d in plan.decisions))
+
+    summary, records, _ = fly("antigravity", "IN", "UP_END", edit=unbraced)
+    assert summary.final_state == "aborted" and not summary.goal_reached, summary
+    assert summary.reason == "verify_failed" and "UP" not in summary.pipes_taken
+    names = _states(records)
+    i = names.index("hold")
+    assert names[i:i + 3] == ["hold", "steer", "verify"] and "brace" not in names
+    assert "brace" not in _order(records)
+    assert max(abs(r["roll"]) for r in records if r["type"] == "truth") > math.radians(45.0)
+
+
+def test_without_a_gripping_brace_it_fails_safely(fly):
+    summary, records, _ = fly("antigravity", "IN", "UP_END", grip=False)
     assert summary.final_state == "aborted" and not summary.goal_reached
     assert "UP" not in summary.pipes_taken  # never grew into the branch
+    # the device cannot sense grip: it steers up, the unheld body rolls, verify sees it
+    assert summary.reason == "verify_failed", summary
     last = [r for r in records if r["type"] == "command"][-3:]
     assert {"command": "StopMotors", "fields": {}} in [
         {"command": r["command"], "fields": r["fields"]} for r in last]

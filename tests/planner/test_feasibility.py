@@ -32,32 +32,42 @@ def test_straight_on_is_passive_and_a_45_deg_branch_is_an_active_level_steer(rob
     assert math.degrees(table.beta[left]) == pytest.approx(-45.0)
 
 
-def test_up_branch_without_roll_needs_no_brace(robot):
-    # a straight-up steer puts no roll torque on the body, and 0.2 N*m/rad holds the
-    # inverted pendulum (m c g sin 45 = 0.0081 N*m/rad): the unbraced steer is feasible
+def test_up_branch_needs_the_brace_and_steers_up(robot):
+    # an up steer is made vented (the paper's anti-gravity sequence, steer_pressure), and
+    # the vented body (0.02 x 0.2 = 0.004 N*m/rad) cannot hold the inverted pendulum of a
+    # 45 deg up steer (m c g sin 45 = 0.0081 N*m/rad): it needs the brace
     net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
     table, _, rows = from_feed(net, robot)
-    up = rows["PU"]
-    assert not table.brace[up] and table.blocked[up] == fz.OK
-    assert math.degrees(table.theta[up]) == pytest.approx(-45.0)
-
-
-def test_up_branch_needs_the_brace_and_steers_up(soft_roll):
-    net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
-    table, _, rows = from_feed(net, soft_roll)
     up = rows["PU"]
     assert table.brace[up] and table.blocked[up] == fz.OK
     assert math.degrees(table.theta[up]) == pytest.approx(-45.0)  # theta < 0 is up
     assert table.direction[up][1] == pytest.approx(math.sqrt(0.5))
+    assert fz.steer_vented(table.theta[up]) and fz.steer_pressure(robot, table.theta[up]) == 0.0
 
 
-def test_brace_impossible_in_a_pipe_wider_than_its_reach(soft_roll):
+def test_up_branch_on_a_body_stiff_enough_vented_needs_no_brace(robot):
+    # the brace follows from the roll, not from the direction: a body whose vented
+    # stiffness (0.02 x 1.0 N*m/rad) holds the 45 deg inverted pendulum steers up unbraced
+    stiff = robot.with_(roll_stiffness=1.0)
+    net = star({"S": (turn_direction(0), 0.053), "U": (turn_direction(45, "up"), 0.053)})
+    table, _, rows = from_feed(net, stiff)
+    up = rows["PU"]
+    assert not table.brace[up] and table.blocked[up] == fz.OK
+
+
+def test_level_steers_are_made_at_the_operating_pressure(robot):
+    # the maze's turns were steered pressurised and unbraced (paper Sec. VII-B)
+    assert not fz.steer_vented(0.0) and fz.steer_pressure(robot, 0.0) == robot.operating_pressure
+    np.testing.assert_array_equal(fz.steer_vented(np.array([-0.5, 0.0, 0.3])), [True, False, False])
+
+
+def test_brace_impossible_in_a_pipe_wider_than_its_reach(robot):
     net = star({"S": (turn_direction(0), 0.1), "U": (turn_direction(45, "up"), 0.1)},
                feed_diameter=0.1)
-    table, pipes, rows = from_feed(net, soft_roll)
+    table, pipes, rows = from_feed(net, robot)
     up = rows["PU"]
     assert table.blocked[up] == fz.R_BRACE
-    assert fz.transition_reason(soft_roll, table, pipes, up) == \
+    assert fz.transition_reason(robot, table, pipes, up) == \
         "brace needed to steer F->PU but F is 100 mm > brace reach 61 mm"
 
 
@@ -168,9 +178,9 @@ def test_an_89_91_deg_tee_is_steered_both_ways(robot):
 
 def test_a_30_deg_rising_branch_is_a_braced_steer_not_a_passive_pass(soft_joint):
     # the unsteered tip droops ~41 deg and goes toward the level 45 deg branch instead;
-    # on a body soft in torsion (soft_roll's 0.004 N*m/rad) the up steer needs the brace
+    # the up steer, made vented, needs the brace
     net = star({"U": (turn_direction(30, "up"), 0.053), "L": (turn_direction(45), 0.053)})
-    table, _, rows = from_feed(net, soft_joint.with_(roll_stiffness=0.004))
+    table, _, rows = from_feed(net, soft_joint)
     assert table.kind[rows["PL"]] == fz.PASSIVE
     assert table.kind[rows["PU"]] == fz.ACTIVE and table.brace[rows["PU"]]
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 
-import yaml
-
 from vineplan.cli import main
 from vineplan.robot import bundled_robot_path
 
@@ -21,12 +19,8 @@ def test_plan_json(capsys):
 
 def test_plan_text_and_plot(tmp_path, capsys):
     png = tmp_path / "route.png"
-    # a body soft in torsion (0.004 N*m/rad), so that the up steer is braced
-    data = yaml.safe_load(bundled_robot_path("default").read_text())
-    data["brace"]["roll_stiffness"]["value"] = 0.004
-    soft = tmp_path / "soft_roll.yaml"
-    soft.write_text(yaml.safe_dump(data))
-    assert main(["--robot", str(soft), "plan", "antigravity", "--start", "IN", "--goal", "UP_END",
+    # the default body braces the vented up steer (docs/robot_model.md)
+    assert main(["plan", "antigravity", "--start", "IN", "--goal", "UP_END",
                  "--cost", "length", "--plot", str(png)]) == 0
     out = capsys.readouterr().out
     assert "ELBOW" in out and "BRACE" in out and "length cost" in out

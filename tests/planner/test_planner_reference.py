@@ -103,14 +103,15 @@ def test_the_maze_route_of_the_paper(robot):
     assert plan.decisions == plan.steers     # the straight passes are no change of heading
 
 
-@pytest.mark.parametrize("body", ["default", "soft_roll"])
-def test_the_anti_gravity_branch_braces_and_steers_up(robot, soft_roll, body):
-    # the paper braced (Fig. 10); the model braces only where the unbraced body would roll
-    # out of tolerance: the default body holds the straight-up steer, a soft one does not
-    robot = soft_roll if body == "soft_roll" else robot
+@pytest.mark.parametrize("body", ["default", "stiff_roll"])
+def test_the_anti_gravity_branch_braces_and_steers_up(robot, body):
+    # the paper braced (Fig. 10); the model braces only where the unbraced body, vented
+    # for the up steer, would roll out of tolerance: the default body (0.004 N*m/rad
+    # vented) does, one of 1.0 N*m/rad (0.02 vented > m c g sin 45 = 0.0081) does not
+    robot = robot.with_(roll_stiffness=1.0) if body == "stiff_roll" else robot
     plan = plan_route(load_network("antigravity"), robot, "IN", "UP_END")
     (d,) = plan.steers
-    assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", body == "soft_roll")
+    assert (d.junction, d.from_pipe, d.to_pipe, d.brace) == ("ELBOW", "FEED", "UP", body == "default")
     assert d.tip_direction == pytest.approx((0.0, np.sqrt(0.5), np.sqrt(0.5)), abs=1e-6)
     assert d.ik_status.startswith("reachable")
     # the pressure to grow through the elbow: capstan over its 45 deg turn (mu 0.3)

@@ -24,13 +24,12 @@ def planned(robot):
 
 
 @pytest.fixture(scope="session")
-def braced(soft_roll):
-    """(network, plan) of the anti-gravity branch for the body soft in torsion: its up
-    steer needs the brace, so the plan holds, braces, steers, grows through, releases
-    (the default body holds that steer unbraced and its plan never braces)."""
-    net = load_network("antigravity")
-    plan = plan_route(net, soft_roll, *MISSIONS["antigravity"])
-    assert any(d.brace for d in plan.decisions), "the soft-roll plan no longer braces"
+def braced(planned):
+    """(network, plan) of the anti-gravity branch: its up steer is made vented and the
+    vented body cannot hold it unbraced, so the plan holds, braces, steers, grows
+    through, releases (the paper's sequence, Sec. VII-C)."""
+    net, plan = planned["antigravity"]
+    assert any(d.brace for d in plan.decisions), "the anti-gravity plan no longer braces"
     return net, plan
 
 

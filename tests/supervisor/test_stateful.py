@@ -38,8 +38,7 @@ S = State
 
 
 @pytest.fixture(scope="module")
-def machine_class(soft_roll, braced):
-    robot = soft_roll
+def machine_class(robot, braced):
     net, plan = braced  # it holds, braces, steers, grows through, releases
     legs = legs_from_plan(plan, robot, net)
     cfg = SupervisorConfig()

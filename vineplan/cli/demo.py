@@ -3,8 +3,9 @@
 The main job: the 2D branching maze (Sec. VII-B) to its farthest feasible goal, planned,
 then run by the supervisor through the virtual serial device and the real link code
 (the simulator behind it, both ends on one x10 clock, hardware_io.clock); then the
-anti-gravity branch (Sec. VII-C), braced where the plan braces (the default body holds
-its pure up steer unbraced, so its plan does not), the same way. Each mission's plan, log and
+anti-gravity branch (Sec. VII-C) with the paper's sequence (stop pressure, brace, steer
+up, pressurise, release after the tip section passes: the plan braces the vented up
+steer), the same way. Each mission's plan, log and
 pictures go to a folder under ``--out`` (default ``out/demo``). ``--tour`` adds the
 earlier tour (robot model, workspace, IK, planned routes with pictures) first.
 """
