@@ -163,12 +163,45 @@ def _json_floats(values: Any) -> str:
     return _ENCODE(_clean(values))
 
 
+#: the last report's fields after the pressure (brace, grip, motors, environment, link
+#: quality, faults) and their JSON text: a simulator hands the same objects on while
+#: nothing changes (98 % of the maze mission's reports), so the text is reused when
+#: every one is the same object (immutable: the same text), never compared by value
+#: (0.0 and -0.0 are equal but write differently)
+_LAST_TAIL: list[Any] = [None] * 7
+
+
+def _tail_text(tm: P.Telemetry) -> str:
+    """The JSON text from ``,"brace":`` to the closing brace of a port-typed report."""
+    motors, env, faults = tm.motors, tm.environment, tm.faults
+    brace, grip, link = tm.brace, tm.brace_grip, tm.link_quality
+    last = _LAST_TAIL
+    if (last[0] is motors and last[1] is env and last[2] is faults and last[3] is brace
+            and last[4] is grip and last[5] is link):
+        return last[6]
+    jv = _json_value
+    motors_text = ",".join([
+        '{"running":' + jv(m.running) + ',"duty":' + jv(m.duty) + ',"stalled":' + jv(m.stalled)
+        + ',"current_a":' + jv(m.current_a) + "}" for m in motors])
+    env_text = "null" if env is None else (
+        '{"temperature_c":' + jv(env.temperature_c) + ',"relative_humidity":'
+        + jv(env.relative_humidity) + "}")
+    text = (',"brace":' + jv(brace) + ',"brace_grip":' + jv(grip) + ',"motors":['
+            + motors_text + "]" + ',"environment":' + env_text + ',"link_quality":' + jv(link)
+            + ',"faults":' + (_ENCODE(_clean(faults)) if faults else "[]") + "}")
+    last[:] = (motors, env, faults, brace, grip, link, text)
+    return text
+
+
 def telemetry_line(tm: P.Telemetry) -> str:
     """The recording line of a telemetry report (no newline): exactly
     ``Recorder.write("telemetry", tm.t, **fields)``'s text, written out for the port's
     own types (a log line at every tick)."""
-    imu, motors, env = tm.imu, tm.motors, tm.environment
-    if not _port_types(tm):
+    imu = tm.imu
+    if not (type(tm) is P.Telemetry and _LAST_TAIL[0] is tm.motors
+            and (imu is None or type(imu) is P.ImuSample)
+            and (tm.environment is None or type(tm.environment) is P.Environment)) \
+            and not _port_types(tm):
         d = telemetry_to_dict(tm)
         return _ENCODE({"type": "telemetry", "t": float(d.pop("t")), **d})
     jv, jf = _json_value, _json_floats
@@ -178,23 +211,29 @@ def telemetry_line(tm: P.Telemetry) -> str:
         imu_text = ('{"orientation":' + jf(imu.orientation) + ',"angular_rate":'
                     + jf(imu.angular_rate) + ',"linear_acceleration":'
                     + jf(imu.linear_acceleration) + ',"magnetic_field":'
-                    + jf(imu.magnetic_field) + ',"calibration":' + _ENCODE(_clean(imu.calibration))
+                    + jf(imu.magnetic_field) + ',"calibration":' + _calibration_text(imu.calibration)
                     + ',"acceleration":' + ("null" if imu.acceleration is None
                                             else jf(imu.acceleration)) + "}")
-    motors_text = ",".join([
-        '{"running":' + jv(m.running) + ',"duty":' + jv(m.duty) + ',"stalled":' + jv(m.stalled)
-        + ',"current_a":' + jv(m.current_a) + "}" for m in motors])
-    env_text = "null" if env is None else (
-        '{"temperature_c":' + jv(env.temperature_c) + ',"relative_humidity":'
-        + jv(env.relative_humidity) + "}")
-    faults = tm.faults
     return ('{"type":"telemetry","t":' + jv(float(tm.t)) + ',"imu":' + imu_text
             + ',"encoder_count":' + jv(tm.encoder_count)
             + ',"released_length_m":' + jv(tm.released_length_m)
-            + ',"pressure_pa":' + jv(tm.pressure_pa) + ',"brace":' + jv(tm.brace)
-            + ',"brace_grip":' + jv(tm.brace_grip) + ',"motors":[' + motors_text + "]"
-            + ',"environment":' + env_text + ',"link_quality":' + jv(tm.link_quality)
-            + ',"faults":' + (_ENCODE(_clean(faults)) if faults else "[]") + "}")
+            + ',"pressure_pa":' + jv(tm.pressure_pa) + _tail_text(tm))
+
+
+#: calibration tuple -> its JSON text (the BNO055 reports a handful of states)
+_CALIBRATIONS: dict[Any, str] = {}
+
+
+def _calibration_text(calibration: Any) -> str:
+    # ints only (as keys 1 == 1.0 == True, which write differently)
+    if type(calibration) is tuple and all(type(v) is int for v in calibration):
+        text = _CALIBRATIONS.get(calibration)
+        if text is None:
+            text = _ENCODE(calibration)
+            if len(_CALIBRATIONS) < 256:
+                _CALIBRATIONS[calibration] = text
+        return text
+    return _ENCODE(_clean(calibration))
 
 
 def _nan(v: Any) -> float:

@@ -51,6 +51,9 @@ from vineplan.supervisor_table import (
 S = State
 #: states in which the tip grows along a pipe: the localization is fed only then
 _GROWING = (S.PREFLIGHT, S.PASSIVE, S.APPROACH, S.GROW_THROUGH)
+#: fault flags that are a sensor problem always, and also once the pressure has settled
+_SENSOR_FLAGS = frozenset({P.Fault.IMU_STALE, P.Fault.ENCODER_FAULT})
+_SETTLED_FLAGS = _SENSOR_FLAGS | {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH}
 
 
 # ----------------------------------------------------------------------------- spools
@@ -140,6 +143,8 @@ class Supervisor:
         self.timeout = math.inf
         self._info: dict[str, Any] = {}
         self._last_imu: P.ImuSample | None = None
+        self._imu_finite: tuple[Any, bool] = (None, False)
+        self._motors_seen: tuple[Any, bool] = (None, False)
         self._safe_t = -math.inf
         device_hb = port.capabilities.heartbeat_period_s
         #: the host's heartbeat: at least twice per device period (its dead man trips at 2.5+)
@@ -505,7 +510,9 @@ class Supervisor:
     def _observe(self, tm: P.Telemetry) -> None:
         self.tm = tm
         self._last_tm_t = self.port.now()  # arrival on the host's clock (a link may lag)
-        fresh = tm.imu is not None and tm.imu.is_finite() and P.Fault.IMU_STALE not in tm.faults
+        # the IMU's finiteness, once per report (_sensor_problem asks it again)
+        self._imu_finite = (tm, tm.imu is not None and tm.imu.is_finite())
+        fresh = self._imu_finite[1] and P.Fault.IMU_STALE not in tm.faults
         if fresh and self.cfg.imu_repeat_is_stale and tm.imu == self._last_imu:
             fresh = False  # a frozen BNO055 repeats its last sample to the last bit
         if fresh:
@@ -523,22 +530,30 @@ class Supervisor:
             self.rec.telemetry(tm)
 
     def _sensor_problem(self, tm: P.Telemetry) -> str | None:
-        if tm.imu is not None and not tm.imu.is_finite():
+        seen, finite = self._imu_finite
+        if tm.imu is not None and not (finite if seen is tm else tm.imu.is_finite()):
             return "imu_nan"
         if tm.t - self._last_imu_t > self.cfg.imu_stale_s:
             return "imu_stale"
         if not math.isfinite(tm.pressure_pa) or not math.isfinite(tm.released_length_m):
             return "sensor_nan"
-        watched = {P.Fault.IMU_STALE, P.Fault.ENCODER_FAULT}
-        if tm.t - self._setpoint_t > self.cfg.pressure_settle_s:  # not while it settles
-            watched |= {P.Fault.PRESSURE_LOW, P.Fault.PRESSURE_HIGH}
-        flagged = tm.faults & watched
-        if flagged:
-            return min(f.value for f in flagged)
-        if (tm.t - self._setpoint_t > self.cfg.pressure_settle_s
-                and abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa):
+        settled = tm.t - self._setpoint_t > self.cfg.pressure_settle_s  # not while it settles
+        if tm.faults:
+            flagged = tm.faults & (_SETTLED_FLAGS if settled else _SENSOR_FLAGS)
+            if flagged:
+                return min(f.value for f in flagged)
+        if settled and abs(tm.pressure_pa - self._setpoint) > self.cfg.pressure_band_pa:
             return "pressure_out_of_band"
         return None
+
+    def _stalled(self, motors: tuple[P.MotorState, ...]) -> bool:
+        """Whether a motor reports a stall; the answer kept for the same (immutable) tuple,
+        which a port hands on while its motors do not change."""
+        last, answer = self._motors_seen
+        if motors is not last:
+            answer = any(m.stalled for m in motors)
+            self._motors_seen = (motors, answer)
+        return answer
 
     def _fault_event(self, tm: P.Telemetry) -> str | None:
         latched = tm.t > self._grace_until  # a re-armed device clears its latch within this
@@ -548,7 +563,7 @@ class Supervisor:
             return "heartbeat_lost"
         if P.Fault.TIP_LINK_LOST in tm.faults:
             return "link_lost"
-        if P.Fault.MOTOR_STALL in tm.faults or any(m.stalled for m in tm.motors):
+        if P.Fault.MOTOR_STALL in tm.faults or self._stalled(tm.motors):
             return "motor_stall"
         problem = self._sensor_problem(tm)
         if problem is not None and self.state not in (S.PREFLIGHT, S.HOLD):
