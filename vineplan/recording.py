@@ -167,15 +167,16 @@ def _json_floats(values: Any) -> str:
 #: quality, faults) and their JSON text: a simulator hands the same objects on while
 #: nothing changes (98 % of the maze mission's reports), so the text is reused when
 #: every one is the same object (immutable: the same text), never compared by value
-#: (0.0 and -0.0 are equal but write differently)
-_LAST_TAIL: list[Any] = [None] * 7
+#: (0.0 and -0.0 are equal but write differently). One tuple, read and replaced whole
+#: (atomic under the GIL: recorders on two threads never mix their texts)
+_LAST_TAIL: list[tuple[Any, ...]] = [(None,) * 7]
 
 
 def _tail_text(tm: P.Telemetry) -> str:
     """The JSON text from ``,"brace":`` to the closing brace of a port-typed report."""
     motors, env, faults = tm.motors, tm.environment, tm.faults
     brace, grip, link = tm.brace, tm.brace_grip, tm.link_quality
-    last = _LAST_TAIL
+    last = _LAST_TAIL[0]
     if (last[0] is motors and last[1] is env and last[2] is faults and last[3] is brace
             and last[4] is grip and last[5] is link):
         return last[6]
@@ -189,7 +190,7 @@ def _tail_text(tm: P.Telemetry) -> str:
     text = (',"brace":' + jv(brace) + ',"brace_grip":' + jv(grip) + ',"motors":['
             + motors_text + "]" + ',"environment":' + env_text + ',"link_quality":' + jv(link)
             + ',"faults":' + (_ENCODE(_clean(faults)) if faults else "[]") + "}")
-    last[:] = (motors, env, faults, brace, grip, link, text)
+    _LAST_TAIL[0] = (motors, env, faults, brace, grip, link, text)
     return text
 
 
@@ -198,7 +199,7 @@ def telemetry_line(tm: P.Telemetry) -> str:
     ``Recorder.write("telemetry", tm.t, **fields)``'s text, written out for the port's
     own types (a log line at every tick)."""
     imu = tm.imu
-    if not (type(tm) is P.Telemetry and _LAST_TAIL[0] is tm.motors
+    if not (type(tm) is P.Telemetry and _LAST_TAIL[0][0] is tm.motors
             and (imu is None or type(imu) is P.ImuSample)
             and (tm.environment is None or type(tm.environment) is P.Environment)) \
             and not _port_types(tm):

@@ -116,3 +116,19 @@ def test_telemetry_dict_and_line_are_the_generic_ones(tm):
     first, second, third = lines.getvalue().splitlines()
     assert first == second == third
     assert telemetry_line(tm) == first
+
+
+def test_a_reused_report_tail_writes_what_the_generic_encoder_writes():
+    # the line reuses the text of the fields after the pressure while they are the same
+    # objects; equal values that write differently (0.0 and -0.0) are other objects
+    zero, minus = (P.MotorState(False, 0.0, False),) * 3, (P.MotorState(False, -0.0, False),) * 3
+    reports = [P.Telemetry(t=0.1 * i, pressure_pa=5500.0 + i, motors=m)
+               for i, m in enumerate((zero, zero, minus, minus, zero))]
+    lines = [telemetry_line(tm) for tm in reports]
+    for tm, line in zip(reports, lines):
+        generic = telemetry_to_dict(_OtherTelemetry(
+            **{f.name: getattr(tm, f.name) for f in dataclasses.fields(tm)}))
+        out = io.StringIO()
+        Recorder(out).write("telemetry", generic.pop("t"), **generic)
+        assert line == out.getvalue().rstrip("\n")
+    assert '"duty":-0.0' in lines[2] and '"duty":-0.0' not in lines[4]
