@@ -120,6 +120,15 @@ def test_the_anti_gravity_branch_braces_and_steers_up(robot, body):
     assert d.distance_m == pytest.approx(0.3)
 
 
+def test_without_a_brace_the_anti_gravity_branch_is_refused_with_the_reason(robot):
+    # the brace disabled in the robot model (its reach the shell's 44 mm): the vented up
+    # steer cannot be braced in the 53 mm pipe, so no route (a mission stops before moving)
+    no_brace = robot.with_(brace_diameter=robot.outer_diameter)
+    with pytest.raises(vineplan.InfeasibleRouteError, match="brace needed to steer FEED->UP"):
+        plan_route(load_network("antigravity"), no_brace, "IN", "UP_END")
+    assert plan_route(load_network("antigravity"), no_brace, "IN", "STRAIGHT_END").braces == 0
+
+
 def test_grid_network_against_the_reference(long_reach):
     from vineplan.network.generators import grid_network
 
