@@ -133,6 +133,7 @@ class Supervisor:
         self._resteer = False
         self._stall_retries = 0
         self._goal = np.zeros(3)
+        self._goal_leg: int | None = None   # the leg whose steer self._goal is (None: a release's)
         self._loads = np.zeros(3)
         self._ik_warm: Any = None
         self._ok_since: float | None = None
@@ -380,9 +381,12 @@ class Supervisor:
         self._feed_to(0.0)  # at the junction's opening: steer, then grow through
         if self._vents():   # the anti-gravity sequence steers vented (Sec. VII-C)
             self._pressure_to(0.0)
-        if event in ("at_steer_start", "braced", "vented", "released"):
+        # a new steer; also a vented leg resumed into steer from its planned hold (a fault
+        # there, then a re-arm), which has no goal of this leg yet
+        if event in ("at_steer_start", "braced", "vented", "released") or self._goal_leg != self.k:
             self._resteers = 0
             self._goal = np.asarray(leg.spool_angles, dtype=float)
+            self._goal_leg = self.k
             self._ik_warm = None
         self._pulse_towards()
 
@@ -419,6 +423,7 @@ class Supervisor:
         elif event != "sensors_ok":  # a resumed release keeps its purpose
             self._after_release = "abort"
         self._feed_to(0.0)
+        self._goal_leg = None
         self._goal = np.minimum(np.asarray(self.cfg.spool_start, dtype=float),
                                 -self.cfg.release_slack)
         self._loads = np.zeros(3)

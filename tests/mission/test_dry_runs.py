@@ -127,6 +127,34 @@ def test_an_unbraced_up_steer_rolls_over_and_fails_safely(fly):
     assert max(abs(r["roll"]) for r in records if r["type"] == "truth") > math.radians(45.0)
 
 
+def test_a_vented_up_steer_resumes_into_its_steer_after_a_latched_fault(fly, robot):
+    # a body stiff enough vented (1.0 N*m/rad: 0.02 vented > m c g sin 45) steers up
+    # unbraced, still vented; an e-stop in its planned hold, then the operator's re-arm:
+    # it resumes into the steer, with the leg's own spool angles, and climbs
+    stiff = robot.with_(roll_stiffness=1.0)
+    done = set()
+
+    def operator(sup):
+        if sup.state.value == "hold" and "estop" not in done:
+            done.add("estop")
+            sup.estop()
+        elif sup.state.value == "safe" and "rearm" not in done:
+            done.add("rearm")
+            sup.rearm()
+
+    summary, records, plan = fly("antigravity", "IN", "UP_END", robot=stiff, on_tick=operator,
+                                 safe_wait_s=5.0)
+    assert [(d.junction, d.brace) for d in plan.steers] == [("ELBOW", False)]
+    assert summary.success and summary.pipes_taken == ["FEED", "UP"], summary
+    names = _states(records)
+    i = names.index("safe")
+    assert names[i - 1:i + 4] == ["hold", "safe", "hold", "steer", "verify"]
+    assert "brace" not in names and "vent" in _order(records)
+    # the steer's own spool angles: on target at the first verify, no IK correction
+    assert [r["name"] for r in records if r["type"] == "event"
+            and r["name"] in ("on_target", "off_target")][0] == "on_target"
+
+
 def test_without_a_gripping_brace_it_fails_safely(fly):
     summary, records, _ = fly("antigravity", "IN", "UP_END", grip=False)
     assert summary.final_state == "aborted" and not summary.goal_reached
