@@ -66,6 +66,8 @@ if TYPE_CHECKING:
     from vineplan.robot import Robot
 
 METHODS = ("dead-reckoning", "map")
+#: ``channel_diameter_m`` of an unknown channel: the droop's steps estimated (:class:`DroopSteps`)
+ESTIMATE = "estimate"
 
 
 class DeadReckoning:
@@ -84,7 +86,12 @@ class DeadReckoning:
     (:func:`vineplan.transitions.passive_droops`: gravity against the joint stiffness,
     bounded by the tip's play :func:`vineplan.transitions.tip_play` in a channel of
     that diameter), per sample at the body's
-    elevation. ``tip_chord_m`` (m, default 0: off): the IMU rides a rigid tip section
+    elevation; ``channel_diameter_m="estimate"`` (:data:`ESTIMATE`) for a channel of
+    unknown width: the play in a channel as wide as the body (the widest, 6.1 deg for
+    the paper device) to start with, moved by the droop's steps that :class:`DroopSteps`
+    finds in the IMU's pitch (the tip rising where the channel narrows below the body);
+    ``play`` holds the bound in force (rad), ``droop_steps`` the steps (arc m, rad).
+    ``tip_chord_m`` (m, default 0: off): the IMU rides a rigid tip section
     this long whose heading is the lumen's chord from its joint to the tip, so the
     integrated path is the section's midpoint's; the tip is that point plus half the
     section along the current heading (:func:`chord_tip_offset`). Other options: module
@@ -110,6 +117,14 @@ class DeadReckoning:
                                     "0 when the droop comes from channel_diameter_m")
         self.droop_model = None if channel_diameter_m is None else \
             DroopModel(robot, channel_diameter_m)
+        # an unknown channel: the widest play (any channel as wide as the body) to start
+        # with, then the droop's steps (DroopSteps) move the bound; the updates since the
+        # last `after` IMU samples are kept to redo them when a step is found among those
+        self.steps = DroopSteps() if channel_diameter_m == ESTIMATE else None
+        self.play = self.droop_model.widest_play if self.steps is not None else None
+        self._recent: list[list[tuple[float, np.ndarray, float]]] = []
+        #: (arc m, step rad) of each droop step found (an unknown channel)
+        self.droop_steps: list[tuple[float, float]] = []
         if o.shape != (3,) or not np.isfinite(o).all():
             raise InvalidInputError("origin", origin, "3 finite numbers, m")
         self.front = SensorFront(frame=frame, orientation=orientation,
@@ -125,9 +140,11 @@ class DeadReckoning:
 
     def update(self, tm: P.Telemetry) -> Estimate:
         """Advance by one sample and return the estimate."""
-        dl, rot, flags, _ = self.front.step(tm)
+        dl, rot, flags, fresh = self.front.step(tm)
         heading = rot[:, 1].copy()
-        if self.droop_model is not None:
+        if self.steps is not None:
+            heading = self._estimated_droop(dl, rot, fresh)
+        elif self.droop_model is not None:
             self.droop = self.droop_model.droop(heading, self.droop, self.arc)
             heading = pitch_up(rot, self.droop)
         self.position = self.position + dl * heading
@@ -137,6 +154,32 @@ class DeadReckoning:
         tip = self.position + chord_tip_offset(self.tip_chord_m, heading, self._first_heading) \
             if self.tip_chord_m and self._first_heading is not None else self.position.copy()
         return Estimate(tm.t, tip, heading, self.arc, flags=frozenset(flags))
+
+    def _estimated_droop(self, dl: float, rot: np.ndarray, fresh: bool) -> np.ndarray:
+        """The body's heading (3,) in an unknown channel: the passive droop within the
+        play estimated so far; a step of the droop found among the last IMU samples moves
+        the play (from the droop there) and redoes the updates since."""
+        model, steps = self.droop_model, self.steps
+        step = None
+        if fresh:
+            step = steps.push(self.arc, rot[:, 1])
+            self._recent.append([])
+            del self._recent[:-steps.after]
+        if step is not None:
+            first = self._recent[0][0] if self._recent[0] else (0.0, rot, self.droop)
+            target = first[2] - step        # the droop after the step
+            free = model.bounded(first[1][:, 1], first[2], math.inf)
+            self.play = math.inf if target >= free - math.radians(0.1) else max(target, 0.0)
+            self.droop_steps.append((self.arc, step))
+            for group in self._recent:
+                for k, (d_l, r, old) in enumerate(group):
+                    new = model.bounded(r[:, 1], old, self.play)
+                    self.position = self.position + d_l * (pitch_up(r, new) - pitch_up(r, old))
+                    group[k] = (d_l, r, new)
+        self.droop = model.bounded(rot[:, 1], self.droop, self.play)
+        if self._recent:
+            self._recent[-1].append((dl, rot, self.droop))
+        return pitch_up(rot, self.droop)
 
 
 def chord_tip_offset(chord_m: float, heading: np.ndarray, first_heading: np.ndarray) -> np.ndarray:
@@ -164,24 +207,31 @@ def pitch_up(rotation: np.ndarray, angle: float) -> np.ndarray:
 class DroopModel:
     """The passive tip's droop below the body (rad) from the robot's statics
     (:func:`vineplan.transitions.passive_droops`), bounded by its play in a channel of
-    ``diameter_m`` (m, or a function of the arc travelled, m -> m). Cached per degree of
-    the body's elevation and per diameter (a solve costs about 1.5 ms)."""
+    ``diameter_m`` (m, or a function of the arc travelled, m -> m; or ``"estimate"``: an
+    unknown channel, see :class:`DroopSteps`). Cached per degree of the body's elevation
+    and per bound (a solve costs about 1.5 ms)."""
 
-    def __init__(self, robot: Robot | None, diameter_m: float | Callable[[float], float]):
+    def __init__(self, robot: Robot | None,
+                 diameter_m: float | Callable[[float], float] | str):
         from vineplan.robot import load_robot
+        from vineplan.transitions import tip_play
 
-        if not callable(diameter_m) and not (isinstance(diameter_m, (int, float))
-                                             and math.isfinite(diameter_m) and diameter_m > 0):
+        if not (callable(diameter_m) or diameter_m == ESTIMATE
+                or (isinstance(diameter_m, (int, float)) and math.isfinite(diameter_m)
+                    and diameter_m > 0)):
             raise InvalidInputError("channel_diameter_m", diameter_m,
-                                    "a diameter > 0 m, or a function of the arc (m -> m)")
+                                    f"a diameter > 0 m, a function of the arc (m -> m) or "
+                                    f"'{ESTIMATE}'")
         self.robot = load_robot() if robot is None else robot
         self.diameter_m = diameter_m
+        #: the largest play, in any channel at least as wide as the body (rad)
+        self.widest_play = float(tip_play(self.robot, self.robot.body_diameter))
         self._cache: dict[tuple[int, float], float] = {}
 
     def droop(self, tip_heading: np.ndarray, last_droop: float, arc_m: float) -> float:
         """Droop (rad) for the tip's measured heading (3,) unit, frame z up, taken as
-        drooped by ``last_droop`` rad, at the arc ``arc_m`` m."""
-        from vineplan.transitions import passive_droops, tip_play
+        drooped by ``last_droop`` rad, at the arc ``arc_m`` m (a given diameter only)."""
+        from vineplan.transitions import tip_play
 
         d = self.diameter_m(arc_m) if callable(self.diameter_m) else self.diameter_m
         try:
@@ -190,17 +240,101 @@ class DroopModel:
             d = math.nan
         if not (math.isfinite(d) and d > 0):
             raise InvalidInputError("channel_diameter_m", d, f"a diameter > 0 m at arc {arc_m:.3f} m")
+        # bounded by the play (tip_play: in a channel wider than the body, the body's
+        # own wall bounds the tilt), as the simulator's lumen cone holds its tip
+        return self.bounded(tip_heading, last_droop, float(tip_play(self.robot, d)))
+
+    def bounded(self, tip_heading: np.ndarray, last_droop: float, limit: float) -> float:
+        """Droop (rad) for the tip's measured heading (3,) unit, taken as drooped by
+        ``last_droop`` rad, at most ``limit`` rad (the play the walls leave; inf: none)."""
+        from vineplan.transitions import passive_droops
+
         elevation = math.asin(max(-1.0, min(1.0, float(tip_heading[2])))) + last_droop
-        key = (round(math.degrees(elevation)), d)
+        key = (round(math.degrees(elevation)), round(min(limit, 10.0), 6))
         hit = self._cache.get(key)
         if hit is None:
             e = math.radians(key[0])
-            # bounded by the play (tip_play: in a channel wider than the body, the body's
-            # own wall bounds the tilt), as the simulator's lumen cone holds its tip
             hit = self._cache[key] = float(passive_droops(
                 self.robot, np.array([[0.0, math.cos(e), math.sin(e)]]),
-                limit=np.array([float(tip_play(self.robot, d))]))[0])
+                limit=None if limit == math.inf else np.array([limit]))[0])
         return hit
+
+
+class DroopSteps:
+    """Steps of the tip section's droop in an unknown channel, from the IMU's pitch.
+
+    The IMU's elevation is the channel's (the lumen's chord over the tip section) minus
+    the droop; one sample cannot tell them apart. But along a gentle channel the chord
+    turns continuously with the arc, while the droop steps where the play the walls
+    leave changes (the tip rests on the wall: a channel narrower than the body holds it
+    higher, :func:`vineplan.transitions.tip_play`; a junction's opening lets it fall
+    free). So a step of the elevation against the line through the ``before`` samples
+    before it, of at least ``threshold_deg`` over each of the ``after`` samples after it
+    (the same sign, each at least half the threshold: a bend's ramp starts from zero),
+    where the heading turned less than ``max_turn_deg`` over those ``before`` samples,
+    is the droop's. (In a sharp corner the section's free axis, the body's at the joint,
+    flips as the joint passes the vertex and the heading jumps across its play: that is
+    a turn, not a droop step, and it comes after a section's length of turning.)
+    :meth:`push` takes one IMU sample and returns the step found (rad, positive: the tip
+    rose), else None. Defaults (estimates): 25 samples before (0.5 s at 50 Hz, 1 cm of
+    growth at 2 cm/s), 5 after (0.1 s), 0.75 deg (about 4 sigma of a 5-sample median of
+    the BNO055's 0.3 deg jitter against the line; a channel 1 mm narrower than the body
+    raises the tip about 1 deg), 1.5 deg of turn (the burrow's bend turns 0.2 deg over
+    1 cm; the lab's 45 deg corners 4.6). Limits: a gradual change of the channel's width
+    is taken as slope; a step within a sharp bend is missed.
+    """
+
+    def __init__(self, threshold_deg: float = 0.75, before: int = 25, after: int = 10,
+                 max_turn_deg: float = 1.5):
+        if not (0 < threshold_deg < 90 and 0 < max_turn_deg < 90):
+            raise InvalidInputError("threshold_deg, max_turn_deg", (threshold_deg, max_turn_deg),
+                                    "degrees in (0, 90)")
+        if not (isinstance(before, int) and before >= 10 and isinstance(after, int) and after >= 1):
+            raise InvalidInputError("before, after", (before, after), "integers >= 10 and >= 1")
+        self.threshold = math.radians(threshold_deg)
+        self.min_cos = math.cos(math.radians(max_turn_deg))
+        self.before, self.after = before, after
+        self.arc: list[float] = []
+        self.heading: list[np.ndarray] = []
+
+    def push(self, arc_m: float, heading: np.ndarray) -> float | None:
+        """Take the IMU's heading (3,) unit, frame z up, at the arc ``arc_m`` (m); the
+        droop's step (rad, the elevation's rise) between the last ``after`` samples and
+        those before them, or None."""
+        self.arc.append(arc_m)
+        self.heading.append(heading)
+        n, b = self.before + self.after, self.before
+        if len(self.arc) > n:
+            del self.arc[0], self.heading[0]
+        if len(self.arc) < n:
+            return None
+        h = np.asarray(self.heading)
+        s = np.asarray(self.arc)
+        e = np.arcsin(np.clip(h[:, 2], -1.0, 1.0))
+        level, slope = _line(s[:b], e[:b])
+        r = e[b:] - (level + slope * (s[b:] - s[:b].mean()))
+        step = float(np.median(r))
+        sign = math.copysign(1.0, step)
+        if abs(step) < self.threshold or float(np.min(r * sign)) < 0.5 * self.threshold:
+            return None
+        # a step, not a ramp: flat over the samples after it (a bend's chord turns on)
+        _, trend = _line(s[b:], r)
+        if abs(trend) * float(s[-1] - s[b]) >= 0.5 * self.threshold:
+            return None
+        k = max(b // 5, 1)
+        u, v = h[:k].sum(axis=0), h[b - k:b].sum(axis=0)
+        if float(u @ v) < self.min_cos * float(np.linalg.norm(u) * np.linalg.norm(v)):
+            return None   # turning: a bend's, not a droop's
+        # the samples after the step start the next line
+        del self.arc[:b], self.heading[:b]
+        return step
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(mean of y, least-squares slope of y against x; 0 if x does not vary)."""
+    xm, ym = float(x.mean()), float(y.mean())
+    var = float(((x - xm) ** 2).sum())
+    return ym, float(((x - xm) @ (y - ym)) / var) if var > 1e-12 else 0.0
 
 
 def make_estimator(method: str, network: PipeNetwork | None = None,
@@ -242,6 +376,8 @@ __all__ = [
     "TIP_CHORD_M",
     "DeadReckoning",
     "DroopModel",
+    "DroopSteps",
+    "ESTIMATE",
     "Estimate",
     "Flag",
     "MapMatcher",

@@ -6,9 +6,10 @@ channel's wall, drooped below the lumen's chord by the play: 6.1 deg in B1 and B
 gives a path lagging the tip by half the section (dx 6-10 % short, the bend 6-7 %
 short) and descending by the droop (dz negative where the truth climbs 73 mm); with the
 tip model (:func:`vineplan.localization.chord_tip_offset`, the droop from the robot's
-passive-droop model in the channel's diameter) the extents are within 5 % of the
-simulator's ground truth. Seeds 0, 1, 2 of the simulator (fixed). Figures:
-docs/localization.md.
+passive-droop model) the extents are within 5 % of the simulator's ground truth, with
+the channel's diameters unknown (``channel_diameter_m="estimate"``: the droop of a
+channel as wide as the body, its step where B3 narrows found in the IMU's pitch) as
+with them given. Seeds 0, 1, 2 of the simulator (fixed). Figures: docs/localization.md.
 """
 
 from __future__ import annotations
@@ -71,12 +72,34 @@ def truth(log, burrow, frame: str = "world") -> np.ndarray:
 
 
 @pytest.mark.parametrize("frame", ["world", "initial"])
-def test_burrow_extents_within_5_percent_with_the_tip_model(burrow_log, burrow, diameter_along,
-                                                            frame):
+def test_burrow_extents_within_5_percent_without_the_diameters(burrow_log, burrow, frame):
     assert burrow_log.truth[-1]["pipe"] == "B3"
-    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
+    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m="estimate")
     want = truth(burrow_log, burrow, frame)
     assert got == pytest.approx(want, rel=0.05)      # issue 14: dx, dy, dz, bend within 5 %
+
+
+@pytest.mark.parametrize("frame", ["world", "initial"])
+def test_burrow_extents_within_5_percent_with_the_true_diameters(burrow_log, burrow,
+                                                                 diameter_along, frame):
+    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
+    assert got == pytest.approx(truth(burrow_log, burrow, frame), rel=0.05)
+
+
+def test_the_estimate_finds_where_the_channel_narrows(burrow_log, burrow):
+    """One droop step, where the tip enters B3 (48 mm, narrower than the 50 mm body), of
+    the difference of the plays; the play in force after it is B3's."""
+    robot = load_robot()
+    path = route_path(burrow)
+    k2 = path.arc[np.flatnonzero(path.segment_pipe == path.pipes.index("B3"))[0]]
+    est = make_estimator("dead-reckoning", burrow, tip_chord_m=R_EFF, channel_diameter_m="estimate")
+    run(est, burrow_log.telemetry)
+    assert len(est.droop_steps) == 1
+    arc, step = est.droop_steps[0]
+    assert arc == pytest.approx(k2, abs=0.01)        # found within 1 cm of growth
+    b3 = float(tip_play(robot, burrow.pipes["B3"].diameter))
+    assert step == pytest.approx(float(tip_play(robot, 0.05)) - b3, abs=math.radians(0.3))
+    assert est.play == pytest.approx(b3, abs=math.radians(0.3))
 
 
 def test_without_the_chord_the_path_lags_the_tip(burrow_log, burrow, diameter_along):

@@ -176,3 +176,56 @@ def test_droop_model_raises_a_level_heading_by_the_play():
     assert dr.droop == pytest.approx(play)
     assert e.heading == pytest.approx([math.cos(play), 0.0, math.sin(play)], abs=1e-12)
     assert e.position == pytest.approx(0.1 * e.heading, abs=1e-12)
+
+
+def level_stream(elevation_deg, arcs):
+    """Samples of a tip heading along +y at the given elevations (deg), at the arcs (m)."""
+    for k, (e, a) in enumerate(zip(elevation_deg, arcs)):
+        h = math.radians(e) / 2.0           # about world x: {imu} y -> (0, cos e, sin e)
+        yield sample(0.02 * k, 2.0 * a, (math.cos(h), math.sin(h), 0.0, 0.0))
+
+
+def test_droop_steps_find_a_step_not_a_ramp_nor_a_turn():
+    from vineplan.localization import DroopSteps
+
+    arcs = np.arange(60) * 4e-4                       # 0.4 mm a sample
+    flat = np.full(60, -6.1)
+    cases = {
+        "step": np.where(np.arange(60) < 40, -6.1, -4.0),
+        "ramp": np.where(np.arange(60) < 40, -6.1, -6.1 + 500.0 * (arcs - arcs[40])),  # 0.5 deg/mm
+        "flat": flat,
+    }
+    found = {}
+    for name, el in cases.items():
+        ds = DroopSteps()
+        steps = [ds.push(a, np.array([0.0, math.cos(math.radians(e)), math.sin(math.radians(e))]))
+                 for a, e in zip(arcs, el)]
+        found[name] = [s for s in steps if s is not None]
+    assert found["step"] == [pytest.approx(math.radians(2.1), abs=1e-9)]
+    assert found["ramp"] == [] and found["flat"] == []
+    # the same step after a turning stretch (a sharp corner's heading) is a turn's
+    ds = DroopSteps()
+    yaw = np.radians(np.where(np.arange(60) < 40, 0.5 * np.arange(60), 20.0))
+    el = np.radians(cases["step"])
+    turned = [ds.push(a, np.array([np.cos(e) * np.sin(y), np.cos(e) * np.cos(y), np.sin(e)]))
+              for a, e, y in zip(arcs, el, yaw)]
+    assert all(s is None for s in turned)
+
+
+def test_an_estimated_droop_follows_a_narrowing_and_keeps_the_path_level():
+    """A level pipe whose tip is raised from the widest play to 4 deg after 16 mm: the
+    estimate keeps the path level (the heading of a channel as wide as the body first,
+    the step found and the samples after it redone)."""
+    from vineplan.robot import load_robot
+    from vineplan.transitions import tip_play
+
+    widest = math.degrees(float(tip_play(load_robot(), load_robot().body_diameter)))
+    n = 100
+    arcs = np.arange(n) * 4e-4
+    el = np.where(np.arange(n) < 40, -widest, -4.0)
+    dr = DeadReckoning(frozen_samples=None, channel_diameter_m="estimate")
+    est = [dr.update(tm) for tm in level_stream(el, arcs)]
+    assert len(dr.droop_steps) == 1
+    assert dr.play == pytest.approx(math.radians(4.0), abs=1e-6)
+    assert est[-1].position[2] == pytest.approx(0.0, abs=1e-6)
+    assert est[-1].position[1] == pytest.approx(arcs[-1], abs=1e-6)

@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from vineplan.errors import InvalidInputError
-from vineplan.localization import METHODS, TIP_CHORD_M, Flag
+from vineplan.localization import ESTIMATE, METHODS, TIP_CHORD_M, Flag
 from vineplan.localization_eval import localize, plot_localization, read_stream
 from vineplan.network.io import bundled_networks, load_network
 
@@ -50,24 +51,35 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="map the channel (dead reckoning in the initial pose frame): write "
                         "PREFIX.csv, PREFIX.yaml, PREFIX.stl and PREFIX.png; with the robot's "
                         "tip section (--tip-chord) and its passive droop in the channel")
-    p.add_argument("--channel-diameter", type=float, default=0.05, metavar="M",
+    p.add_argument("--channel-diameter", default="estimate", metavar="M|estimate",
                    help="--channel: the channel's diameter, m, for the tip's droop (bounded "
-                        "by its play there) and the mesh (default 0.05, an estimate: the "
-                        "robot cannot measure it)")
+                        "by its play there) and the mesh; default 'estimate': the droop in "
+                        "a channel as wide as the body, its steps found in the IMU's pitch "
+                        "(where the channel narrows below the body), the mesh the body's "
+                        "diameter")
     p.set_defaults(func=run)
 
 
 def _channel(stream: Any, prefix: str, robot: Any, tip_chord_m: float | None,
-             diameter_m: float, pitch_offset_deg: float | None = None) -> dict[str, Any]:
+             diameter_m: float | str, pitch_offset_deg: float | None = None) -> dict[str, Any]:
     from vineplan.localization import make_estimator
     from vineplan.localization import run as run_estimator
     from vineplan.mapping import plot_channel, reconstruct_channel
     from vineplan.network.io import save_network
 
-    if not (diameter_m > 0):
-        raise InvalidInputError("--channel-diameter", diameter_m, "a diameter > 0 m")
+    if diameter_m == ESTIMATE:
+        mesh_m = robot.body_diameter
+    else:
+        try:
+            diameter_m = mesh_m = float(diameter_m)
+        except ValueError:
+            diameter_m = mesh_m = math.nan
+        if not (diameter_m > 0):
+            raise InvalidInputError("--channel-diameter", diameter_m,
+                                    f"a diameter > 0 m or '{ESTIMATE}'")
     chord = robot.r_eff if tip_chord_m is None else tip_chord_m
-    # the droop: given by hand, else the passive droop in a channel of diameter_m
+    # the droop: given by hand, else the passive droop in a channel of diameter_m (or
+    # in one as wide as the body, its steps estimated: DroopSteps)
     droop: dict[str, Any] = {"channel_diameter_m": diameter_m} if pitch_offset_deg is None \
         else {"pitch_offset_deg": pitch_offset_deg}
     estimator = make_estimator("dead-reckoning", frame="initial", tip_chord_m=chord,
@@ -79,12 +91,12 @@ def _channel(stream: Any, prefix: str, robot: Any, tip_chord_m: float | None,
     files = {
         "csv": str(channel.to_csv(base.with_suffix(".csv"))),
         "network": str(save_network(channel.to_network(base.name or "channel",
-                                                       diameter_m=diameter_m),
+                                                       diameter_m=mesh_m),
                                     base.with_suffix(".yaml"))),
         "picture": str(plot_channel(channel, base.with_suffix(".png"))),
     }
     mesh_path = base.with_suffix(".stl")
-    channel.to_mesh(diameter_m=diameter_m).export(mesh_path)
+    channel.to_mesh(diameter_m=mesh_m).export(mesh_path)
     files["mesh"] = str(mesh_path)
     return {"extents": channel.extents().to_dict(), "files": files}
 
