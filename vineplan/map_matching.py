@@ -164,7 +164,6 @@ class MapMatcher:
         self.scale = 1.0 + self.rng.normal(0.0, self.scale_sigma, self.n)
         self.travel = self.s + np.nan_to_num(self.route_base[d0])
         self.w = np.full(self.n, 1.0 / self.n)
-        self.w = np.full(self.n, 1.0 / self.n)
         self.odometry_arc = 0.0
         self.bad = 0
         self._lost_at = 0.0
@@ -181,6 +180,34 @@ class MapMatcher:
         self._straight = bool(np.array_equal(self.table.first, self.table.last))
         self._block = np.zeros((0, self.n))
         self._block_i = 0
+        self._past_end = False   # whether a particle's arc may be past its state's end
+        self._est_seg = -1       # the estimate's segment when _estimate found it, else -1
+        self._run = self._collinear_runs(max(self.chord, 0.02))
+        self._state_changed()
+
+    def _collinear_runs(self, reach: float) -> np.ndarray:
+        """(S,) for each segment j, the first segment i of its state such that i .. j - 1
+        are collinear with j, or one starting at least ``reach`` m before j's start (the
+        tip section, ``reach`` long, lies on j's line when its joint is on i .. j)."""
+        tb = self.table
+        run = np.arange(len(tb.seg_len))
+        for j in range(len(run)):
+            lo, i = int(tb.first[tb.seg_state[j]]), j
+            while (i > lo and tb.seg_lo[i] > tb.seg_lo[j] - reach
+                   and float(tb.seg_dir[i - 1] @ tb.seg_dir[j]) >= 1.0 - 1e-9):
+                i -= 1
+            run[j] = i
+        return run
+
+    def _state_changed(self) -> None:
+        """Cache what the filter reads per particle from its state (after any change of
+        ``state``): the state's length, and its first and last segments."""
+        tb = self.table
+        self._end = tb.length[self.state]
+        self._one_state = bool((self.state == self.state[0]).all())
+        if not self._straight:
+            self._first, self._last = tb.first[self.state], tb.last[self.state]
+            self._base = tb.base[self.state]
 
     def _transition_choices(self, route: tuple[str, ...], s_node: int,
                             p_off: float) -> dict[int, tuple[np.ndarray, np.ndarray]]:
@@ -225,13 +252,18 @@ class MapMatcher:
         self.s += step
         self.travel += step
         tb = self.table
-        for _ in range(8):  # pipes shorter than one step are crossed in turn
-            over = self.s > tb.length[self.state]
+        crossed = False
+        for i in range(8):  # pipes shorter than one step are crossed in turn
+            over = self.s > self._end
             if not over.any():
+                if i == 0:
+                    self._past_end = False   # no particle past its state's end
                 break
+            self._past_end = True
             over &= self._open[self.state]
             if not over.any():
                 break
+            crossed = True
             for d in np.unique(self.state[over]):
                 idx = np.flatnonzero(over & (self.state == d))
                 choice = self._choices.get(int(d))
@@ -240,6 +272,9 @@ class MapMatcher:
                 self.s[idx] -= tb.length[d]
                 self.prev[idx] = d
                 self.state[idx] = nxt[np.minimum(pick, len(nxt) - 1)]
+            self._state_changed()
+        if crossed:
+            self._past_end = bool((self.s > self._end).any())
         np.maximum(self.s, 0.0, out=self.s)
 
     def _likelihood(self, seg: np.ndarray, heading: np.ndarray,
@@ -260,13 +295,14 @@ class MapMatcher:
         """
         measured = heading if measured is None else measured
         tb = self.table
-        if len(tb.seg_len) <= 4 * self.n:
-            cos = (self._dir @ heading)[seg]
+        per_segment = len(tb.seg_len) <= 4 * self.n
+        if per_segment:   # the likelihood of each segment's direction, then gathered
+            lik = self._vmf(self._dir @ heading)[seg]
         else:
-            cos = self._dir[seg] @ heading
+            lik = self._vmf(self._dir[seg] @ heading)
         chord = self.chord
-        if chord > 0:
-            inside = np.flatnonzero((self.s < chord) & (self.prev >= 0))
+        if chord > 0 and self.s.min() < chord:
+            inside = ((self.s < chord) & (self.prev >= 0)).nonzero()[0]
             if len(inside):
                 sc = np.maximum(self.s[inside], 0.0)
                 pv, sg = self.prev[inside], seg[inside]
@@ -275,9 +311,9 @@ class MapMatcher:
                     back = tb.seg_dir[j]
                     u = tb.seg_dir[sg] * sc[:, None] + back * (chord - sc)[:, None]
                 else:   # the previous pipe's segment holding the joint, chord - sc before its end
-                    j = np.searchsorted(tb.seg_g, tb.base[pv] + tb.length[pv] - (chord - sc),
-                                        side="right") - 1
-                    j = np.clip(j, tb.first[pv], tb.last[pv])
+                    j = tb.seg_g.searchsorted(tb.base[pv] + tb.length[pv] - (chord - sc),
+                                              side="right") - 1
+                    j = np.minimum(np.maximum(j, tb.first[pv]), tb.last[pv])
                     back = tb.seg_dir[j]
                     # the chord from the joint to the tip (the joint's point on the previous
                     # pipe's polyline, extended straight back past its start)
@@ -286,13 +322,18 @@ class MapMatcher:
                 u /= np.maximum(np.sqrt((u * u).sum(axis=1)), 1e-12)[:, None]
                 if not self.droop:
                     free = back
-                elif len(tb.seg_len) <= 4 * self.n:
+                elif per_segment:
                     free = self._drooped_dirs()[j]
                 else:
                     free = pitched_rows(back, -self.droop)
                 st = self.state[inside]
                 held = section_heading(u, free, self._play_cos[st], self._play_sin[st])
-                cos[inside] = held @ measured
+                lik[inside] = self._vmf(held @ measured)
+        return lik
+
+    def _vmf(self, cos: np.ndarray) -> np.ndarray:
+        """Likelihood of headings at ``cos`` (the cosine of the angle) from the expected:
+        von Mises-Fisher, mixed with ``outlier_probability`` of anything."""
         vmf = np.exp(np.maximum(self.kappa * (cos - 1.0), -50.0))
         return vmf if self.outlier == 0 else (1.0 - self.outlier) * vmf + self.outlier
 
@@ -318,8 +359,8 @@ class MapMatcher:
         tb = self.table
         if self._straight:
             return tb.first[self.state]
-        j = np.searchsorted(tb.seg_g, tb.base[self.state] + self.s, side="right") - 1
-        return np.clip(j, tb.first[self.state], tb.last[self.state])
+        j = tb.seg_g.searchsorted(self._base + self.s, side="right") - 1
+        return np.minimum(np.maximum(j, self._first), self._last)
 
     def _reseed(self, heading: np.ndarray, centre: np.ndarray, radius: float) -> None:
         """Half the particles onto segments whose direction explains ``heading``."""
@@ -361,6 +402,8 @@ class MapMatcher:
                 self.state[k3] = r
                 self.s[k3] = np.clip(odo - rb[r] + self.rng.normal(0.0, 0.005, len(k3)),
                                      0.0, tb.length[r])
+        self._state_changed()
+        self._past_end = True
         self.prev[k] = self.route_prev[self.state[k]]   # came in along the route (if on it)
         seg = self._segments()[k]
         # arc from the start: along the route where the new place is on it, else the old
@@ -387,13 +430,15 @@ class MapMatcher:
         seg = self._segments()
         if fresh:
             lik = self._likelihood(seg, heading, measured)
-            predictive = float(self.w @ lik)  # p(heading | past), the weights normalised
+            weighted = self.w * lik
+            predictive = float(weighted.sum())  # p(heading | past), the weights normalised
             # a particle pushed past a dead end claims the tip grows into the wall
-            if self._dead_ends:
-                push = self.s - tb.length[self.state]
+            if self._dead_ends and self._past_end:
+                push = self.s - self._end
                 if (push > 0).any():
                     np.maximum(push, 0.0, out=push)
                     lik = lik * np.exp(-0.5 * (push / self.dead_end_sigma) ** 2)
+                    weighted = None
             explained = (predictive - self.outlier) / (1.0 - self.outlier)  # the vMF part
             self.bad = self.bad + 1 if explained < self.lost_lik else 0
             if self.bad >= self.lost_samples:
@@ -403,12 +448,17 @@ class MapMatcher:
                 self._reseed(heading, centre, 0.02 + moved)
                 seg = self._segments()
                 self.w = self._likelihood(seg, heading, measured)
+                self.w /= self.w.sum()
                 self.bad = 0
             else:
                 if self.bad == 0:
                     self._lost_at = self.odometry_arc
-                self.w = self.w * lik
-            self.w /= self.w.sum()
+                if weighted is None:
+                    self.w = self.w * lik
+                    self.w /= self.w.sum()
+                else:   # its sum is the predictive
+                    weighted /= predictive
+                    self.w = weighted
         w = self.w
         est = self._estimate(tm.t, w, seg, heading, flags, dl)
         if (self.droop_estimation or self.yaw_estimation) and fresh and dl != 0.0:
@@ -441,15 +491,14 @@ class MapMatcher:
         if s < max(self.chord, 0.02) or est.remaining_m < self._ahead[d]:
             return
         lo, hi = int(tb.first[d]), int(tb.last[d])
-        if lo == hi:
-            j = jj = lo
-        else:
-            starts = tb.seg_lo[lo:hi + 1]
-            j = lo + max(int(np.searchsorted(starts, s, side="right")) - 1, 0)
-            jj = lo + max(int(np.searchsorted(starts, s - max(self.chord, 0.02), side="right")) - 1, 0)
-        u = tb.seg_dir[j]
-        if jj < j and float(np.min(tb.seg_dir[jj:j] @ u)) < 1.0 - 1e-9:
+        j = self._est_seg
+        if j < 0:
+            j = lo if lo == hi else lo + max(
+                int(tb.seg_lo[lo:hi + 1].searchsorted(s, side="right")) - 1, 0)
+        i = int(self._run[j])
+        if i > lo and tb.seg_lo[i] > s - max(self.chord, 0.02):
             return   # the section spans a vertex: its heading is not the segment's
+        u = tb.seg_dir[j]
         hm = math.hypot(float(measured[0]), float(measured[1]))
         hu = math.hypot(float(u[0]), float(u[1]))
         if hm < 1e-3 or hu < 1e-3:
@@ -472,6 +521,7 @@ class MapMatcher:
         idx = np.minimum(np.searchsorted(np.cumsum(w), pos), self.n - 1)
         self.state, self.s, self.travel = self.state[idx], self.s[idx], self.travel[idx]
         self.prev = self.prev[idx]
+        self._state_changed()
         self.scale = self.scale[idx] + self.rng.normal(0.0, 0.02 * self.scale_sigma, self.n)
         self.w = np.full(self.n, 1.0 / self.n)
 
@@ -479,33 +529,37 @@ class MapMatcher:
                   flags: set[Flag], dl: float) -> Estimate:
         tb = self.table
         n_states = len(tb.length)
-        if n_states <= 8 * self.n:
-            states, inv = None, self.state
-            mass_state = np.bincount(self.state, weights=w, minlength=n_states)
-        else:  # a big network: count only the states particles are in (bounded by n)
-            states, inv = np.unique(self.state, return_inverse=True)
-            mass_state = np.bincount(inv, weights=w)
-        pair = mass_state + mass_state[self._partner] if states is None else None
-        if pair is not None:
-            k = int(np.argmax(pair))              # a state of the most likely pipe
-            k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
-            # past the node or not first, then which way: a cloud straddling a node
-            # whose pipes on share its front would otherwise name the pipe behind by
-            # plurality (on the maze, most misses in the first 10 mm past a node)
-            nxt = tb.succ[tb.soff[k]:tb.soff[k + 1]]
-            if len(nxt) > 1 and float(mass_state[nxt].sum()) > mass_state[k]:
-                k = int(nxt[np.argmax(mass_state[nxt])])
-            d, mass = k, float(pair[k])
-            sel = None
+        if self._one_state:   # the whole cloud in one state (most samples)
+            states = mass_state = sel = None
+            d, mass, single = int(self.state[0]), float(w.sum()), True
         else:
-            pipe_of = states >> 1
-            pm = np.bincount(np.searchsorted(np.unique(pipe_of), pipe_of), weights=mass_state)
-            best = np.unique(pipe_of)[int(np.argmax(pm))]
-            cand = np.flatnonzero(pipe_of == best)
-            k = int(cand[np.argmax(mass_state[cand])])
-            d, mass = int(states[k]), float(pm.max())
-            sel = (self.state >> 1) == best
-        single = mass_state[d] >= 1.0 - 1e-9 if states is None else False
+            if n_states <= 8 * self.n:
+                states = None
+                mass_state = np.bincount(self.state, weights=w, minlength=n_states)
+            else:  # a big network: count only the states particles are in (bounded by n)
+                states, inv = np.unique(self.state, return_inverse=True)
+                mass_state = np.bincount(inv, weights=w)
+            if states is None:
+                pair = mass_state + mass_state[self._partner]
+                k = int(np.argmax(pair))              # a state of the most likely pipe
+                k = k if mass_state[k] >= mass_state[k ^ 1] else k ^ 1
+                # past the node or not first, then which way: a cloud straddling a node
+                # whose pipes on share its front would otherwise name the pipe behind by
+                # plurality (on the maze, most misses in the first 10 mm past a node)
+                nxt = tb.succ[tb.soff[k]:tb.soff[k + 1]]
+                if len(nxt) > 1 and float(mass_state[nxt].sum()) > mass_state[k]:
+                    k = int(nxt[np.argmax(mass_state[nxt])])
+                d, mass = k, float(pair[k])
+                sel = None
+            else:
+                pipe_of = states >> 1
+                pm = np.bincount(np.searchsorted(np.unique(pipe_of), pipe_of), weights=mass_state)
+                best = np.unique(pipe_of)[int(np.argmax(pm))]
+                cand = np.flatnonzero(pipe_of == best)
+                k = int(cand[np.argmax(mass_state[cand])])
+                d, mass = int(states[k]), float(pm.max())
+                sel = (self.state >> 1) == best
+            single = mass_state[d] >= 1.0 - 1e-9 if states is None else False
         if single:  # (almost) all the weight in one state: no selection needed
             ws, sg, st, ss, travel = w, seg, self.state, self.s, self.travel
         else:
@@ -514,16 +568,18 @@ class MapMatcher:
             ws = w[sel]
             ws = ws / ws.sum()
             sg, st, ss, travel = seg[sel], self.state[sel], self.s[sel], self.travel[sel]
-        if self._dead_ends:
+        if self._dead_ends and self._past_end:
             ss = np.minimum(ss, tb.length[st])
         if single:  # one state: the point at the mean arc (the particles' mean point but
             # for the curvature times the arc variance, micrometres)
             s_mean = min(float(ws @ ss), float(tb.length[d]))
             lo, hi = int(tb.first[d]), int(tb.last[d])
             j = lo if lo == hi else lo + max(
-                int(np.searchsorted(tb.seg_lo[lo:hi + 1], s_mean, side="right")) - 1, 0)
+                int(tb.seg_lo[lo:hi + 1].searchsorted(s_mean, side="right")) - 1, 0)
             position = tb.seg_a[j] + (s_mean - tb.seg_lo[j]) * tb.seg_dir[j]
+            self._est_seg = j
         else:
+            self._est_seg = -1
             position = ws @ (tb.seg_a[sg] + (ss - tb.seg_lo[sg])[:, None] * tb.seg_dir[sg])
             in_d = st == d
             s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
@@ -551,13 +607,16 @@ class MapMatcher:
             flags.add(Flag.ENCODER_SLIP)
         pid = d >> 1
         if len(self.route):   # most of the weight off the route (in one pipe or several)
-            off = self._off_state if states is None else ~self.on_route[states >> 1]
-            if float(mass_state[off].sum()) > 0.5:
-                flags.add(Flag.OFF_ROUTE)
-        return Estimate(t, position, heading, arc, pipe=self._pipe_ids[pid],
-                        confidence=min(mass, 1.0), to_node=self._node_ids[int(tb.node_to[d])],
-                        remaining_m=max(float(tb.length[d]) - s_mean, 0.0), pipe_arc_m=s_mean,
-                        flags=frozenset(flags))
+            if mass_state is None:
+                if self._off_state[d]:
+                    flags.add(Flag.OFF_ROUTE)
+            else:
+                off = self._off_state if states is None else ~self.on_route[states >> 1]
+                if float(mass_state[off].sum()) > 0.5:
+                    flags.add(Flag.OFF_ROUTE)
+        return Estimate.of(t, position, heading, arc, self._pipe_ids[pid], min(mass, 1.0),
+                           self._node_ids[int(tb.node_to[d])],
+                           max(float(tb.length[d]) - s_mean, 0.0), s_mean, frozenset(flags))
 
 
 __all__ = ["TIP_CHORD_M", "MapMatcher"]

@@ -21,6 +21,8 @@ from vineplan import port as P
 from vineplan.errors import InvalidInputError
 from vineplan.tolerances import tol
 
+_new = object.__new__
+
 #: the tip advances half the released body length (eversion of a doubled tube; paper Sec. V-B)
 ADVANCE_RATIO = 0.5
 
@@ -57,6 +59,20 @@ class Estimate:
     remaining_m: float | None = None
     pipe_arc_m: float | None = None
     flags: frozenset[Flag] = field(default_factory=frozenset)
+
+    @classmethod
+    def of(cls, t: float, position: np.ndarray, heading: np.ndarray, arc_m: float,
+           pipe: str | None, confidence: float | None, to_node: str | None,
+           remaining_m: float | None, pipe_arc_m: float | None,
+           flags: frozenset[Flag]) -> Estimate:
+        """The estimate ``Estimate(...)`` gives with every field passed (equal), built
+        without the frozen ``__init__``'s per-field ``object.__setattr__``, for the
+        estimators' per-sample path (as :meth:`vineplan.port.Telemetry.of`)."""
+        o = _new(cls)
+        o.__dict__.update(t=t, position=position, heading=heading, arc_m=arc_m, pipe=pipe,
+                          confidence=confidence, to_node=to_node, remaining_m=remaining_m,
+                          pipe_arc_m=pipe_arc_m, flags=flags)
+        return o
 
 
 def quaternion_matrix(q: Sequence[float]) -> np.ndarray:
@@ -124,6 +140,7 @@ class SensorFront:
         pitch_offset = _angle("pitch_offset_deg", pitch_offset_deg)
         c, s_ = math.cos(pitch_offset), math.sin(pitch_offset)
         self.mount = np.array([[1.0, 0.0, 0.0], [0.0, c, -s_], [0.0, s_, c]])
+        self._mounted = pitch_offset != 0.0    # else the mount is the identity
         self.length: float | None = None
         self.rotation: np.ndarray | None = None    # output-frame rotation of the last good sample
         self.correction = np.eye(3)                # output frame <- IMU's world
@@ -204,7 +221,9 @@ class SensorFront:
                 raw = self._imu_rotation(imu, tm.t)
                 if self.rotation is None:
                     self._set_frame(raw)
-                self.rotation = self.correction @ raw @ self.mount
+                self.rotation = self.correction @ raw
+                if self._mounted:
+                    self.rotation = self.rotation @ self.mount
                 fresh = True
         self.t_prev = tm.t
         if self.rotation is None:
