@@ -2,7 +2,9 @@
 
 Streams: the synthetic BNO055-like stream (vineplan.synthetic, 100 Hz, 2 cm/s) through
 the laboratory 3D pipe system (lab3d) and the burrow, seeds 0..4. Prints, per
-estimator, the CPU time per update (median of 3 passes) and its ratio to a baseline
+estimator, the CPU time per update (the least and the median of 5 passes: the least is
+the one the other jobs of a shared machine disturbed least; the target is checked on
+it) and its ratio to a baseline
 measured in the same run (one 3x3 matrix-vector product in numpy per sample, the floor
 of any per-sample numpy work), the updates per second and the margin over the IMU's
 100 Hz; then the accuracy: position error against ground truth and the paper's tracking
@@ -12,6 +14,12 @@ jobs on a shared machine do not inflate as they do wall time (both are printed);
 status 1 if missed.
 
     .venv/bin/python benchmarks/bench_localize.py
+    .venv/bin/python benchmarks/bench_localize.py --against /tmp/mainref   # before/after
+
+``--against DIR``: another checkout of the project (e.g. ``git archive main | tar -x -C
+/tmp/mainref``); the map matcher's passes over both streams are run alternately with
+that code and this, ``--rounds`` times each (benchmarks/against.py), and the CPU ratio
+printed: a before/after that the machine's load does not bias.
 """
 
 from __future__ import annotations
@@ -27,8 +35,12 @@ IMU_HZ = 100.0
 SEEDS = range(5)
 
 
-def per_update_us(make, telemetry, passes: int = 3) -> tuple[float, float]:
-    """(CPU, wall) microseconds per update, medians over ``passes`` runs of the stream.
+PASSES = 5
+
+
+def per_update_us(make, telemetry, passes: int = PASSES) -> tuple[float, float, float]:
+    """(least CPU, median CPU, median wall) microseconds per update over ``passes`` runs
+    of the stream.
 
     CPU time (time.process_time) is this process's own: it does not count the time the
     other jobs on a shared machine take the cores, which wall time does."""
@@ -40,11 +52,12 @@ def per_update_us(make, telemetry, passes: int = 3) -> tuple[float, float]:
             est.update(tm)
         cpu.append((time.process_time() - c0) / len(telemetry) * 1e6)
         wall.append((time.perf_counter() - w0) / len(telemetry) * 1e6)
-    return statistics.median(cpu), statistics.median(wall)
+    return min(cpu), statistics.median(cpu), statistics.median(wall)
 
 
-def baseline_us(telemetry, passes: int = 3) -> float:
-    """CPU microseconds per sample of one 3x3 matrix-vector product in numpy."""
+def baseline_us(telemetry, passes: int = PASSES) -> float:
+    """CPU microseconds per sample of one 3x3 matrix-vector product in numpy (least of
+    ``passes``)."""
     r = np.eye(3)
     times = []
     for _ in range(passes):
@@ -52,7 +65,7 @@ def baseline_us(telemetry, passes: int = 3) -> float:
         for tm in telemetry:
             r @ np.asarray(tm.imu.orientation[1:])
         times.append((time.process_time() - c0) / len(telemetry) * 1e6)
-    return statistics.median(times)
+    return min(times)
 
 
 def main() -> int:
@@ -71,6 +84,8 @@ def main() -> int:
         "dead-reckoning (fused)": (lambda: make_estimator("dead-reckoning", lab), stream),
         "dead-reckoning (tip)": (lambda: make_estimator(
             "dead-reckoning", lab, tip_chord_m=0.0883, channel_diameter_m=0.05), stream),
+        "dead-reckoning (tip, est.)": (lambda: make_estimator(
+            "dead-reckoning", lab, tip_chord_m=0.0883, channel_diameter_m="estimate"), stream),
         "dead-reckoning (ahrs)": (lambda: make_estimator("dead-reckoning", lab, orientation="ahrs"),
                                   stream),
         "map (256 particles)": (lambda: make_estimator("map", lab, seed=0), stream),
@@ -79,9 +94,10 @@ def main() -> int:
     }
     cost = {}
     for name, (make, s) in rows.items():
-        us, wall = per_update_us(make, s.telemetry)
+        us, med, wall = per_update_us(make, s.telemetry)
         cost[name] = us
-        print(f"  {name:24s}: {us:7.1f} us CPU/update ({us / base:5.1f}x baseline; wall {wall:6.1f} us), "
+        print(f"  {name:26s}: {us:7.1f} us CPU/update ({us / base:5.1f}x baseline; median "
+              f"{med:6.1f}, wall {wall:6.1f} us), "
               f"{1e6 / us:7.0f} updates/s, {1e6 / us / IMU_HZ:5.0f}x the IMU rate")
 
     print("accuracy, mean over seeds 0..4 (errors in mm):")
@@ -110,5 +126,48 @@ def main() -> int:
     return 0 if ok else 1
 
 
+def one_run() -> int:
+    """One timed pass of the map matcher over the lab3d and the burrow streams in this
+    process (the least of 3), as a JSON line (for --against)."""
+    import json
+
+    from vineplan.localization import make_estimator
+    from vineplan.network import load_network
+    from vineplan.synthetic import synthetic_stream
+
+    cpu = wall = simulated = 0.0
+    for name in ("lab3d", "burrow"):
+        net = load_network(name)
+        tel = synthetic_stream(net, seed=0).telemetry
+        best = None
+        for _ in range(3):
+            est = make_estimator("map", net, seed=0)
+            c0, w0 = time.process_time(), time.perf_counter()
+            for tm in tel:
+                est.update(tm)
+            run = (time.process_time() - c0, time.perf_counter() - w0)
+            best = run if best is None or run[0] < best[0] else best
+        cpu, wall, simulated = cpu + best[0], wall + best[1], simulated + tel[-1].t - tel[0].t
+    print(json.dumps({"cpu": cpu, "wall": wall, "simulated": simulated}))
+    return 0
+
+
+def cli() -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        return one_run()
+    if args.against:
+        from against import compare_trees
+
+        return compare_trees(__file__, args.against, args.rounds)
+    return main()
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli())

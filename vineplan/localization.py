@@ -372,12 +372,12 @@ def run(estimator: DeadReckoning | MapMatcher, telemetry: Iterable[P.Telemetry])
 
 __all__ = [
     "ADVANCE_RATIO",
+    "ESTIMATE",
     "METHODS",
     "TIP_CHORD_M",
     "DeadReckoning",
     "DroopModel",
     "DroopSteps",
-    "ESTIMATE",
     "Estimate",
     "Flag",
     "MapMatcher",

@@ -32,6 +32,9 @@ from vineplan.transitions import tip_play
 #: VI-A), for reference: the matcher takes ``tip_chord_m`` from its robot model
 #: (:attr:`vineplan.robot.Robot.r_eff`), of which this is the bundled default's value
 TIP_CHORD_M = 0.0883
+# the reductions without the ndarray methods' Python wrappers (the same results)
+_sum, _any, _min = np.add.reduce, np.logical_or.reduce, np.minimum.reduce
+
 #: resolution of the droop in the expected headings, rad (0.06 deg: far below the IMU's noise)
 DROOP_QUANTUM_RAD = 1e-3
 
@@ -182,6 +185,11 @@ class MapMatcher:
         self._block_i = 0
         self._past_end = False   # whether a particle's arc may be past its state's end
         self._est_seg = -1       # the estimate's segment when _estimate found it, else -1
+        # per state, as Python numbers for the estimate's scalar path
+        self._length_of = self.table.length.tolist()
+        self._segs_of = list(zip(self.table.first.tolist(), self.table.last.tolist()))
+        self._to_node_of = [arr.node_ids[i] for i in self.table.node_to.tolist()]
+        self._off_of = self._off_state.tolist()
         self._run = self._collinear_runs(max(self.chord, 0.02))
         self._state_changed()
 
@@ -200,13 +208,15 @@ class MapMatcher:
         return run
 
     def _state_changed(self) -> None:
-        """Cache what the filter reads per particle from its state (after any change of
-        ``state``): the state's length, and its first and last segments."""
+        """Cache what the filter reads per particle from its state and previous state
+        (after any change of ``state`` or ``prev``): the state's length, its last segment
+        and base arc, whether all particles share one state, one previous state."""
         tb = self.table
         self._end = tb.length[self.state]
         self._one_state = bool((self.state == self.state[0]).all())
+        self._one_prev = bool((self.prev == self.prev[0]).all())
         if not self._straight:
-            self._first, self._last = tb.first[self.state], tb.last[self.state]
+            self._last = tb.last[self.state]
             self._base = tb.base[self.state]
 
     def _transition_choices(self, route: tuple[str, ...], s_node: int,
@@ -255,7 +265,7 @@ class MapMatcher:
         crossed = False
         for i in range(8):  # pipes shorter than one step are crossed in turn
             over = self.s > self._end
-            if not over.any():
+            if not _any(over):
                 if i == 0:
                     self._past_end = False   # no particle past its state's end
                 break
@@ -301,9 +311,12 @@ class MapMatcher:
         else:
             lik = self._vmf(self._dir[seg] @ heading)
         chord = self.chord
-        if chord > 0 and self.s.min() < chord:
-            inside = ((self.s < chord) & (self.prev >= 0)).nonzero()[0]
-            if len(inside):
+        if chord > 0 and _min(self.s) < chord:
+            inside = ((self.s < chord) if self._one_prev and self.prev[0] >= 0
+                      else (self.s < chord) & (self.prev >= 0)).nonzero()[0]
+            if len(inside) and self._straight and self._one_state and self._one_prev:
+                lik[inside] = self._vmf(self._held_one(np.maximum(self.s[inside], 0.0), measured))
+            elif len(inside):
                 sc = np.maximum(self.s[inside], 0.0)
                 pv, sg = self.prev[inside], seg[inside]
                 if self._straight:   # straight pipes: from the node, back and on
@@ -330,6 +343,28 @@ class MapMatcher:
                 held = section_heading(u, free, self._play_cos[st], self._play_sin[st])
                 lik[inside] = self._vmf(held @ measured)
         return lik
+
+    def _held_one(self, sc: np.ndarray, measured: np.ndarray) -> np.ndarray:
+        """(k,) cosines between ``measured`` (3,) and the tip section's heading for
+        particles ``sc`` (k,) m past the node, all in one state of a network of straight
+        pipes and all come from one state: the general case of :meth:`_likelihood`
+        (:func:`vineplan.tip_sensors.section_heading` about the chord from the joint,
+        ``chord - sc`` back along the previous pipe, to the tip) with the vectors
+        shared, in scalars per particle."""
+        tb, chord = self.table, self.chord
+        st, pv = int(self.state[0]), int(self.prev[0])
+        j = int(tb.last[pv])
+        a, back = tb.seg_dir[tb.first[st]], tb.seg_dir[j]
+        free = back if not self.droop else self._drooped_dirs()[j]
+        pc, ps = float(self._play_cos[st]), float(self._play_sin[st])
+        # u = a sc + back (chord - sc) = chord back + sc (a - back), normalised
+        u = sc[:, None] * (a - back) + chord * back
+        inv = 1.0 / np.sqrt(np.maximum(np.einsum("ij,ij->i", u, u), 1e-24))
+        um, t = (u @ measured) * inv, (u @ free) * inv
+        fm = float(free @ measured)
+        # the cone's edge towards free: (pc u + ps w / |w|), w = free - t u, |w|^2 = 1 - t^2
+        edge = pc * um + ps * (fm - t * um) / np.sqrt(np.maximum(1.0 - t * t, 1e-24))
+        return np.where(t >= pc, fm, edge)
 
     def _vmf(self, cos: np.ndarray) -> np.ndarray:
         """Likelihood of headings at ``cos`` (the cosine of the angle) from the expected:
@@ -359,8 +394,10 @@ class MapMatcher:
         tb = self.table
         if self._straight:
             return tb.first[self.state]
+        # s >= 0 (the filter keeps it so): the search finds the state's first segment or
+        # a later one; at or past the state's end it may find the next state's
         j = tb.seg_g.searchsorted(self._base + self.s, side="right") - 1
-        return np.minimum(np.maximum(j, self._first), self._last)
+        return np.minimum(j, self._last)
 
     def _reseed(self, heading: np.ndarray, centre: np.ndarray, radius: float) -> None:
         """Half the particles onto segments whose direction explains ``heading``."""
@@ -402,9 +439,9 @@ class MapMatcher:
                 self.state[k3] = r
                 self.s[k3] = np.clip(odo - rb[r] + self.rng.normal(0.0, 0.005, len(k3)),
                                      0.0, tb.length[r])
+        self.prev[k] = self.route_prev[self.state[k]]   # came in along the route (if on it)
         self._state_changed()
         self._past_end = True
-        self.prev[k] = self.route_prev[self.state[k]]   # came in along the route (if on it)
         seg = self._segments()[k]
         # arc from the start: along the route where the new place is on it, else the old
         # arc plus the signed distance from the old estimate to the new place
@@ -423,7 +460,7 @@ class MapMatcher:
             c, s_ = math.cos(self.yaw_offset), math.sin(self.yaw_offset)
             measured = np.array([c * measured[0] - s_ * measured[1],
                                  s_ * measured[0] + c * measured[1], measured[2]])
-        heading = pitched(measured, self.droop) if self.droop else measured.copy()
+        heading = pitched(measured, self.droop) if self.droop else measured
         self.odometry_arc += dl
         self._advance(dl)
         tb = self.table
@@ -431,7 +468,7 @@ class MapMatcher:
         if fresh:
             lik = self._likelihood(seg, heading, measured)
             weighted = self.w * lik
-            predictive = float(weighted.sum())  # p(heading | past), the weights normalised
+            predictive = float(_sum(weighted))  # p(heading | past), the weights normalised
             # a particle pushed past a dead end claims the tip grows into the wall
             if self._dead_ends and self._past_end:
                 push = self.s - self._end
@@ -531,7 +568,7 @@ class MapMatcher:
         n_states = len(tb.length)
         if self._one_state:   # the whole cloud in one state (most samples)
             states = mass_state = sel = None
-            d, mass, single = int(self.state[0]), float(w.sum()), True
+            d, mass, single = int(self.state[0]), float(_sum(w)), True
         else:
             if n_states <= 8 * self.n:
                 states = None
@@ -572,8 +609,8 @@ class MapMatcher:
             ss = np.minimum(ss, tb.length[st])
         if single:  # one state: the point at the mean arc (the particles' mean point but
             # for the curvature times the arc variance, micrometres)
-            s_mean = min(float(ws @ ss), float(tb.length[d]))
-            lo, hi = int(tb.first[d]), int(tb.last[d])
+            s_mean = min(float(ws @ ss), self._length_of[d])
+            lo, hi = self._segs_of[d]
             j = lo if lo == hi else lo + max(
                 int(tb.seg_lo[lo:hi + 1].searchsorted(s_mean, side="right")) - 1, 0)
             position = tb.seg_a[j] + (s_mean - tb.seg_lo[j]) * tb.seg_dir[j]
@@ -585,12 +622,12 @@ class MapMatcher:
             s_mean = float(np.dot(ws[in_d], ss[in_d]) / ws[in_d].sum())
         self._est_state = d
         arc = float(ws @ travel)
-        spread = math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0))
         # odometry check: when the cloud is tight, the gap between the map's arc and the
         # odometry's may drift by the scale error, more is a slip (after the first
         # slip_window of travel: before, the initial belief settles)
         gap = arc - self.odometry_arc
-        if spread < self.slip_tol and self.odometry_arc > self.slip_window:
+        if self.odometry_arc > self.slip_window and \
+                math.sqrt(max(float(ws @ (travel - arc) ** 2), 0.0)) < self.slip_tol:
             # the reference is kept for slip_window of travel, so that a gap the tip
             # section's heading moves gradually (it pins the arc all along a corner it
             # spans) adds up as a jump would
@@ -608,15 +645,15 @@ class MapMatcher:
         pid = d >> 1
         if len(self.route):   # most of the weight off the route (in one pipe or several)
             if mass_state is None:
-                if self._off_state[d]:
+                if self._off_of[d]:
                     flags.add(Flag.OFF_ROUTE)
             else:
                 off = self._off_state if states is None else ~self.on_route[states >> 1]
                 if float(mass_state[off].sum()) > 0.5:
                     flags.add(Flag.OFF_ROUTE)
         return Estimate.of(t, position, heading, arc, self._pipe_ids[pid], min(mass, 1.0),
-                           self._node_ids[int(tb.node_to[d])],
-                           max(float(tb.length[d]) - s_mean, 0.0), s_mean, frozenset(flags))
+                           self._to_node_of[d], max(self._length_of[d] - s_mean, 0.0), s_mean,
+                           frozenset(flags))
 
 
 __all__ = ["TIP_CHORD_M", "MapMatcher"]

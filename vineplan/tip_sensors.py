@@ -77,7 +77,7 @@ class Estimate:
 
 def quaternion_matrix(q: Sequence[float]) -> np.ndarray:
     """(3, 3) rotation of the unit quaternion ``q`` (w, x, y, z) (normalised here)."""
-    w, x, y, z = (float(v) for v in q)
+    w, x, y, z = map(float, q)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not n > tol.length:
         raise InvalidInputError("orientation", tuple(q), "a unit quaternion (w, x, y, z)")
@@ -210,7 +210,9 @@ class SensorFront:
         if imu is None or not _finite_imu(imu) or P.Fault.IMU_STALE in tm.faults:
             flags.add(Flag.IMU_MISSING)
         else:
-            if self.last_imu is not None and imu == self.last_imu:
+            last = self.last_imu
+            # the orientation first: it differs in nearly every real sample
+            if last is not None and imu.orientation == last.orientation and imu == last:
                 self.repeats += 1
             else:
                 self.repeats = 0
