@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -190,3 +192,31 @@ def test_a_cloud_past_a_node_names_the_pipe_ahead(maze2d):
             assert e.pipe in ("M2", "S1")
         elif ahead < 0.3:
             assert e.pipe == "M1"
+
+
+@pytest.mark.parametrize("droop_deg", [0.0, 6.0])
+def test_the_one_state_heading_is_the_general_one(lab3d, droop_deg):
+    """Particles in one state, all come from one state, within the tip section of the
+    node: the likelihood through the scalar path equals the general one's (each
+    particle's chord and cone, vineplan.tip_sensors.section_heading)."""
+    mm = MapMatcher(lab3d, seed=3)
+    rng = np.random.default_rng(0)
+    d = 2 * lab3d.pipe_index("P3")
+    mm.state[:] = d
+    mm.prev[:] = mm.route_prev[d]
+    mm.s[:] = rng.uniform(0.0, 1.2 * mm.chord, mm.n)       # some past the section
+    mm.droop = math.radians(droop_deg)
+    mm._state_changed()
+    assert mm._one_state and mm._one_prev
+    seg = mm._segments()
+    tb = mm.table
+    here, before = tb.seg_dir[tb.first[d]], tb.seg_dir[tb.last[mm.prev[0]]]
+    for k in range(5):   # headings between the two pipes' (the section spans the node)
+        h = here + 0.25 * k * before + rng.normal(0.0, 0.02, 3)
+        h /= np.linalg.norm(h)
+        fast = mm._likelihood(seg, h)
+        mm._one_prev = False                                  # the general path
+        general = mm._likelihood(seg, h)
+        mm._one_prev = True
+        assert fast == pytest.approx(general, rel=1e-9, abs=1e-300)
+        assert (fast != mm._vmf(mm._dir @ h)[seg]).any()     # the section's model applied
