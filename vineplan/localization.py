@@ -227,6 +227,7 @@ class DroopModel:
         #: the largest play, in any channel at least as wide as the body (rad)
         self.widest_play = float(tip_play(self.robot, self.robot.body_diameter))
         self._cache: dict[tuple[int, float], float] = {}
+        self._plays: dict[float, float] = {}
 
     def droop(self, tip_heading: np.ndarray, last_droop: float, arc_m: float) -> float:
         """Droop (rad) for the tip's measured heading (3,) unit, frame z up, taken as
@@ -242,7 +243,10 @@ class DroopModel:
             raise InvalidInputError("channel_diameter_m", d, f"a diameter > 0 m at arc {arc_m:.3f} m")
         # bounded by the play (tip_play: in a channel wider than the body, the body's
         # own wall bounds the tilt), as the simulator's lumen cone holds its tip
-        return self.bounded(tip_heading, last_droop, float(tip_play(self.robot, d)))
+        play = self._plays.get(d)
+        if play is None:
+            play = self._plays[d] = float(tip_play(self.robot, d))
+        return self.bounded(tip_heading, last_droop, play)
 
     def bounded(self, tip_heading: np.ndarray, last_droop: float, limit: float) -> float:
         """Droop (rad) for the tip's measured heading (3,) unit, taken as drooped by
@@ -295,6 +299,7 @@ class DroopSteps:
         self.min_cos = math.cos(math.radians(max_turn_deg))
         self.before, self.after = before, after
         self.arc: list[float] = []
+        self.elevation: list[float] = []
         self.heading: list[np.ndarray] = []
 
     def push(self, arc_m: float, heading: np.ndarray) -> float | None:
@@ -302,31 +307,35 @@ class DroopSteps:
         droop's step (rad, the elevation's rise) between the last ``after`` samples and
         those before them, or None."""
         self.arc.append(arc_m)
+        self.elevation.append(math.asin(max(-1.0, min(1.0, float(heading[2])))))
         self.heading.append(heading)
         n, b = self.before + self.after, self.before
         if len(self.arc) > n:
-            del self.arc[0], self.heading[0]
+            del self.arc[0], self.elevation[0], self.heading[0]
         if len(self.arc) < n:
             return None
-        h = np.asarray(self.heading)
-        s = np.asarray(self.arc)
-        e = np.arcsin(np.clip(h[:, 2], -1.0, 1.0))
+        s = np.array(self.arc)
+        e = np.array(self.elevation)
         level, slope = _line(s[:b], e[:b])
         r = e[b:] - (level + slope * (s[b:] - s[:b].mean()))
+        # every sample after, by at least half the threshold, on one side (most samples
+        # stop here), then the median by the threshold
+        half = 0.5 * self.threshold
+        if not (float(r.min()) >= half or float(r.max()) <= -half):
+            return None
         step = float(np.median(r))
-        sign = math.copysign(1.0, step)
-        if abs(step) < self.threshold or float(np.min(r * sign)) < 0.5 * self.threshold:
+        if abs(step) < self.threshold:
             return None
         # a step, not a ramp: flat over the samples after it (a bend's chord turns on)
         _, trend = _line(s[b:], r)
-        if abs(trend) * float(s[-1] - s[b]) >= 0.5 * self.threshold:
+        if abs(trend) * float(s[-1] - s[b]) >= half:
             return None
         k = max(b // 5, 1)
-        u, v = h[:k].sum(axis=0), h[b - k:b].sum(axis=0)
+        u, v = sum(self.heading[:k]), sum(self.heading[b - k:b])
         if float(u @ v) < self.min_cos * float(np.linalg.norm(u) * np.linalg.norm(v)):
             return None   # turning: a bend's, not a droop's
         # the samples after the step start the next line
-        del self.arc[:b], self.heading[:b]
+        del self.arc[:b], self.elevation[:b], self.heading[:b]
         return step
 
 
