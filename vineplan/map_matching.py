@@ -347,24 +347,14 @@ class MapMatcher:
     def _held_one(self, sc: np.ndarray, measured: np.ndarray) -> np.ndarray:
         """(k,) cosines between ``measured`` (3,) and the tip section's heading for
         particles ``sc`` (k,) m past the node, all in one state of a network of straight
-        pipes and all come from one state: the general case of :meth:`_likelihood`
-        (:func:`vineplan.tip_sensors.section_heading` about the chord from the joint,
-        ``chord - sc`` back along the previous pipe, to the tip) with the vectors
-        shared, in scalars per particle."""
-        tb, chord = self.table, self.chord
+        pipes and all come from one state (:func:`section_cosines`)."""
+        tb = self.table
         st, pv = int(self.state[0]), int(self.prev[0])
         j = int(tb.last[pv])
-        a, back = tb.seg_dir[tb.first[st]], tb.seg_dir[j]
+        back = tb.seg_dir[j]
         free = back if not self.droop else self._drooped_dirs()[j]
-        pc, ps = float(self._play_cos[st]), float(self._play_sin[st])
-        # u = a sc + back (chord - sc) = chord back + sc (a - back), normalised
-        u = sc[:, None] * (a - back) + chord * back
-        inv = 1.0 / np.sqrt(np.maximum(np.einsum("ij,ij->i", u, u), 1e-24))
-        um, t = (u @ measured) * inv, (u @ free) * inv
-        fm = float(free @ measured)
-        # the cone's edge towards free: (pc u + ps w / |w|), w = free - t u, |w|^2 = 1 - t^2
-        edge = pc * um + ps * (fm - t * um) / np.sqrt(np.maximum(1.0 - t * t, 1e-24))
-        return np.where(t >= pc, fm, edge)
+        return section_cosines(sc, self.chord, tb.seg_dir[tb.first[st]], back, free,
+                               float(self._play_cos[st]), float(self._play_sin[st]), measured)
 
     def _vmf(self, cos: np.ndarray) -> np.ndarray:
         """Likelihood of headings at ``cos`` (the cosine of the angle) from the expected:
@@ -656,4 +646,24 @@ class MapMatcher:
                            frozenset(flags))
 
 
-__all__ = ["TIP_CHORD_M", "MapMatcher"]
+def section_cosines(sc: np.ndarray, chord: float, here: np.ndarray, back: np.ndarray,
+                    free: np.ndarray, play_cos: float, play_sin: float,
+                    measured: np.ndarray) -> np.ndarray:
+    """(k,) cosines between ``measured`` (3,) unit and the heading of the rigid tip section
+    with its tip ``sc`` (k,) m past a node between two straight pipes, ``here`` and
+    ``back`` (3,) unit their directions: :func:`vineplan.tip_sensors.section_heading`
+    about the lumen's chord from the joint (``chord - sc`` back along ``back``) to the
+    tip, towards ``free`` (3,) unit within the play (``play_cos``, ``play_sin``), with
+    the vectors shared, in scalars per particle (the map matcher's one-state path;
+    ``section_heading(u, free, ...) @ measured`` for each particle's chord ``u``)."""
+    # u = here sc + back (chord - sc) = chord back + sc (here - back), normalised
+    u = sc[:, None] * (here - back) + chord * back
+    inv = 1.0 / np.sqrt(np.maximum(np.einsum("ij,ij->i", u, u), 1e-24))
+    um, t = (u @ measured) * inv, (u @ free) * inv
+    fm = float(free @ measured)
+    # the cone's edge towards free: pc u + ps w / |w|, w = free - t u, |w|^2 = 1 - t^2
+    edge = play_cos * um + play_sin * (fm - t * um) / np.sqrt(np.maximum(1.0 - t * t, 1e-24))
+    return np.where(t >= play_cos, fm, edge)
+
+
+__all__ = ["TIP_CHORD_M", "MapMatcher", "section_cosines"]

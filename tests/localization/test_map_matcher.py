@@ -195,28 +195,26 @@ def test_a_cloud_past_a_node_names_the_pipe_ahead(maze2d):
 
 
 @pytest.mark.parametrize("droop_deg", [0.0, 6.0])
-def test_the_one_state_heading_is_the_general_one(lab3d, droop_deg):
-    """Particles in one state, all come from one state, within the tip section of the
-    node: the likelihood through the scalar path equals the general one's (each
-    particle's chord and cone, vineplan.tip_sensors.section_heading)."""
-    mm = MapMatcher(lab3d, seed=3)
+def test_the_one_state_section_heading_is_the_general_one(droop_deg):
+    """The map matcher's scalar path for a cloud in one state (section_cosines) equals
+    the general model's (each particle's chord, section_heading) at a 45 deg corner."""
+    from vineplan.map_matching import section_cosines
+    from vineplan.map_segments import pitched_rows
+    from vineplan.tip_sensors import section_heading
+
     rng = np.random.default_rng(0)
-    d = 2 * lab3d.pipe_index("P3")
-    mm.state[:] = d
-    mm.prev[:] = mm.route_prev[d]
-    mm.s[:] = rng.uniform(0.0, 1.2 * mm.chord, mm.n)       # some past the section
-    mm.droop = math.radians(droop_deg)
-    mm._state_changed()
-    assert mm._one_state and mm._one_prev
-    seg = mm._segments()
-    tb = mm.table
-    here, before = tb.seg_dir[tb.first[d]], tb.seg_dir[tb.last[mm.prev[0]]]
+    chord, play = 0.0883, math.radians(6.1)
+    back = np.array([0.0, 1.0, 0.0])
+    here = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5)])      # the pipe on rises 45 deg
+    free = pitched_rows(back[None], -math.radians(droop_deg))[0]
+    sc = rng.uniform(0.0, chord, 200)
+    u = here * sc[:, None] + back * (chord - sc)[:, None]
+    u /= np.linalg.norm(u, axis=1)[:, None]
     for k in range(5):   # headings between the two pipes' (the section spans the node)
-        h = here + 0.25 * k * before + rng.normal(0.0, 0.02, 3)
-        h /= np.linalg.norm(h)
-        fast = mm._likelihood(seg, h)
-        mm._one_prev = False                                  # the general path
-        general = mm._likelihood(seg, h)
-        mm._one_prev = True
-        assert fast == pytest.approx(general, rel=1e-9, abs=1e-300)
-        assert (fast != mm._vmf(mm._dir @ h)[seg]).any()     # the section's model applied
+        m = here + 0.25 * k * back + rng.normal(0.0, 0.02, 3)
+        m /= np.linalg.norm(m)
+        general = section_heading(u, np.broadcast_to(free, u.shape), np.full(len(sc), math.cos(play)),
+                                  np.full(len(sc), math.sin(play))) @ m
+        fast = section_cosines(sc, chord, here, back, free, math.cos(play), math.sin(play), m)
+        assert fast == pytest.approx(general, abs=1e-12)
+        assert np.ptp(fast) > 0.01                     # the heading varies along the corner
