@@ -281,7 +281,7 @@ class DroopSteps:
     a turn, not a droop step, and it comes after a section's length of turning.)
     :meth:`push` takes one IMU sample and returns the step found (rad, positive: the tip
     rose), else None. Defaults (estimates): 25 samples before (0.5 s at 50 Hz, 1 cm of
-    growth at 2 cm/s), 5 after (0.1 s), 0.75 deg (about 4 sigma of a 5-sample median of
+    growth at 2 cm/s), 10 after (0.2 s), 0.75 deg (over 5 sigma of a 10-sample median of
     the BNO055's 0.3 deg jitter against the line; a channel 1 mm narrower than the body
     raises the tip about 1 deg), 1.5 deg of turn (the burrow's bend turns 0.2 deg over
     1 cm; the lab's 45 deg corners 4.6). Limits: a gradual change of the channel's width
