@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -190,3 +192,29 @@ def test_a_cloud_past_a_node_names_the_pipe_ahead(maze2d):
             assert e.pipe in ("M2", "S1")
         elif ahead < 0.3:
             assert e.pipe == "M1"
+
+
+@pytest.mark.parametrize("droop_deg", [0.0, 6.0])
+def test_the_one_state_section_heading_is_the_general_one(droop_deg):
+    """The map matcher's scalar path for a cloud in one state (section_cosines) equals
+    the general model's (each particle's chord, section_heading) at a 45 deg corner."""
+    from vineplan.map_matching import section_cosines
+    from vineplan.map_segments import pitched_rows
+    from vineplan.tip_sensors import section_heading
+
+    rng = np.random.default_rng(0)
+    chord, play = 0.0883, math.radians(6.1)
+    back = np.array([0.0, 1.0, 0.0])
+    here = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5)])      # the pipe on rises 45 deg
+    free = pitched_rows(back[None], -math.radians(droop_deg))[0]
+    sc = rng.uniform(0.0, chord, 200)
+    u = here * sc[:, None] + back * (chord - sc)[:, None]
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    for k in range(5):   # headings between the two pipes' (the section spans the node)
+        m = here + 0.25 * k * back + rng.normal(0.0, 0.02, 3)
+        m /= np.linalg.norm(m)
+        general = section_heading(u, np.broadcast_to(free, u.shape), np.full(len(sc), math.cos(play)),
+                                  np.full(len(sc), math.sin(play))) @ m
+        fast = section_cosines(sc, chord, here, back, free, math.cos(play), math.sin(play), m)
+        assert fast == pytest.approx(general, abs=1e-12)
+        assert np.ptp(fast) > 0.01                     # the heading varies along the corner
