@@ -19,22 +19,20 @@
   ``equilibrium_residual``: tendon torques by virtual work, gravity, joint stiffness)
   plus contact: the pipe wall (a stiff penalty outside the directions the lumen
   allows, :class:`sims.world.Lumen`) and the rigid sections touching at the joint
-  limit. Solved by Newton's method from the previous pose, whenever an input changed;
-  its Jacobian is kept from solve to solve and corrected along every step by Broyden's
-  update (:func:`broyden_update`), fresh finite differences only where it no longer
-  improves the residual.
+  limit; the residual and its exact Jacobian are one compiled CasADi function of the
+  core's model (:mod:`sims.equilibrium`). Solved by Newton's method from the previous
+  pose, whenever an input changed.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from sims import models
-from sims.floatmath import FLOAT
+from sims.equilibrium import EquilibriumModel
 from vineplan.gearmotor import Gearmotor
 from vineplan.robot import Robot
 
@@ -96,44 +94,19 @@ class DevicePose:
     contact: bool = False
 
 
-# ---------------------------------------------------------------- contact geometry
-def _dot(a: Sequence[float], b: Sequence[float]) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _angle(a: Sequence[float], b: Sequence[float]) -> float:
-    cx, cy, cz = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
-
-
 @dataclass(frozen=True)
 class Walls:
     """The lumen in frame {2} (:class:`sims.world.Lumen` expressed in the device frame):
-    in a pipe the tip stays within ``cone`` of ``axis`` (3,); ``free`` at a junction's
-    openings (no wall)."""
+    in a pipe the tip stays within ``cone`` (rad) of ``axis`` (3,); ``free`` at a
+    junction's openings (no wall). Its contact penalty: :mod:`sims.equilibrium`."""
 
     axis: tuple[float, float, float]
     cone: float
     free: bool = False
 
-    def penetration(self, d: Sequence[float]) -> float:
-        """How far (rad) direction ``d`` (3,) in {2} is beyond the walls; <= 0 inside."""
-        if self.free:
-            return -math.inf
-        return _angle(d, self.axis) - self.cone
 
-
-def broyden_update(jac: tuple[float, float, float, float], step: tuple[float, float],
-                   change: tuple[float, float]) -> tuple[float, float, float, float]:
-    """Broyden's ("good") rank-one update of a 2x2 Jacobian ``(j11, j12, j21, j22)`` so
-    that it maps ``step`` (2,) to the residual's ``change`` (2,) over it (the secant);
-    unchanged across directions orthogonal to the step. ``step`` must not be zero."""
-    j11, j12, j21, j22 = jac
-    dx, dy = step
-    y0 = change[0] - (j11 * dx + j12 * dy)
-    y1 = change[1] - (j21 * dx + j22 * dy)
-    nn = dx * dx + dy * dy
-    return (j11 + y0 * dx / nn, j12 + y0 * dy / nn, j21 + y1 * dx / nn, j22 + y1 * dy / nn)
+#: no walls (the tensions alone, :meth:`Device.tensions_at`)
+NO_WALLS = Walls((0.0, 0.0, 1.0), 0.0, True)
 
 
 def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
@@ -153,8 +126,11 @@ def installed_spool_angles(robot: Robot) -> tuple[float, float, float]:
 class Device:
     """The three motors and the tip's equilibrium (module docstring)."""
 
-    def __init__(self, robot: Robot, gearmotor: Gearmotor | None = None):
+    def __init__(self, robot: Robot, gearmotor: Gearmotor | None = None, *,
+                 compiled_model: bool = True):
         self.robot = robot
+        #: the equilibrium residual (compiled unless ``compiled_model=False``)
+        self.model = EquilibriumModel(robot, TENDON_STIFFNESS, CONTACT_STIFFNESS, compiled_model)
         gm = Gearmotor.of(robot) if gearmotor is None else gearmotor
         self.motors = [SpoolMotor(gm, phi=p) for p in installed_spool_angles(robot)]
         self.pose = DevicePose()
@@ -162,11 +138,6 @@ class Device:
         # tendon's spare length on the spool); winding in is stopped by the joint cone
         self.phi_min = 3.0 * min(m.phi for m in self.motors)
         self._key: tuple | None = None
-        self._jac: tuple[float, ...] | None = None
-        self._short_at: tuple[float, float] | None = None
-        self._short: tuple[float, float, float] = (0.0, 0.0, 0.0)
-        self._arms: tuple = ()
-        self._straight = models.straight_tendon_length(robot)
         self._gravity: tuple[float, float, float] | None = None
         self._walls: Walls | None = None
         self._last_step: tuple[float, float] | None = None
@@ -201,34 +172,26 @@ class Device:
         return self._next
 
     # ---------------------------------------------------------------- physics
-    def paths_at(self, theta: float, beta: float) -> tuple[tuple[float, float, float], tuple]:
-        """The tendons' shortening (m), (3,), and moment arms (3, 2) m/rad at (theta,
-        beta), from one evaluation of the tendon paths; the last pose's are kept."""
-        if (theta, beta) != self._short_at:
-            lengths, jac = models.tendon_lengths_and_jacobian(self.robot, theta, beta, FLOAT)
-            l0 = self._straight
-            self._short_at = (theta, beta)
-            self._short = (l0 - lengths[0], l0 - lengths[1], l0 - lengths[2])
-            self._arms = jac
-        return self._short, self._arms
-
-    def shortening_at(self, theta: float, beta: float) -> tuple[float, float, float]:
-        """The tendons' shortening (m), (3,), at (theta, beta); the last one is kept."""
-        return self.paths_at(theta, beta)[0]
+    def _parameters(self, gravity: tuple[float, float, float], walls: Walls) -> None:
+        """Fix the equilibrium function's parameters: the spool angles now, ``gravity``
+        (3,) m/s^2 in {2} and the ``walls``."""
+        rm = self.robot.r_m
+        m0, m1, m2 = self.motors
+        self.model.set((rm * m0.phi, rm * m1.phi, rm * m2.phi),
+                       (1.0 if m0.tendon_intact else 0.0, 1.0 if m1.tendon_intact else 0.0,
+                        1.0 if m2.tendon_intact else 0.0),
+                       gravity, walls.axis, walls.cone, walls.free)
 
     def tensions_at(self, theta: float, beta: float) -> tuple[float, float, float]:
         """Tendon tensions (N), (3,), at (theta, beta) for the spool angles now."""
-        return self._tensions(self.shortening_at(theta, beta))
+        self._parameters((0.0, 0.0, 0.0), NO_WALLS)
+        out = self.model.at(theta, beta)
+        return (out[6], out[7], out[8])
 
-    def _tensions(self, s: tuple[float, float, float]) -> tuple[float, float, float]:
-        rm = self.robot.r_m
-        m0, m1, m2 = self.motors
-        t0 = rm * m0.phi - s[0]
-        t1 = rm * m1.phi - s[1]
-        t2 = rm * m2.phi - s[2]
-        return (TENDON_STIFFNESS * t0 if (m0.tendon_intact and t0 > 0.0) else 0.0,
-                TENDON_STIFFNESS * t1 if (m1.tendon_intact and t1 > 0.0) else 0.0,
-                TENDON_STIFFNESS * t2 if (m2.tendon_intact and t2 > 0.0) else 0.0)
+    def _penetration(self, theta: float, beta: float, walls: Walls) -> float:
+        """How far (rad) the tip at (theta, beta) is beyond ``walls``; <= 0 inside."""
+        self.model.set_walls(walls.axis, walls.cone, walls.free)
+        return self.model.at(theta, beta)[12]
 
     def advance_motors(self, t: float, dt: float) -> None:
         """Turn the spools for ``dt`` s against the current tensions; stop expired ones."""
@@ -283,8 +246,8 @@ class Device:
             # walls are too, or the tip touched neither the old walls nor the new ones
             # (contact is the walls' only term in the residual), the last equilibrium
             # holds as it is
-            if walls == self._walls or (not pose.contact and walls.penetration(
-                    models.tip_direction(pose.theta, pose.beta, FLOAT)) <= 0.0):
+            if walls == self._walls or (not pose.contact and self._penetration(
+                    pose.theta, pose.beta, walls) <= 0.0):
                 self._key = full_key
                 self._walls = walls
                 return pose
@@ -293,105 +256,55 @@ class Device:
         self._walls = walls
         self.solves += 1
         robot = self.robot
-        limit = robot.joint_limit
-        k = CONTACT_STIFFNESS
+        model = self.model
+        self._parameters(gravity, walls)
+        at = model.at
 
-        moment = models.gravity_moment(robot)
-
-        def residual(th: float, be: float) -> tuple[float, float]:
-            """Net generalised torque (2,) N*m/rad at (th, be), contact included.
-
-            A contact force at the tip is a force along a direction ``v`` (3,) in {2};
-            its generalised torque, ``|F| r v . dd/dq``, has the form of the gravity
-            term, so it enters statics' residual as an added effective gravity
-            ``K w v / M`` (penalty stiffness K, penetration w, M the gravity moment)."""
-            self.evaluations += 1
-            d = models.tip_direction(th, be, FLOAT)
-            w = walls.penetration(d)
-            gx, gy, gz = g0, g1, g2_
-            if w > 0.0:
-                # pushed back towards the axis: -dw/dd = axis / sin(angle)
-                f = k * w / moment
-                sa = math.sqrt(max(1e-18, 1.0 - min(1.0, _dot(d, walls.axis)) ** 2))
-                gx += f * walls.axis[0] / sa
-                gy += f * walls.axis[1] / sa
-                gz += f * walls.axis[2] / sa
-            over = models.tilt_angle(th, be, FLOAT) - limit
-            if over > 0.0:
-                # the rigid sections touch (the joint cone): pushed back towards e_z
-                sb = math.sqrt(max(1e-18, 1.0 - d[2] * d[2]))
-                gz += k * over / moment / sb
-            short, arms = self.paths_at(th, be)
-            q = models.equilibrium_residual(robot, th, be, self._tensions(short),
-                                            (gx, gy, gz), xp=FLOAT, jacobian=arms)
-            return float(q[0]), float(q[1])
-
-        def jacobian(th: float, be: float, r: tuple[float, float]) -> tuple[float, ...]:
-            h = 1e-6
-            rt = residual(th + h, be)
-            rb = residual(th, be + h)
-            return ((rt[0] - r[0]) / h, (rb[0] - r[0]) / h, (rt[1] - r[1]) / h, (rb[1] - r[1]) / h)
-
-        th0, be0 = th, be = self.pose.theta, self.pose.beta
+        th0, be0 = th, be = pose.theta, pose.beta
         if self._last_step is not None:
             # while a motor turns the pose moves steadily: start from the last solve's step
             # (Newton's method checks the residual there and corrects it)
             th, be = th + self._last_step[0], be + self._last_step[1]
-        r = residual(th, be)
+        out = at(th, be)
+        size = abs(out[0]) + abs(out[1])
         it = 0
-        jac = self._jac
-        fresh = False
-        while abs(r[0]) + abs(r[1]) > RESIDUAL_TOLERANCE and it < max_iterations:
+        while size > RESIDUAL_TOLERANCE and it < max_iterations:
             it += 1
-            if jac is None:
-                jac, fresh = jacobian(th, be, r), True
-            j11, j12, j21, j22 = jac
+            r0, r1, j11, j21, j12, j22 = out[0], out[1], out[2], out[3], out[4], out[5]
             det = j11 * j22 - j12 * j21
             if abs(det) < 1e-14:
-                dth, dbe = 0.01 * r[0], 0.01 * r[1]
+                dth, dbe = 0.01 * r0, 0.01 * r1
             else:
-                dth = -(j22 * r[0] - j12 * r[1]) / det
-                dbe = -(-j21 * r[0] + j11 * r[1]) / det
+                dth = -(j22 * r0 - j12 * r1) / det
+                dbe = -(-j21 * r0 + j11 * r1) / det
             step = max(abs(dth), abs(dbe))
             if step > MAX_NEWTON_STEP:
                 dth, dbe = dth * MAX_NEWTON_STEP / step, dbe * MAX_NEWTON_STEP / step
-            rn = residual(th + dth, be + dbe)
-            if abs(rn[0]) + abs(rn[1]) > 0.1 * (abs(r[0]) + abs(r[1])) and not fresh:
-                if abs(rn[0]) + abs(rn[1]) < abs(r[0]) + abs(r[1]):
-                    # the kept Jacobian still improves: take the step and correct it
-                    # along the step by the secant (no residual spent)
-                    jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
-                    th, be, r = th + dth, be + dbe, rn
-                    continue
-                jac = None  # the kept Jacobian no longer serves: take a fresh one
-                it -= 1
-                continue
+            new = at(th + dth, be + dbe)
             # backtrack until the residual does not grow
             for _ in range(8):
-                if abs(rn[0]) + abs(rn[1]) <= abs(r[0]) + abs(r[1]) or step < 1e-9:
+                if abs(new[0]) + abs(new[1]) <= size or step < 1e-9:
                     break
                 dth, dbe = 0.5 * dth, 0.5 * dbe
-                rn = residual(th + dth, be + dbe)
-            if dth or dbe:   # and the Jacobian corrected along the step taken
-                jac = broyden_update(jac, (dth, dbe), (rn[0] - r[0], rn[1] - r[1]))
-            th, be, r = th + dth, be + dbe, rn
-            fresh = False
-        self._jac = jac
+                new = at(th + dth, be + dbe)
+            th, be, out = th + dth, be + dbe, new
+            size = abs(out[0]) + abs(out[1])
+        self.evaluations = model.evaluations
         self._last_step = (th - th0, be - be0)
-        self.pose.theta, self.pose.beta = th, be
-        self.pose.tensions = self.tensions_at(th, be)
-        self._shortening = self.shortening_at(th, be)
-        self.pose.residual = abs(r[0]) + abs(r[1])
-        if self.pose.residual > RESIDUAL_TOLERANCE:
+        # the last evaluation is at the pose taken: its tensions, shortening and contact
+        pose.theta, pose.beta = th, be
+        pose.tensions = (out[6], out[7], out[8])
+        self._shortening = (out[9], out[10], out[11])
+        pose.residual = size
+        if size > RESIDUAL_TOLERANCE:
             self._key = None   # not converged: go on from here at the next step
         # a load beyond the gearbox's holding limit back-drives the spool: it pays out
         # until the tension is at the limit (next solve)
         rm = robot.r_m
         for j, m in enumerate(self.motors):
             limit_n = BACKDRIVE_FACTOR * m.model.stall_torque / rm
-            if self.pose.tensions[j] > limit_n:
-                m.phi -= (self.pose.tensions[j] - limit_n) / (TENDON_STIFFNESS * rm)
-        self.pose.iterations = it
-        self.pose.contact = walls.penetration(models.tip_direction(th, be, FLOAT)) > 0
-        return self.pose
-
+            if pose.tensions[j] > limit_n:
+                m.phi -= (pose.tensions[j] - limit_n) / (TENDON_STIFFNESS * rm)
+        pose.iterations = it
+        pose.contact = out[12] > 0.0
+        return pose

@@ -102,6 +102,9 @@ class VineSim:
     ``Gearmotor.of(robot)``; e.g. with ``wear_per_hour``).
     ``recorder`` : a path, a text stream or a :class:`vineplan.recording.Recorder`:
     telemetry, commands and truth (every ``truth_period_s``) as JSON lines.
+    ``compiled_model`` : the joint equilibrium's residual compiled as C (default; built
+    once per robot and cached, :mod:`sims.equilibrium`) or, False, the same CasADi
+    function interpreted (no C compiler needed, slower).
     """
 
     def __init__(self, robot: Robot | None = None, network: PipeNetwork | str | Path = "maze2d",
@@ -112,7 +115,7 @@ class VineSim:
                  brace: Brace | None = None, heartbeat_period_s: float = 0.5,
                  max_step_s: float = 0.02, name: str = "vinesim",
                  recorder: str | Path | IO[str] | Recorder | None = None,
-                 truth_period_s: float = 0.1):
+                 truth_period_s: float = 0.1, compiled_model: bool = True):
         from vineplan.network.io import load_network
         from vineplan.robot import load_robot
 
@@ -140,7 +143,7 @@ class VineSim:
         self._noise = Noise(rng)
         # components
         self.world = World(self.robot, self.network, self.start[0], self.start[1], start_arc)
-        self.device = Device(self.robot, motor)
+        self.device = Device(self.robot, motor, compiled_model=compiled_model)
         self.brace = Brace(self.robot) if brace is None else brace
         self.pneumatics = Pneumatics()
         self.imu: Any = Imu(self.sensors, self._noise)

@@ -440,7 +440,7 @@ def compiled_sqp(problem: IKProblem) -> tuple[Any, Any]:
         _log.info("compiling the fast IK solver for robot %r (first use of this model; "
                   "cached in %s)", problem.robot.name, library.parent)
         solver = ca.nlpsol(name, "sqpmethod", problem.nlp, _SQP_OPTIONS)
-        _compile([solver, problem.evaluate], name, library)
+        compile_library([solver, problem.evaluate], name, library)
     return ca.external(name, str(library)), ca.external(EVALUATE_NAME, str(library))
 
 
@@ -453,14 +453,20 @@ def cache_dir() -> Path:
     return Path(base) / "vineplan" / "ik"
 
 
-def _compile(functions: list, name: str, library: Path) -> None:
+def compile_library(functions: list, name: str, library: Path, *,
+                    user: str = "the 'fast' IK backend",
+                    instead: str = "use backend='ipopt'") -> None:
+    """Generate C for the CasADi ``functions`` and compile it with $CC (default gcc) into
+    the shared ``library`` (atomically: a concurrent process sees all or nothing), no
+    network needed. ``user`` and ``instead`` name the caller and its alternative in the
+    :class:`~vineplan.errors.SolverError` raised when there is no compiler or it fails."""
     import casadi as ca
 
     compiler = os.environ.get("CC", "gcc")
     if shutil.which(compiler) is None:
-        raise SolverError(f"the 'fast' IK backend compiles generated C but the compiler "
-                          f"{compiler!r} was not found (install gcc or set CC), or use "
-                          f"backend='ipopt'")
+        raise SolverError(f"{user} compiles generated C but the compiler "
+                          f"{compiler!r} was not found (install gcc or set CC), or "
+                          f"{instead}")
     library.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=library.parent) as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
@@ -471,10 +477,11 @@ def _compile(functions: list, name: str, library: Path) -> None:
         cmd = [compiler, *_CFLAGS, str(Path(tmp) / f"{name}.c"), "-o", str(out), "-lm"]
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if done.returncode != 0:
-            raise SolverError(f"compiling the 'fast' IK backend failed ({' '.join(cmd)}): "
+            raise SolverError(f"compiling {user} failed ({' '.join(cmd)}): "
                               f"{done.stderr.strip()[:500]}")
         os.replace(out, library)  # atomic: a concurrent process sees all or nothing
 
 
-__all__ = ["BufferedFunction", "Engine", "Run", "better", "cache_dir", "compiled_sqp",
+__all__ = ["BufferedFunction", "Engine", "Run", "better", "cache_dir", "compile_library",
+           "compiled_sqp",
            "engine", "search", "search_side"]

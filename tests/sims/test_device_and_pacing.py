@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sims import VineSim
-from sims.device import Device, SpoolMotor, broyden_update, installed_spool_angles
+from sims.device import Device, SpoolMotor, installed_spool_angles
 from sims.pacing import Paced
 from tests.port.contract import PortContract
 from tests.sims.conftest import keep_alive
@@ -116,14 +116,3 @@ class TestPacedSimPort(PortContract):
         p = Paced(VineSim(robot, "maze2d", seed=5), 100.0, clock=wall.clock, sleep=wall.sleep)
         yield p
         p.close()
-
-
-def test_broyden_update_meets_the_secant_and_keeps_the_cross_direction():
-    jac = (-0.04, -0.09, -0.09, -1.2)
-    step, change = (0.003, -0.001), (2e-4, 1.5e-3)
-    j11, j12, j21, j22 = broyden_update(jac, step, change)
-    assert j11 * step[0] + j12 * step[1] == pytest.approx(change[0], abs=1e-15)
-    assert j21 * step[0] + j22 * step[1] == pytest.approx(change[1], abs=1e-15)
-    cross = (step[1], -step[0])                        # orthogonal to the step: as before
-    assert j11 * cross[0] + j12 * cross[1] == pytest.approx(jac[0] * cross[0] + jac[1] * cross[1])
-    assert j21 * cross[0] + j22 * cross[1] == pytest.approx(jac[2] * cross[0] + jac[3] * cross[1])
