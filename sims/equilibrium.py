@@ -19,12 +19,10 @@ problem from the very same functions, :mod:`vineplan.ik_problem`):
 
 Its derivative with respect to the joint angles is CasADi's exact one (automatic
 differentiation), so Newton's method needs no finite differences. The function is
-generated as C and compiled once per robot and stiffnesses with the machine's C
-compiler, through the IK's own :func:`vineplan.ik_backends.compile_library`, and cached
-next to the IK's compiled solvers (:func:`vineplan.ik_backends.cache_dir`); no network
-is needed. Without a compiler it raises :class:`vineplan.errors.SolverError` saying so;
-``compiled=False`` evaluates the same function in CasADi's interpreter (about six times
-dearer a call; the same operations).
+generated as C and compiled once per robot and stiffnesses (:mod:`sims.compiled`: the
+IK's compiler call and cache folder, no network); without a C compiler that raises
+:class:`vineplan.errors.SolverError` saying so, and ``compiled=False`` evaluates the
+same function in CasADi's interpreter (about six times dearer a call).
 
 Layout: input ``x = [theta, beta]`` (rad) and the parameters :data:`NP` (below); one
 output vector of :data:`NOUT` (see :class:`EquilibriumModel`).
@@ -32,14 +30,11 @@ output vector of :data:`NOUT` (see :class:`EquilibriumModel`).
 
 from __future__ import annotations
 
-import hashlib
-import logging
 from dataclasses import fields
 from functools import lru_cache
 from typing import Any
 
-import numpy as np
-
+from sims.compiled import Evaluator, compiled_function
 from vineplan import kinematics, statics
 from vineplan.robot import Robot
 
@@ -55,8 +50,6 @@ NOUT = 13
 #: below this squared sine the tip is taken as on the lumen's axis (the angle's square
 #: root is kept off zero there, where its derivative would be 0/0; 1e-150 rad of angle)
 _ON_AXIS = 1e-300
-
-_log = logging.getLogger("vineplan.sim")
 
 
 def symbolic_residual(robot: Robot, tendon_stiffness: float, contact_stiffness: float) -> tuple:
@@ -108,29 +101,19 @@ def symbolic_residual(robot: Robot, tendon_stiffness: float, contact_stiffness: 
 def equilibrium_function(robot: Robot, tendon_stiffness: float, contact_stiffness: float,
                          compiled: bool = True) -> Any:
     """The CasADi Function ``(x, p) -> out`` for ``robot``: compiled (loaded from the
-    cache, built there on first use) or, with ``compiled=False``, interpreted."""
+    cache, built there on first use: :func:`sims.compiled.compiled_function`) or, with
+    ``compiled=False``, interpreted."""
     import casadi as ca
 
     x, p, out = symbolic_residual(robot, tendon_stiffness, contact_stiffness)
     function = ca.Function(FUNCTION_NAME, [x, p], [out])
     if not compiled:
         return function
-    from vineplan.ik_backends import cache_dir, compile_library
-
-    # the key covers the robot's parameters, the stiffnesses and the expressions, so a
-    # changed model never loads a stale library
-    key = hashlib.sha256(repr((
-        FORMULATION_VERSION, ca.__version__, tendon_stiffness, contact_stiffness,
-        [(f.name, getattr(robot, f.name)) for f in fields(robot) if f.compare], str(out),
-    )).encode()).hexdigest()[:20]
-    library = cache_dir() / f"{FUNCTION_NAME}_{key}.so"
-    if not library.is_file():
-        _log.info("compiling the simulator's equilibrium residual for robot %r (first use "
-                  "of this model; cached in %s)", robot.name, library.parent)
-        compile_library([function], FUNCTION_NAME, library,
-                        user="the simulator's compiled equilibrium residual",
-                        instead="pass compiled_model=False to VineSim (interpreted)")
-    return ca.external(FUNCTION_NAME, str(library))
+    # the robot's parameters and the stiffnesses are in the expressions' constants; the
+    # key names them too, so a changed model never loads a stale library
+    key = (FORMULATION_VERSION, tendon_stiffness, contact_stiffness,
+           [(f.name, getattr(robot, f.name)) for f in fields(robot) if f.compare])
+    return compiled_function(function, key, f"equilibrium residual of robot {robot.name!r}")
 
 
 class EquilibriumModel:
@@ -145,15 +128,13 @@ class EquilibriumModel:
 
     def __init__(self, robot: Robot, tendon_stiffness: float, contact_stiffness: float,
                  compiled: bool = True):
-        self.function = equilibrium_function(robot, float(tendon_stiffness),
-                                             float(contact_stiffness), bool(compiled))
-        self._x = np.zeros(2)
-        self._p = np.zeros(NP)
-        self._out = np.zeros(NOUT)
-        self._buf, self._eval = self.function.buffer()
-        self._buf.set_arg(0, memoryview(self._x))
-        self._buf.set_arg(1, memoryview(self._p))
-        self._buf.set_res(0, memoryview(self._out))
+        ev = Evaluator(equilibrium_function(robot, float(tendon_stiffness),
+                                            float(contact_stiffness), bool(compiled)))
+        self._evaluator = ev    # owns the buffer the evaluate call writes through
+        self.function = ev.function
+        self._x, self._p = ev.inputs
+        self._out = ev.outputs[0]
+        self._eval = ev.evaluate
         self.evaluations = 0
 
     def set(self, wound: tuple[float, float, float], intact: tuple[float, float, float],

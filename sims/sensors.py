@@ -26,11 +26,15 @@
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
+from sims.compiled import Evaluator, compiled_function
 from vineplan.port import Environment, ImuSample
 
 Quat = tuple[float, float, float, float]
@@ -179,7 +183,7 @@ class Imu:
 
     stale = False
 
-    def __init__(self, config: SensorConfig, noise: Noise):
+    def __init__(self, config: SensorConfig, noise: Noise, compiled: bool = True):
         c = self.c = config
         self.n = noise
         self.heading_error = c.imu_heading_drift_rad * noise()
@@ -204,8 +208,17 @@ class Imu:
         # orientation
         self._decay_dt: float | None = None
         self._decay = (1.0, 0.0)
-        self._field_key: tuple | None = None
-        self._field_imu: tuple[float, float, float] = (0.0, 0.0, 0.0)
+        # the compiled frame (imu_frame_symbolic): its constants set once, the pose's
+        # inputs when they change, the frame's by struct (cheaper than numpy per call)
+        self._frame = Evaluator(imu_frame_function(compiled))
+        self._frame.inputs[0][:] = (c.imu_tilt_noise_rad, self._gs, self._sa, c.mag_noise_t,
+                                    *self.bias)
+        self._frame_mv = memoryview(self._frame.inputs[1])
+        self._pose_mv = memoryview(self._frame.inputs[2])
+        self._pack_frame = struct.Struct(f"{IMU_FRAME_INPUTS}d").pack_into
+        self._pack_pose = struct.Struct(f"{IMU_POSE_INPUTS}d").pack_into
+        self._pose: tuple | None = None
+        self._out = self._frame.outputs[0]
 
     def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
         """The fusion output of the 100 Hz frame at or before ``t``."""
@@ -221,60 +234,99 @@ class Imu:
                 a = math.exp(-dt / c.imu_heading_tau_s)
                 self._decay_dt, self._decay = dt, (a, c.imu_heading_drift_rad * math.sqrt(1 - a * a))
             a, spread = self._decay
-            self.heading_error = self.heading_error * a + spread * n[0]
-        field = c.earth_field_t
-        yaw = self.heading_error
-        if steel:
-            # the fusion turns the heading to the disturbed field's horizontal direction
-            field = self._steel_field
-            yaw += self._steel_yaw
-        tilt = c.imu_tilt_noise_rad
-        # quat_mul(small_rotation(tilt n1, tilt n2, yaw), q_true), written out (the
-        # same arithmetic: this runs at every frame)
-        rx, ry = tilt * n[1], tilt * n[2]
-        ang = math.sqrt(rx * rx + ry * ry + yaw * yaw)
-        if ang < 1e-12:
-            aw, ax, ay, az = 1.0, 0.5 * rx, 0.5 * ry, 0.5 * yaw
         else:
-            sn = math.sin(0.5 * ang) / ang
-            aw, ax, ay, az = math.cos(0.5 * ang), rx * sn, ry * sn, yaw * sn
-        bw, bx, by, bz = q_true
-        qw = aw * bw - ax * bx - ay * by - az * bz
-        qx = aw * bx + ax * bw + ay * bz - az * by
-        qy = aw * by - ax * bz + ay * bw + az * bx
-        qz = aw * bz + ax * by - ay * bx + az * bw
-        if qw < 0:
-            qw, qx, qy, qz = -qw, -qx, -qy, -qz
-        R = RINT
-        q = (((qw * 16384.0 + R) - R) / 16384.0, ((qx * 16384.0 + R) - R) / 16384.0,
-             ((qy * 16384.0 + R) - R) / 16384.0, ((qz * 16384.0 + R) - R) / 16384.0)
+            a, spread = 1.0, 0.0
+        # the fusion turns the heading to the disturbed field's horizontal direction
+        field, yaw = (self._steel_field, self._steel_yaw) if steel else (c.earth_field_t, 0.0)
         # angular rate in {imu}: from the true orientation change over the frame
-        if self._q_prev is not None and dt > 0 and q_true != self._q_prev:
-            dq = quat_mul(quat_conj(self._q_prev), q_true)
-            sgn = 2.0 / dt if dq[0] >= 0 else -2.0 / dt
-            w0, w1, w2 = sgn * dq[1], sgn * dq[2], sgn * dq[3]
+        q_prev = self._q_prev
+        if q_prev is not None and dt > 0 and q_true != q_prev:
+            rate = 2.0 / dt
         else:
-            w0 = w1 = w2 = 0.0
-        gs, b = self._gs, self.bias
-        rate = ((((w0 + b[0] + gs * n[3]) * 900.0 + R) - R) / 900.0,
-                (((w1 + b[1] + gs * n[4]) * 900.0 + R) - R) / 900.0,
-                (((w2 + b[2] + gs * n[5]) * 900.0 + R) - R) / 900.0)
-        sa = self._sa
-        acc = (((sa * n[6] * 100.0 + R) - R) / 100.0, ((sa * n[7] * 100.0 + R) - R) / 100.0,
-               ((sa * n[8] * 100.0 + R) - R) / 100.0)
-        if (q_true, steel) != self._field_key:
-            self._field_key = (q_true, steel)
-            self._field_imu = quat_rotate(quat_conj(q_true), field)
-        bf = self._field_imu
-        mn = c.mag_noise_t
-        mag = ((((bf[0] + mn * n[9]) * 16e6 + R) - R) / 16e6,
-               (((bf[1] + mn * n[10]) * 16e6 + R) - R) / 16e6,
-               (((bf[2] + mn * n[11]) * 16e6 + R) - R) / 16e6)
-        cal = (2, 3, 3, 1) if steel else (3, 3, 3, 3)
+            q_prev, rate = q_true, 0.0
+        self._pack_frame(self._frame_mv, 0, *n, self.heading_error, a, spread, yaw, rate)
+        pose = (q_true, field, q_prev)
+        if pose != self._pose:
+            self._pose = pose
+            self._pack_pose(self._pose_mv, 0, *q_true, *field, *q_prev)
+        self._frame.evaluate()
+        o = self._out.tolist()
+        self.heading_error = o[0]
         self._t, self._q_prev = tk, q_true
-        self._last = ImuSample.of(q, rate, acc, mag, cal)
+        self._last = ImuSample.of((o[1], o[2], o[3], o[4]), (o[5], o[6], o[7]),
+                                  (o[8], o[9], o[10]), (o[11], o[12], o[13]),
+                                  (2, 3, 3, 1) if steel else (3, 3, 3, 3))
         self._last_key = key
         return self._last
+
+
+def quantise(x: Any, per_unit: float, xp: Any = math) -> Any:
+    """``x`` rounded to a whole number of counts of ``1 / per_unit`` (halves up), as the
+    sensor reports it in its unit; ``xp`` math or casadi."""
+    return xp.floor(x * per_unit + 0.5) / per_unit
+
+
+#: sizes of the IMU frame function's inputs (constants, per frame, orientations) and
+#: output
+IMU_CONSTANTS, IMU_FRAME_INPUTS, IMU_POSE_INPUTS, IMU_FRAME_OUTPUTS = 7, 17, 11, 14
+#: the BNO055's output resolutions (counts per unit): quaternion 2^-14, rate 1/900
+#: rad/s, linear acceleration 0.01 m/s^2, field 1/16 uT (datasheet)
+QUAT_LSB, RATE_LSB, ACCEL_LSB, FIELD_LSB = 16384.0, 900.0, 100.0, 16e6
+
+
+def imu_frame_symbolic() -> tuple:
+    """``(c, v, o, out)``: one BNO055 fusion frame as CasADi expressions.
+
+    ``c`` (:data:`IMU_CONSTANTS`): tilt noise (rad), gyro white noise per frame (rad/s),
+    accelerometer white noise per frame (m/s^2), magnetometer noise (T), gyro bias (3,
+    rad/s). ``v`` (:data:`IMU_FRAME_INPUTS`): the frame's 12 standard normals, the
+    heading error (rad), its decay over the frame and the spread of its innovation, the
+    heading offset of a disturbing field (rad), 2/dt (1/s; 0: no rate). ``o``
+    (:data:`IMU_POSE_INPUTS`): the true orientation (4), the field in the world (3, T),
+    the true orientation of the last frame (4). ``out`` (:data:`IMU_FRAME_OUTPUTS`): the
+    new heading error, then the reported orientation (4), angular rate (3), linear
+    acceleration (3) and field (3), quantised.
+    """
+    import casadi as ca
+
+    c = ca.SX.sym("c", IMU_CONSTANTS)
+    v = ca.SX.sym("v", IMU_FRAME_INPUTS)
+    o = ca.SX.sym("o", IMU_POSE_INPUTS)
+    tilt, gs, sa, mn = c[0], c[1], c[2], c[3]
+    n = [v[i] for i in range(12)]
+    heading = v[12] * v[13] + v[14] * n[0]      # the Ornstein-Uhlenbeck step
+    yaw = heading + v[15]
+    rate_scale = v[16]
+    q_true = (o[0], o[1], o[2], o[3])
+    field = (o[4], o[5], o[6])
+    q_prev = (o[7], o[8], o[9], o[10])
+    # quat_mul(small_rotation(tilt n1, tilt n2, yaw), q_true)
+    rx, ry = tilt * n[1], tilt * n[2]
+    ang = ca.sqrt(rx * rx + ry * ry + yaw * yaw)
+    small = ang < 1e-12
+    half = ca.if_else(small, 0.5, ca.sin(0.5 * ang) / ca.if_else(small, 1.0, ang))
+    turn = (ca.if_else(small, 1.0, ca.cos(0.5 * ang)), rx * half, ry * half, yaw * half)
+    q = quat_mul(turn, q_true)
+    sign = ca.if_else(q[0] < 0, -1.0, 1.0)
+    q = [quantise(sign * e, QUAT_LSB, ca) for e in q]
+    dq = quat_mul(quat_conj(q_prev), q_true)
+    w = ca.if_else(dq[0] >= 0, rate_scale, -rate_scale)
+    rate = [quantise(w * dq[1 + i] + c[4 + i] + gs * n[3 + i], RATE_LSB, ca) for i in range(3)]
+    acc = [quantise(sa * n[6 + i], ACCEL_LSB, ca) for i in range(3)]
+    bf = quat_rotate(quat_conj(q_true), field)
+    mag = [quantise(bf[i] + mn * n[9 + i], FIELD_LSB, ca) for i in range(3)]
+    return c, v, o, ca.vertcat(heading, *q, *rate, *acc, *mag)
+
+
+@lru_cache(maxsize=2)
+def imu_frame_function(compiled: bool = True) -> Any:
+    """The CasADi Function ``(c, v, o) -> out`` of :func:`imu_frame_symbolic`, compiled
+    (:func:`sims.compiled.compiled_function`) or interpreted."""
+    import casadi as ca
+
+    c, v, o, out = imu_frame_symbolic()
+    function = ca.Function("vineplan_sim_imu_frame", [c, v, o], [out])
+    return compiled_function(function, ("imu-1",), "BNO055 frame") if compiled else function
 
 
 class FrozenImu:

@@ -146,7 +146,7 @@ class VineSim:
         self.device = Device(self.robot, motor, compiled_model=compiled_model)
         self.brace = Brace(self.robot) if brace is None else brace
         self.pneumatics = Pneumatics()
-        self.imu: Any = Imu(self.sensors, self._noise)
+        self.imu: Any = Imu(self.sensors, self._noise, compiled=compiled_model)
         self.encoder = Encoder(self.sensors)
         self.dht = Dht22(self.sensors, self._noise)
         self.pressure_sensor = PressureSensor(self.sensors, self._noise)
