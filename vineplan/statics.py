@@ -483,6 +483,8 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     g = HORIZONTAL_GRAVITY if gravity is None else np.asarray(gravity, dtype=float)
     if g.shape[-1:] != (3,) or not np.all(np.isfinite(g)) or g.ndim > 2:
         raise InvalidInputError("gravity", gravity, "a finite (3,) or (T, 3) vector in m/s^2, pipe frame")
+    if scalar:
+        return _roll_equilibrium_one(robot, theta, beta, g, pipe_diameter, payload, pressure_pa)
     dia = np.atleast_1d(np.asarray(robot.body_diameter if pipe_diameter is None else pipe_diameter, dtype=float))
     t = np.atleast_1d(np.asarray(theta, dtype=float))
     b = np.atleast_1d(np.asarray(beta, dtype=float))
@@ -513,31 +515,17 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
     with np.errstate(divide="ignore", invalid="ignore"):
         reach = np.where(k > 0, m * np.hypot(a_, b_) / np.where(k > 0, k, 1.0), math.pi)
     reach = np.minimum(np.where(np.isfinite(reach), reach * (1 + 1e-9) + 1e-15, math.pi), math.pi)
-    steps = np.linspace(0.0, 1.0, ROLL_SCAN + 1)[1:, None]  # (S, 1)
-    grid = direction * reach * steps  # (S, T)
+    grid = direction * reach * _ROLL_STEPS  # (S, T)
     pushing = _roll_torque(grid, k, m, a_, b_) * direction > 0.0
     stop = np.argmin(pushing, axis=0)  # first grid point where tau no longer pushes on
     found = ~pushing[stop, np.arange(t.size)]
     hi = grid[stop, np.arange(t.size)]
     lo = np.where(stop > 0, grid[np.maximum(stop - 1, 0), np.arange(t.size)], 0.0)
-    if t.size == 1:
-        # one pose (the simulator's and the IK's case): the same bisection on floats,
-        # where numpy's per-call cost on one number would dominate
-        lo_f, hi_f, dir_f = float(lo[0]), float(hi[0]), float(direction[0])
-        k_f, a_f, b_f = float(k[0]), float(a_[0]), float(b_[0])
-        for _ in range(ROLL_BISECTIONS):
-            mid_f = 0.5 * (lo_f + hi_f)
-            if _roll_torque(mid_f, k_f, m, a_f, b_f, math) * dir_f > 0.0:
-                lo_f = mid_f
-            else:
-                hi_f = mid_f
-        lo, hi = np.array([lo_f]), np.array([hi_f])
-    else:
-        for _ in range(ROLL_BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            push = _roll_torque(mid, k, m, a_, b_) * direction > 0.0
-            lo = np.where(push, mid, lo)
-            hi = np.where(push, hi, mid)
+    for _ in range(ROLL_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        push = _roll_torque(mid, k, m, a_, b_) * direction > 0.0
+        lo = np.where(push, mid, lo)
+        hi = np.where(push, hi, mid)
     roll = np.where(direction == 0.0, 0.0, 0.5 * (lo + hi))
     rolled_over = (direction != 0.0) & ~found
     roll = np.where(rolled_over, direction * math.pi, roll)
@@ -547,6 +535,57 @@ def roll_equilibrium(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
         return RollResult(float(roll[0]), float(tau0[0]), float(tolerance[0]), bool(within[0]),
                           bool(rolled_over[0]))
     return RollResult(roll, tau0, tolerance, within, rolled_over)
+
+
+#: the scan's grid over (0, 1] of the reach, (S, 1)
+_ROLL_STEPS = np.linspace(0.0, 1.0, ROLL_SCAN + 1)[1:, None]
+
+
+def _roll_equilibrium_one(robot: Robot, theta: Any, beta: Any, g: np.ndarray,
+                          pipe_diameter: Any, payload: float, pressure_pa: Any) -> RollResult:
+    """:func:`roll_equilibrium` of one pose (its checked scalar inputs), step for step the
+    same arithmetic as its (T,) path on floats where numpy's per-call cost on one number
+    would dominate (the simulator's and the IK's case): the grid scan on numpy, the
+    bisection on floats. tests/statics/test_roll.py checks the two agree bit for bit."""
+    t, b = float(theta), float(beta)
+    if not (math.isfinite(t) and math.isfinite(b)):
+        raise InvalidInputError("theta/beta", (theta, beta), "finite joint angles in rad")
+    dia = float(robot.body_diameter if pipe_diameter is None else pipe_diameter)
+    if not (math.isfinite(dia) and dia > 0):
+        raise InvalidInputError("pipe_diameter", pipe_diameter, "a positive diameter in m")
+    k = float(robot.roll_stiffness if pressure_pa is None else roll_stiffness_at(robot, pressure_pa))
+    d = tip_direction(t, b)
+    d0, d1 = float(d[0]), float(d[1])
+    m = gravity_moment(robot, payload)
+    g0, g1 = float(g[0]), float(g[1])
+    a_ = g1 * d0 - g0 * d1
+    b_ = -(g0 * d0 + g1 * d1)
+    tau0 = m * a_
+    slope0 = -k + m * b_
+    h = float(np.hypot(a_, b_))
+    tiny = 1e-12 * (1.0 + m * h)
+    direction = 1.0 if tau0 > tiny else (-1.0 if tau0 < -tiny else (1.0 if slope0 > 0 else 0.0))
+    reach = m * h / k if k > 0 else math.pi
+    reach = min(reach * (1 + 1e-9) + 1e-15 if math.isfinite(reach) else math.pi, math.pi)
+    grid = direction * reach * _ROLL_STEPS[:, 0]
+    pushing = _roll_torque(grid, k, m, a_, b_) * direction > 0.0
+    stop = int(np.argmin(pushing))   # first grid point where tau no longer pushes on
+    found = not pushing[stop]
+    hi = float(grid[stop])
+    lo = float(grid[stop - 1]) if stop > 0 else 0.0
+    for _ in range(ROLL_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        if _roll_torque(mid, k, m, a_, b_, math) * direction > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    roll = 0.0 if direction == 0.0 else 0.5 * (lo + hi)
+    rolled_over = direction != 0.0 and not found
+    if rolled_over:
+        roll = direction * math.pi
+    tolerance = float(roll_tolerance(robot, t, b, dia))
+    return RollResult(roll, tau0, tolerance, bool(abs(roll) <= tolerance and not rolled_over),
+                      bool(rolled_over))
 
 
 def unbraced_steer_ok(robot: Robot, theta: Any, beta: Any, gravity: Any = None,
