@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -94,11 +95,11 @@ class DevicePose:
     contact: bool = False
 
 
-@dataclass(frozen=True)
-class Walls:
+class Walls(NamedTuple):
     """The lumen in frame {2} (:class:`sims.world.Lumen` expressed in the device frame):
     in a pipe the tip stays within ``cone`` (rad) of ``axis`` (3,); ``free`` at a
-    junction's openings (no wall). Its contact penalty: :mod:`sims.equilibrium`."""
+    junction's openings (no wall). Its contact penalty: :mod:`sims.equilibrium`. (A
+    named tuple: one is built at every pose update.)"""
 
     axis: tuple[float, float, float]
     cone: float
@@ -222,10 +223,11 @@ class Device:
         tendon that is (nearly) taut at the last pose; a slack tendon winding in or
         paying out changes nothing until it goes taut (so its angle is left out)."""
         rm = self.robot.r_m
-        s = self._shortening
-        return tuple(
-            (m.phi if (m.tendon_intact and rm * m.phi - s[j] > -SLACK_MARGIN_M) else None)
-            for j, m in enumerate(self.motors))
+        s0, s1, s2 = self._shortening
+        m0, m1, m2 = self.motors
+        return ((m0.phi if (m0.tendon_intact and rm * m0.phi - s0 > -SLACK_MARGIN_M) else None),
+                (m1.phi if (m1.tendon_intact and rm * m1.phi - s1 > -SLACK_MARGIN_M) else None),
+                (m2.phi if (m2.tendon_intact and rm * m2.phi - s2 > -SLACK_MARGIN_M) else None))
 
     def solve(self, gravity2: np.ndarray, walls: Walls, key: tuple,
               max_iterations: int = 60, inputs: tuple | None = None) -> DevicePose:

@@ -178,7 +178,7 @@ class VineSim:
         self._r_eff = self.robot.r_eff
         self._quiet_at: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
-        self._brace_moving = False
+        self._brace_moving = self.brace.next_event(0.0) != math.inf
         self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
@@ -361,31 +361,38 @@ class VineSim:
                         f += o.resistance_n
         return f
 
-    def _quiescent(self) -> bool:
-        return (not self.device.active and self.feed_rate == 0.0
-                and self.brace.next_event(self._t) == math.inf
-                and self._roll_key is not None and abs(self.roll - self._roll_target) == 0.0)
-
     def _advance_to(self, t_end: float) -> None:
         dev, brace = self.device, self.brace
+        hb_after = HEARTBEAT_MISSES * self._caps.heartbeat_period_s
         while self._t < t_end - 1e-12:
             t = self._t
             nxt = t_end
-            if not self._quiescent():
-                nxt = min(nxt, t + self.max_step_s)
+            # a step of at most max_step_s unless nothing moves (no motor, no feed, the
+            # roll and the brace at rest), cut at every event
+            if (dev.active or self.feed_rate != 0.0 or self._roll_key is None
+                    or self.roll != self._roll_target or brace.next_event(t) != math.inf):
+                step_end = t + self.max_step_s
+                if step_end < nxt:
+                    nxt = step_end
             if dev.active:
-                nxt = min(nxt, dev.next_event())
+                ev = dev.next_event()
+                if ev < nxt:
+                    nxt = ev
             if self._brace_moving:
-                nxt = min(nxt, brace.next_event(t))
+                ev = brace.next_event(t)
+                if ev < nxt:
+                    nxt = ev
             if self._pending and self._pending[0].at_t is not None:
                 nxt = min(nxt, max(self._pending[0].at_t, t))
             if self._hb_armed and not self._hb_lost:
-                nxt = min(nxt, self._last_hb + HEARTBEAT_MISSES * self._caps.heartbeat_period_s)
+                ev = self._last_hb + hb_after
+                if ev < nxt:
+                    nxt = ev
             if nxt <= t + 1e-12:
                 nxt = min(t_end, t + 1e-9) if nxt < t_end else t_end
             self._physics(t, nxt - t)
             self._t = nxt
-            if self._hb_armed:
+            if self._hb_armed and not self._hb_lost and nxt + 1e-12 >= self._last_hb + hb_after:
                 self._safety()
             if self._pending:
                 self._apply_due_faults()
@@ -422,7 +429,8 @@ class VineSim:
         if motors_ran:
             self.device.advance_motors(t + dt, dt)
         brace = self.brace
-        brace.advance(dt)
+        if self._brace_moving:   # otherwise at its commanded state: nothing to advance
+            brace.advance(dt)
         pn = self.pneumatics
         if not pn.settled:
             pn.advance(dt)
@@ -606,9 +614,8 @@ class VineSim:
             faults.append(P.Fault.ESTOP)
         if self._hb_lost:
             faults.append(P.Fault.HEARTBEAT_LOST)
-        o, r_, a_, m_ = imu.orientation, imu.angular_rate, imu.linear_acceleration, imu.magnetic_field
-        if not math.isfinite(o[0] + o[1] + o[2] + o[3] + r_[0] + r_[1] + r_[2] + a_[0] + a_[1]
-                             + a_[2] + m_[0] + m_[1] + m_[2]):
+        if not math.isfinite(sum(imu.orientation) + sum(imu.angular_rate)
+                             + sum(imu.linear_acceleration) + sum(imu.magnetic_field)):
             faults.append(P.Fault.IMU_STALE)
             self._imu_same_since = None
         elif self.imu.stale:
@@ -626,8 +633,8 @@ class VineSim:
         pn = self.pneumatics
         pressure = self.pressure_sensor.read(pn.pressure_pa)
         sp = pn.set_point_pa
-        band = max(300.0, 0.1 * sp)
-        if abs(pressure - sp) > band:
+        band = 0.1 * sp
+        if abs(pressure - sp) > (band if band > 300.0 else 300.0):
             if self._p_bad_since is None:
                 self._p_bad_since = t
             if t - self._p_bad_since >= PRESSURE_FAULT_AFTER_S - 1e-9:
