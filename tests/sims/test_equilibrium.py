@@ -103,3 +103,22 @@ def test_the_devices_solve_meets_the_tolerance_with_few_evaluations(robot):
     assert pose.beta > 0.1 and pose.theta > 0.0           # pulled right, and drooping
     assert pose.tensions == pytest.approx(d.tensions_at(pose.theta, pose.beta), rel=1e-12)
     assert d.evaluations <= 3 * pose.iterations + 1
+
+
+def test_the_interpreted_model_steers_the_simulator_as_the_compiled_one(robot):
+    """VineSim(compiled_model=False): no C compiler needed, the same functions
+    interpreted by CasADi, the same run to rounding."""
+    from sims import VineSim
+    from tests.sims.conftest import keep_alive
+    from vineplan import port as P
+
+    runs = []
+    for compiled in (True, False):
+        sim = VineSim(robot, "maze2d", seed=4, start_arc=0.05, compiled_model=compiled)
+        sim.send(P.MotorPWM(0, 1.0, 10.0))
+        tm = keep_alive(sim, 10.0)
+        runs.append((sim.truth(), tm))
+    (a, ta), (b, tb) = runs
+    assert a.theta == pytest.approx(b.theta, abs=1e-9) and a.beta == pytest.approx(b.beta, abs=1e-9)
+    assert a.beta > 0.02 and a.tensions[0] > 0.1                 # it did steer
+    assert ta.imu.orientation == pytest.approx(tb.imu.orientation, abs=1e-4)
