@@ -123,23 +123,32 @@ def run_script(port: P.RobotPort, script: Script, *, poll_period_s: float = 0.02
     hb_every = 0.5 * period if (heartbeat and period) else math.inf
     next_hb = t0
     steps = list(script.steps)
+    n_steps = len(steps)
     i = 0
     reports = 0
     end = t0 + script.end_t
+    next_t = t0 + steps[0].t if steps else math.inf
     while True:
         now = port.now()
-        while i < len(steps) and t0 + steps[i].t <= now + 1e-9:
+        while next_t <= now + 1e-9:
             port.send(steps[i].command)
             i += 1
+            next_t = t0 + steps[i].t if i < n_steps else math.inf
         if now + 1e-9 >= next_hb:
             port.send(P.Heartbeat())
             next_hb = now + hb_every
         if now >= end - 1e-9:
             break
-        # wait no longer than the next command, heartbeat or the end
-        horizon = min(poll_period_s, end - now, next_hb - now,
-                      (t0 + steps[i].t - now) if i < len(steps) else math.inf)
-        tm = port.poll(max(horizon, 1e-6))
+        # wait no longer than the next command, heartbeat or the end (this runs at every
+        # poll: compared without min() and max() calls)
+        horizon = poll_period_s
+        if end - now < horizon:
+            horizon = end - now
+        if next_hb - now < horizon:
+            horizon = next_hb - now
+        if next_t - now < horizon:
+            horizon = next_t - now
+        tm = port.poll(horizon if horizon > 1e-6 else 1e-6)
         if tm is not None:
             reports += 1
             if on_telemetry is not None:

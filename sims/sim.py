@@ -257,12 +257,15 @@ class VineSim:
     def poll(self, timeout_s: float) -> P.Telemetry | None:
         if self._closed:
             raise LinkError("simulator is closed")
-        try:
-            timeout = float(timeout_s)
-        except (TypeError, ValueError):
-            raise InvalidInputError("timeout_s", timeout_s, "seconds >= 0") from None
-        if not (math.isfinite(timeout) and timeout >= 0):
-            raise InvalidInputError("timeout_s", timeout_s, "finite seconds >= 0")
+        if type(timeout_s) is float and 0.0 <= timeout_s < math.inf:
+            timeout = timeout_s   # the usual call (checked without the conversion)
+        else:
+            try:
+                timeout = float(timeout_s)
+            except (TypeError, ValueError):
+                raise InvalidInputError("timeout_s", timeout_s, "seconds >= 0") from None
+            if not (math.isfinite(timeout) and timeout >= 0):
+                raise InvalidInputError("timeout_s", timeout_s, "finite seconds >= 0")
         end = self._t + timeout
         if self._next_report <= end + 1e-12:
             self._advance_to(self._next_report)
