@@ -3,7 +3,8 @@
 The simulator's joint angles are the zero of the net generalised torque on the tip
 section (:class:`sims.device.Device`). This module states that residual once, from the
 core's symbolic-safe model functions called with ``xp=casadi`` (the IK builds its
-problem from the very same functions, :mod:`vineplan.ik_problem`):
+problem from the very same functions, :mod:`vineplan.ik_problem`; bound for the
+simulator in :mod:`sims.models`):
 
 * the tendon paths, lengths and moment arms at once
   (:func:`vineplan.kinematics.tendon_lengths_and_jacobian`);
@@ -35,7 +36,7 @@ from functools import lru_cache
 from typing import Any
 
 from sims.compiled import Evaluator, compiled_function
-from vineplan import kinematics, statics
+from sims import models
 from vineplan.robot import Robot
 
 #: bump when the formulation changes: part of the compiled library's cache key
@@ -66,9 +67,9 @@ def symbolic_residual(robot: Robot, tendon_stiffness: float, contact_stiffness: 
     wound, intact, gravity, axis = p[0:3], p[3:6], p[6:9], p[9:12]
     cone, free = p[12], p[13]
     k = contact_stiffness
-    moment = statics.gravity_moment(robot)
+    moment = models.gravity_moment(robot)
 
-    d = kinematics.tip_direction(th, be, xp=ca)
+    d = models.tip_direction(th, be, xp=ca)
     # the wall: the angle of d from the lumen's axis beyond the cone
     cos_axis = ca.dot(d, axis)
     sin_axis = ca.sqrt(ca.fmax(ca.sumsqr(ca.cross(d, axis)), _ON_AXIS))
@@ -80,18 +81,18 @@ def symbolic_residual(robot: Robot, tendon_stiffness: float, contact_stiffness: 
     # pushed back towards e_z. The tilt is taken only there (elsewhere at a pose on the
     # cone's edge, where its square root is off zero and its derivative finite)
     limit = robot.joint_limit
-    beyond = kinematics.joint_cone_margin(robot, th, be, xp=ca) < 0.0
-    tilt = kinematics.tilt_angle(ca.if_else(beyond, th, limit), ca.if_else(beyond, be, 0.0), xp=ca)
+    beyond = models.joint_cone_margin(robot, th, be, xp=ca) < 0.0
+    tilt = models.tilt_angle(ca.if_else(beyond, th, limit), ca.if_else(beyond, be, 0.0), xp=ca)
     sb = ca.sqrt(ca.fmax(1e-18, 1.0 - d[2] * d[2]))
     stop = ca.if_else(beyond, k * ca.fmax(0.0, tilt - limit) / moment / sb, 0.0)
     g = ca.vertcat(gravity[0] + push * axis[0], gravity[1] + push * axis[1],
                    gravity[2] + push * axis[2] + stop)
 
-    lengths, arms = kinematics.tendon_lengths_and_jacobian(robot, th, be, xp=ca)
-    shortening = kinematics.straight_tendon_length(robot) - lengths
+    lengths, arms = models.tendon_lengths_and_jacobian(robot, th, be, xp=ca)
+    shortening = models.straight_tendon_length(robot) - lengths
     stretch = wound - shortening
     tensions = intact * ca.if_else(stretch > 0.0, tendon_stiffness * stretch, 0.0)
-    residual = statics.equilibrium_residual(robot, th, be, tensions, g, xp=ca, jacobian=arms)
+    residual = models.equilibrium_residual(robot, th, be, tensions, g, xp=ca, jacobian=arms)
     jac = ca.densify(ca.jacobian(residual, x))
     out = ca.vertcat(residual, ca.vec(jac), tensions, shortening, penetration)
     return x, p, out

@@ -34,6 +34,9 @@ tip_direction = kinematics.tip_direction
 #: tilt (rad) of the tip axis from the device axis; the joint cone is tilt <= joint_limit
 #: (the test of kinematics.in_joint_cone)
 tilt_angle = kinematics.tilt_angle
+#: cos(theta) cos(beta) - cos(q_max): negative beyond the joint cone (smooth, for the
+#: compiled equilibrium's joint stop)
+joint_cone_margin = kinematics.joint_cone_margin
 device_frame = kinematics.device_frame
 joint_rotation = kinematics.joint_rotation
 #: the columns of joint_rotation(theta, beta): the tip section's axes in frame {2}

@@ -11,7 +11,9 @@
   datasheet); linear acceleration noise 150 ug/sqrt(Hz) (datasheet) around zero (the
   motion is quasi-static); magnetic field: the Earth's (47 uT, 62 deg inclination,
   estimate for the habitat's latitude), plus disturbance, 0.3 uT noise (estimate).
-  Frame: {imu} x right, y forward along the tip, z up (vineplan.port).
+  Frame: {imu} x right, y forward along the tip, z up (vineplan.port). One frame's
+  arithmetic is one compiled CasADi function (:func:`imu_frame_symbolic`, through
+  :mod:`sims.compiled`; at 50 Hz of reports it was the simulator's dearest line).
 * **Base encoder** on the body spool (paper Sec. V-C): 1024 counts per revolution on
   an 80 mm spool, so about 4074 counts per metre of material (estimate; the paper gives
   none). Slip (a fault) loses a fraction of the material it should count.
