@@ -122,3 +122,17 @@ def test_the_interpreted_model_steers_the_simulator_as_the_compiled_one(robot):
     assert a.theta == pytest.approx(b.theta, abs=1e-9) and a.beta == pytest.approx(b.beta, abs=1e-9)
     assert a.beta > 0.02 and a.tensions[0] > 0.1                 # it did steer
     assert ta.imu.orientation == pytest.approx(tb.imu.orientation, abs=1e-4)
+
+
+def test_a_missing_compiler_is_a_clear_error(robot, monkeypatch, tmp_path):
+    """No C compiler: the IK's error (naming it), with the interpreted alternative."""
+    from sims import VineSim
+    from vineplan.errors import SolverError
+
+    monkeypatch.setenv("VINEPLAN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-vineplan")
+    other = robot.with_(tip_mass=0.0731)             # a robot no other test compiled for
+    with pytest.raises(SolverError, match="no-such-compiler-vineplan.*compiled_model=False"):
+        VineSim(other, "maze2d")
+    assert VineSim(other, "maze2d", compiled_model=False).device.model is not None
+    assert not list(tmp_path.glob("*.so"))
