@@ -463,7 +463,8 @@ class VineSim:
                 or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi) \
                 or (motors_ran and self.device.inputs_key() != self._key_inputs):
             self._update_pose(dt)
-        self._brace_moving = brace.next_event(t + dt) != math.inf
+        if self._brace_moving:   # (a brace at its commanded state stays there until a command)
+            self._brace_moving = brace.next_event(t + dt) != math.inf
 
     def _tip_state(self) -> tuple[np.ndarray, bool]:
         """The tip's world direction and whether the tendons hold it (for junctions)."""
