@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
@@ -90,25 +90,21 @@ class Noise:
     def __init__(self, rng: np.random.Generator, block: int = 4096):
         self._rng = rng
         self._block = block
-        self._buf: list[float] = []
-        self._i = 0
-        self._rows: list[list[float]] = []
-        self._j = 0
+        self._draws: Iterator[float] = iter(())
+        self._rows: Iterator[list[float]] = iter(())
 
     def row(self) -> list[float]:
-        if self._j >= len(self._rows):
-            self._rows = self._rng.standard_normal((self._block // 4, 12)).tolist()
-            self._j = 0
-        r = self._rows[self._j]
-        self._j += 1
+        r = next(self._rows, None)
+        if r is None:   # a new block when the last one is used up
+            self._rows = iter(self._rng.standard_normal((self._block // 4, 12)).tolist())
+            r = next(self._rows)
         return r
 
     def __call__(self) -> float:
-        if self._i >= len(self._buf):
-            self._buf = self._rng.standard_normal(self._block).tolist()
-            self._i = 0
-        v = self._buf[self._i]
-        self._i += 1
+        v = next(self._draws, None)
+        if v is None:
+            self._draws = iter(self._rng.standard_normal(self._block).tolist())
+            v = next(self._draws)
         return v
 
 

@@ -179,6 +179,7 @@ class VineSim:
         self._quiet_at: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
         self._brace_moving = self.brace.next_event(0.0) != math.inf
+        self._brace_state: P.BraceState | None = None
         self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
@@ -242,6 +243,7 @@ class VineSim:
         elif isinstance(command, P.Brace):
             self.brace.command(command.extend)
             self._brace_moving = True
+            self._brace_state = None
         elif isinstance(command, P.Heartbeat):
             self._hb_armed = True
             self._last_hb = t
@@ -434,6 +436,7 @@ class VineSim:
         brace = self.brace
         if self._brace_moving:   # otherwise at its commanded state: nothing to advance
             brace.advance(dt)
+            self._brace_state = None
         pn = self.pneumatics
         if not pn.settled:
             pn.advance(dt)
@@ -657,7 +660,10 @@ class VineSim:
             flags = self._faultsets.setdefault(key, key)
         else:
             flags = _NO_FAULTS
-        tm = P.Telemetry.of(t, imu, count, count / enc.cpm, pressure, self.brace.state, None,
+        state = self._brace_state   # kept while the brace rests (_physics drops it)
+        if state is None:
+            state = self._brace_state = self.brace.state
+        tm = P.Telemetry.of(t, imu, count, count / enc.cpm, pressure, state, None,
                          motors, env, 1.0, flags)
         if self._recorder is not None:
             self._recorder.telemetry(tm)
