@@ -201,11 +201,10 @@ class Imu:
         self._q_prev: Quat | None = None
         self._last: ImuSample | None = None
         self._last_key: tuple | None = None
-        # pure functions of their inputs, kept for the next frame (they rarely change):
-        # the heading drift's decay over a frame interval, the field in {imu} per
-        # orientation
-        self._decay_dt: float | None = None
-        self._decay = (1.0, 0.0)
+        # the heading drift's decay and innovation over a frame interval, per interval (a
+        # pure function of it; the intervals differ in their last bits from frame to
+        # frame, so a few of them recur)
+        self._decays: dict[float, tuple[float, float]] = {}
         # the compiled frame (imu_frame_symbolic): its constants set once, the pose's
         # inputs when they change, the frame's by struct (cheaper than numpy per call)
         self._frame = Evaluator(imu_frame_function(compiled))
@@ -228,10 +227,13 @@ class Imu:
         n = self.n.row()   # 12 standard normals for this frame
         dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
         if dt > 0 and c.imu_heading_drift_rad > 0:
-            if dt != self._decay_dt:
+            decay = self._decays.get(dt)
+            if decay is None:
                 a = math.exp(-dt / c.imu_heading_tau_s)
-                self._decay_dt, self._decay = dt, (a, c.imu_heading_drift_rad * math.sqrt(1 - a * a))
-            a, spread = self._decay
+                decay = (a, c.imu_heading_drift_rad * math.sqrt(1 - a * a))
+                if len(self._decays) < 256:
+                    self._decays[dt] = decay
+            a, spread = decay
         else:
             a, spread = 1.0, 0.0
         # the fusion turns the heading to the disturbed field's horizontal direction
