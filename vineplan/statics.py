@@ -445,7 +445,7 @@ def roll_tolerance(robot: Robot, theta: Any, beta: Any, pipe_diameter: Any = Non
     rho = robot.r_eff * np.hypot(d[0], d[1])
     dia = robot.body_diameter if pipe_diameter is None else np.asarray(pipe_diameter, dtype=float)
     clearance = np.maximum(0.5 * (dia - robot.outer_diameter), 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # a subnormal rho: inf, pi
         ratio = np.where(rho > 0, clearance / (2.0 * np.where(rho > 0, rho, 1.0)), np.inf)
     tol_ = np.where(ratio >= 1.0, math.pi, 2.0 * np.arcsin(np.minimum(ratio, 1.0)))
     return float(tol_) if np.ndim(tol_) == 0 else tol_
@@ -553,7 +553,8 @@ def _roll_equilibrium_one(robot: Robot, theta: Any, beta: Any, g: np.ndarray,
     dia = float(robot.body_diameter if pipe_diameter is None else pipe_diameter)
     if not (math.isfinite(dia) and dia > 0):
         raise InvalidInputError("pipe_diameter", pipe_diameter, "a positive diameter in m")
-    k = float(robot.roll_stiffness if pressure_pa is None else roll_stiffness_at(robot, pressure_pa))
+    k = float(robot.roll_stiffness if pressure_pa is None
+              else roll_stiffness_at(robot, pressure_pa))
     d = tip_direction(t, b)
     d0, d1 = float(d[0]), float(d[1])
     m = gravity_moment(robot, payload)
