@@ -102,6 +102,9 @@ class VineSim:
     ``Gearmotor.of(robot)``; e.g. with ``wear_per_hour``).
     ``recorder`` : a path, a text stream or a :class:`vineplan.recording.Recorder`:
     telemetry, commands and truth (every ``truth_period_s``) as JSON lines.
+    ``compiled_model`` : the joint equilibrium's residual compiled as C (default; built
+    once per robot and cached, :mod:`sims.equilibrium`) or, False, the same CasADi
+    function interpreted (no C compiler needed, slower).
     """
 
     def __init__(self, robot: Robot | None = None, network: PipeNetwork | str | Path = "maze2d",
@@ -112,7 +115,7 @@ class VineSim:
                  brace: Brace | None = None, heartbeat_period_s: float = 0.5,
                  max_step_s: float = 0.02, name: str = "vinesim",
                  recorder: str | Path | IO[str] | Recorder | None = None,
-                 truth_period_s: float = 0.1):
+                 truth_period_s: float = 0.1, compiled_model: bool = True):
         from vineplan.network.io import load_network
         from vineplan.robot import load_robot
 
@@ -140,10 +143,10 @@ class VineSim:
         self._noise = Noise(rng)
         # components
         self.world = World(self.robot, self.network, self.start[0], self.start[1], start_arc)
-        self.device = Device(self.robot, motor)
+        self.device = Device(self.robot, motor, compiled_model=compiled_model)
         self.brace = Brace(self.robot) if brace is None else brace
         self.pneumatics = Pneumatics()
-        self.imu: Any = Imu(self.sensors, self._noise)
+        self.imu: Any = Imu(self.sensors, self._noise, compiled=compiled_model)
         self.encoder = Encoder(self.sensors)
         self.dht = Dht22(self.sensors, self._noise)
         self.pressure_sensor = PressureSensor(self.sensors, self._noise)
@@ -175,7 +178,8 @@ class VineSim:
         self._r_eff = self.robot.r_eff
         self._quiet_at: tuple | None = None
         self._quiet_lo = self._quiet_hi = 0.0
-        self._brace_moving = False
+        self._brace_moving = self.brace.next_event(0.0) != math.inf
+        self._brace_state: P.BraceState | None = None
         self._faultsets: dict[frozenset, frozenset] = {}
         self._q_key: tuple | None = None
         self._q_true: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
@@ -239,6 +243,7 @@ class VineSim:
         elif isinstance(command, P.Brace):
             self.brace.command(command.extend)
             self._brace_moving = True
+            self._brace_state = None
         elif isinstance(command, P.Heartbeat):
             self._hb_armed = True
             self._last_hb = t
@@ -254,12 +259,15 @@ class VineSim:
     def poll(self, timeout_s: float) -> P.Telemetry | None:
         if self._closed:
             raise LinkError("simulator is closed")
-        try:
-            timeout = float(timeout_s)
-        except (TypeError, ValueError):
-            raise InvalidInputError("timeout_s", timeout_s, "seconds >= 0") from None
-        if not (math.isfinite(timeout) and timeout >= 0):
-            raise InvalidInputError("timeout_s", timeout_s, "finite seconds >= 0")
+        if type(timeout_s) is float and 0.0 <= timeout_s < math.inf:
+            timeout = timeout_s   # the usual call (checked without the conversion)
+        else:
+            try:
+                timeout = float(timeout_s)
+            except (TypeError, ValueError):
+                raise InvalidInputError("timeout_s", timeout_s, "seconds >= 0") from None
+            if not (math.isfinite(timeout) and timeout >= 0):
+                raise InvalidInputError("timeout_s", timeout_s, "finite seconds >= 0")
         end = self._t + timeout
         if self._next_report <= end + 1e-12:
             self._advance_to(self._next_report)
@@ -358,31 +366,38 @@ class VineSim:
                         f += o.resistance_n
         return f
 
-    def _quiescent(self) -> bool:
-        return (not self.device.active and self.feed_rate == 0.0
-                and self.brace.next_event(self._t) == math.inf
-                and self._roll_key is not None and abs(self.roll - self._roll_target) == 0.0)
-
     def _advance_to(self, t_end: float) -> None:
         dev, brace = self.device, self.brace
+        hb_after = HEARTBEAT_MISSES * self._caps.heartbeat_period_s
         while self._t < t_end - 1e-12:
             t = self._t
             nxt = t_end
-            if not self._quiescent():
-                nxt = min(nxt, t + self.max_step_s)
+            # a step of at most max_step_s unless nothing moves (no motor, no feed, the
+            # roll and the brace at rest), cut at every event
+            if (dev.active or self.feed_rate != 0.0 or self._roll_key is None
+                    or self.roll != self._roll_target or brace.next_event(t) != math.inf):
+                step_end = t + self.max_step_s
+                if step_end < nxt:
+                    nxt = step_end
             if dev.active:
-                nxt = min(nxt, dev.next_event())
+                ev = dev.next_event()
+                if ev < nxt:
+                    nxt = ev
             if self._brace_moving:
-                nxt = min(nxt, brace.next_event(t))
+                ev = brace.next_event(t)
+                if ev < nxt:
+                    nxt = ev
             if self._pending and self._pending[0].at_t is not None:
                 nxt = min(nxt, max(self._pending[0].at_t, t))
             if self._hb_armed and not self._hb_lost:
-                nxt = min(nxt, self._last_hb + HEARTBEAT_MISSES * self._caps.heartbeat_period_s)
+                ev = self._last_hb + hb_after
+                if ev < nxt:
+                    nxt = ev
             if nxt <= t + 1e-12:
                 nxt = min(t_end, t + 1e-9) if nxt < t_end else t_end
             self._physics(t, nxt - t)
             self._t = nxt
-            if self._hb_armed:
+            if self._hb_armed and not self._hb_lost and nxt + 1e-12 >= self._last_hb + hb_after:
                 self._safety()
             if self._pending:
                 self._apply_due_faults()
@@ -419,7 +434,9 @@ class VineSim:
         if motors_ran:
             self.device.advance_motors(t + dt, dt)
         brace = self.brace
-        brace.advance(dt)
+        if self._brace_moving:   # otherwise at its commanded state: nothing to advance
+            brace.advance(dt)
+            self._brace_state = None
         pn = self.pneumatics
         if not pn.settled:
             pn.advance(dt)
@@ -449,7 +466,8 @@ class VineSim:
                 or (moved and not self._quiet_lo <= w.tip_arc < self._quiet_hi) \
                 or (motors_ran and self.device.inputs_key() != self._key_inputs):
             self._update_pose(dt)
-        self._brace_moving = brace.next_event(t + dt) != math.inf
+        if self._brace_moving:   # (a brace at its commanded state stays there until a command)
+            self._brace_moving = brace.next_event(t + dt) != math.inf
 
     def _tip_state(self) -> tuple[np.ndarray, bool]:
         """The tip's world direction and whether the tendons hold it (for junctions)."""
@@ -603,9 +621,8 @@ class VineSim:
             faults.append(P.Fault.ESTOP)
         if self._hb_lost:
             faults.append(P.Fault.HEARTBEAT_LOST)
-        o, r_, a_, m_ = imu.orientation, imu.angular_rate, imu.linear_acceleration, imu.magnetic_field
-        if not math.isfinite(o[0] + o[1] + o[2] + o[3] + r_[0] + r_[1] + r_[2] + a_[0] + a_[1]
-                             + a_[2] + m_[0] + m_[1] + m_[2]):
+        if not math.isfinite(sum(imu.orientation) + sum(imu.angular_rate)
+                             + sum(imu.linear_acceleration) + sum(imu.magnetic_field)):
             faults.append(P.Fault.IMU_STALE)
             self._imu_same_since = None
         elif self.imu.stale:
@@ -623,8 +640,8 @@ class VineSim:
         pn = self.pneumatics
         pressure = self.pressure_sensor.read(pn.pressure_pa)
         sp = pn.set_point_pa
-        band = max(300.0, 0.1 * sp)
-        if abs(pressure - sp) > band:
+        band = 0.1 * sp
+        if abs(pressure - sp) > (band if band > 300.0 else 300.0):
             if self._p_bad_since is None:
                 self._p_bad_since = t
             if t - self._p_bad_since >= PRESSURE_FAULT_AFTER_S - 1e-9:
@@ -643,7 +660,10 @@ class VineSim:
             flags = self._faultsets.setdefault(key, key)
         else:
             flags = _NO_FAULTS
-        tm = P.Telemetry.of(t, imu, count, count / enc.cpm, pressure, self.brace.state, None,
+        state = self._brace_state   # kept while the brace rests (_physics drops it)
+        if state is None:
+            state = self._brace_state = self.brace.state
+        tm = P.Telemetry.of(t, imu, count, count / enc.cpm, pressure, state, None,
                          motors, env, 1.0, flags)
         if self._recorder is not None:
             self._recorder.telemetry(tm)
