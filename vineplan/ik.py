@@ -121,6 +121,7 @@ def solve_ik(
     backend: str = "ipopt",
     warm_start: IKSolution | None = None,
     braced: bool = True,
+    global_search: bool = True,
 ) -> IKSolution:
     """Joint angles, spool angles and least-effort tendon tensions for a tip direction.
 
@@ -152,18 +153,21 @@ def solve_ik(
     if warm_start is not None and not isinstance(warm_start, IKSolution):
         raise InvalidInputError("warm_start", type(warm_start).__name__,
                                 "None or an IKSolution from an earlier solve_ik call")
+    if not isinstance(global_search, bool):
+        raise InvalidInputError("global_search", global_search, "True or False")
     if not braced:
-        return _solve_unbraced(robot, target, g, float(payload), backend, warm_start, start)
+        return _solve_unbraced(robot, target, g, float(payload), backend, warm_start, start,
+                               global_search)
     solver = engine(robot, backend)
     p = np.concatenate([target, gravity_moment(robot, float(payload)) * g])
     second = None
-    if backend == "ipopt" and warm_start is None:
+    if backend == "ipopt" and warm_start is None and global_search:
         try:
             second = engine(robot, "fast")
         except SolverError:  # no C compiler: IPOPT's own starts are all there is
             second = None
     warm = None if warm_start is None else warm_start.solver_state
-    best = search(solver, target, p, warm, second_opinion=second)
+    best = search(solver, target, p, warm, second_opinion=second, global_search=global_search)
     return _result(robot, backend, best, target, g, float(payload), start)
 
 
@@ -172,13 +176,14 @@ ROLL_ITERATIONS = 30
 
 
 def _solve_unbraced(robot: Robot, target: np.ndarray, g: np.ndarray, payload: float,
-                    backend: str, warm: IKSolution | None, start: float) -> IKSolution:
+                    backend: str, warm: IKSolution | None, start: float,
+                    global_search: bool = True) -> IKSolution:
     """Braced solves in the rolled device frame until the roll they cause stops changing."""
     phi, sol, moved, settled = (0.0 if warm is None else warm.roll), warm, math.inf, False
     for _ in range(ROLL_ITERATIONS):
         # pipe-frame vectors seen from the device rolled by phi: rotate by -phi
         sol = solve_ik(robot, roll_rotate(-phi, target), gravity=roll_rotate(-phi, g),
-                       payload=payload, backend=backend, warm_start=sol)
+                       payload=payload, backend=backend, warm_start=sol, global_search=global_search)
         new = roll_equilibrium(robot, sol.theta, sol.beta, g, payload=payload)
         moved, phi = abs(new.roll - phi), new.roll
         settled = moved <= tol.angle and not new.rolled_over
@@ -188,7 +193,8 @@ def _solve_unbraced(robot: Robot, target: np.ndarray, g: np.ndarray, payload: fl
     error = angle_between(direction, target)
     reachable = sol.reachable and settled and error <= tol.angle
     limiting = sol.limiting
-    if not reachable and solve_ik(robot, target, gravity=g, payload=payload, backend=backend).reachable:
+    if not reachable and solve_ik(robot, target, gravity=g, payload=payload, backend=backend,
+                                  global_search=global_search).reachable:
         limiting = limiting + ("roll",)  # the braced device would reach it: the roll prevents it
     direction.setflags(write=False)
     return replace(sol, direction=direction, target=target, error=error, reachable=reachable,

@@ -263,7 +263,8 @@ MIRROR_X_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0])
 
 
 def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
-           second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
+           second_opinion: Engine | None = None, cross_check: bool = True,
+           global_search: bool = True) -> Run:
     """The best :class:`Run` for ``target``: :func:`search_side` on the problem's
     right-hand side.
 
@@ -275,13 +276,15 @@ def search(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None
     as its mirror image and mirrored back: the two sides then give the same answer by
     construction (make fuzz found mirrored problems whose local searches ended in
     different optima). Warm starts keep their own side (the earlier answer's basin).
+    ``global_search``: see :func:`search_side`.
     """
     if warm is None and (target[0] < 0.0 or (target[0] == 0.0 and p[3] < 0.0)):
         run = search_side(engine, target * MIRROR_TARGET, p * MIRROR_P, None,
-                          second_opinion=second_opinion, cross_check=cross_check)
+                          second_opinion=second_opinion, cross_check=cross_check,
+                          global_search=global_search)
         return _mirrored(engine, run, target, p)
     return search_side(engine, target, p, warm, second_opinion=second_opinion,
-                       cross_check=cross_check)
+                       cross_check=cross_check, global_search=global_search)
 
 
 def _mirrored(engine: Engine, run: Run, target: np.ndarray, p: np.ndarray) -> Run:
@@ -295,7 +298,8 @@ def _mirrored(engine: Engine, run: Run, target: np.ndarray, p: np.ndarray) -> Ru
 
 
 def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State | None, *,
-                second_opinion: Engine | None = None, cross_check: bool = True) -> Run:
+                second_opinion: Engine | None = None, cross_check: bool = True,
+                global_search: bool = True) -> Run:
     """The search strategy of one solve, on the problem as given: the best
     :class:`Run` for ``target``.
 
@@ -306,7 +310,9 @@ def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State |
     restart on the other tension branch; for the compiled SQP (an engine with a
     ``fallback``), when ``cross_check``, one IPOPT solve from the seed; for IPOPT the
     ``second_opinion`` engine's search finished by this one's solver. The best run
-    (:func:`better`) of all of them is the answer.
+    (:func:`better`) of all of them is the answer. ``global_search=False`` stops after
+    the seed's solve (a bounded local answer: the nearest pose of the seed's basin; the
+    planner uses it where the statics already settle that the target is unreachable).
     """
     exact = engine.closed_form(target, p)
     if exact is not None:
@@ -318,6 +324,8 @@ def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State |
         seeded = engine.attempt("cold", engine.seed(target, p), p, target)
         if best is None or better(seeded, best):
             best = seeded
+    if not global_search:
+        return best
     if warm is None and not best.reached:
         # outside the workspace the problem is non-convex (the droop boundary bends,
         # targets behind the tip have saddles): also start from the reachable grid

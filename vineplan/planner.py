@@ -54,6 +54,7 @@ from vineplan.route_search import (
     SearchStopped,
     build_graph,
 )
+from vineplan.tolerances import tol
 
 #: time limit (s) handed to OMPL for the exact search (it normally needs far less)
 SOLVE_TIME_LIMIT = 600.0
@@ -359,7 +360,7 @@ def clear_caches() -> None:
     _GRAPHS.clear()
     _DROOPS.clear()
     _roll_reference.cache_clear()
-    _ik_answer.cache_clear()
+    steer_ik_answer.cache_clear()
 
 
 def feasibility_tables(network: Any, robot: Robot) -> tuple[Any, Any]:
@@ -672,26 +673,60 @@ def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float
     return [_DROOPS[(robot, *r)] for r in requests]
 
 
-@functools.lru_cache(maxsize=4096)
-def _ik_answer(robot: Robot, target: tuple[float, float, float],
-               gravity: tuple[float, float, float]) -> tuple[bool, str, tuple | None, str]:
-    """``(reachable, status, spool angles, error)`` of the fast IK for one steer, remembered
-    across plans (a replan asks the same targets; the solver is deterministic)."""
-    from vineplan.errors import VineplanError
-    from vineplan.ik import solve_ik
+#: a bounded local IK answer this near its target (rad; 100 times the IK's "reached"
+#: threshold, tol.angle) does not settle "unreachable": the full search decides
+NEAR_MISS = 100 * tol.angle
 
+
+@functools.lru_cache(maxsize=4096)
+def steer_ik_answer(robot: Robot, target: tuple[float, float, float],
+                    gravity: tuple[float, float, float]) -> tuple[bool, str, tuple | None, str]:
+    """``(reachable, status text, spool angles or None, error text)`` of the fast IK for
+    one steer, as the plan's decisions carry it; remembered across plans (a replan asks
+    the same targets; the answer is deterministic), so each distinct pair is solved once.
+
+    ``target`` : (3,) unit tip direction in frame {2} of the incoming heading;
+    ``gravity`` : (3,) m/s^2 in that frame. Spool angles (rad, motors right/left/up)
+    only for a reachable answer: an unreachable one is never a command. ``error`` is
+    non-empty when the IK could not be run (e.g. no C compiler for the fast backend).
+
+    Where the statics already settle it, the IK's global search is not run: when the pose
+    pointing exactly at the target cannot be held (:func:`vineplan.ik.target_limits`:
+    outside the joint cone, past the motors' holding torque, or no taut tendons hold it
+    against gravity), only a pose within ``tol.angle`` of it could count as reached, and
+    a bounded local solve from the target's own pose (``global_search=False``) finds the
+    nearest pose; unless that lands within :data:`NEAR_MISS` of the target (then the
+    full search decides), the answer is unreachable. A compliant steer aims at the joint
+    cone's edge, where this is the common case (docs/planner.md).
+    """
+    from vineplan import ik
+    from vineplan.errors import VineplanError
+
+    t, g = np.array(target, dtype=float), np.array(gravity, dtype=float)
     try:
-        sol = solve_ik(robot, np.array(target), gravity=np.array(gravity), backend="fast")
+        held = ik.target_limits(robot, ik.normalised_target(t), g)
+        if held == ("solver",):  # the target's own pose can be held: the closed form decides
+            sol = ik.solve_ik(robot, t, gravity=g, backend="fast")
+        else:
+            sol = ik.solve_ik(robot, t, gravity=g, backend="fast", global_search=False)
+            if not sol.reachable and sol.error <= NEAR_MISS:
+                held = ("solver",)
+                sol = ik.solve_ik(robot, t, gravity=g, backend="fast")
     except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
         return False, "", None, str(exc)
-    spools = tuple(float(a) for a in sol.spool_angles)
-    return bool(sol.reachable), str(sol.status), spools, ""
+    if sol.reachable:
+        return True, str(sol.status), tuple(float(a) for a in sol.spool_angles), ""
+    if held == ("solver",):
+        return False, str(sol.status), None, ""
+    return False, (f"the target's own pose breaks the {' and '.join(held)} limit; nearest pose "
+                   f"{math.degrees(sol.error):.3g} deg off by a local solve: {sol.status}"), None, ""
 
 
 def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
     """Ask the IK solver about each steer's target (only the final plan's few), with its
     compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
-    spool angles become the decision's command, an unreachable one's never do."""
+    spool angles become the decision's command, an unreachable one's never do. Each
+    distinct (target, gravity) is asked once (:func:`steer_ik_answer`)."""
     from dataclasses import replace
 
     from vineplan.kinematics import world_to_device
@@ -703,8 +738,8 @@ def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
             out.append(d)
             continue
         gravity = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
-        reachable, status, spools, error = _ik_answer(robot, tuple(d.tip_direction),
-                                                      tuple(float(v) for v in gravity))
+        reachable, status, spools, error = steer_ik_answer(robot, tuple(d.tip_direction),
+                                                           tuple(float(v) for v in gravity))
         if error:
             out.append(replace(d, ik_status=f"ik failed: {error}", ik_reachable=False))
             continue
@@ -801,4 +836,5 @@ __all__ = [
     "plan_route",
     "planner_class",
     "route_problem",
+    "steer_ik_answer",
 ]
