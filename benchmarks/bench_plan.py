@@ -19,7 +19,9 @@ memory, read again from disk: the table the package ships for the bundled robots
 device, and the user cache) and then *warm* (a replan: same network, thresholds in
 memory, the feasibility tables and the IK answers of the steers remembered). The fast IK's
 compiled solver is on disk in both (its first compilation is not
-timed here: benchmarks/bench_ik.py). Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
+timed here: benchmarks/bench_ik.py) and loaded once per process before the cases (importing
+CasADi and the IK, building the problem, loading the library): that load is printed on its
+own, and per case the cold plan with it added, what a fresh process's first plan costs. Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
 warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
 reference planner's agreement is printed for every case.
 
@@ -169,9 +171,18 @@ def main() -> int:
     cases.append(("grid100k", lambda: grid_network_with_pipes(100_000, diameter=0.1)))
     base = baseline_s()
     print(f"baseline workload: {base * 1e3:.1f} ms (ratios below are in this unit)")
+    t0 = time.perf_counter()
+    from vineplan.ik_backends import engine
+
+    engine(long_reach, "fast")  # the robot every case below plans with (the first: the imports)
+    ik_load = time.perf_counter() - t0
+    engine(default, "fast")
+    print(f"IK solver load: {ik_load:.3f} s (once per process: CasADi and the IK imported, the "
+          f"problem built, the compiled fast solver loaded; not in the cold figures)")
     times: dict[str, tuple[float, float]] = {}
     cpus: dict[str, tuple[float, float]] = {}
     iks: dict[str, float] = {}
+    steered: dict[str, bool] = {}  # whether the plan has steers for the IK to confirm
     all_equal = True
     for name, load in cases:
         t0 = time.perf_counter()
@@ -214,6 +225,7 @@ def main() -> int:
         times[name] = (runs[0], runs[1])
         cpus[name] = (cpu[0], cpu[1])
         iks[name] = ik_cold
+        steered[name] = plan is not None and bool(plan.steers)
         print(f"{name}: {len(net.nodes)} nodes, {len(net.pipes)} pipes; {start} -> {goal}")
         print(f"  robot            : {note}")
         print(f"  load             : {load_s:.3f} s"
@@ -238,8 +250,9 @@ def main() -> int:
     print("targets:")
     for name, (cold_t, warm_t) in TARGETS.items():
         cold, warm = times[name]
-        if iks[name]:
-            print(f"  {name} cold without the IK confirmation: {cold - iks[name]:.3f} s")
+        if steered[name]:
+            print(f"  {name} cold without the IK confirmation: {cold - iks[name]:.3f} s; with the "
+                  f"IK solver's load (a fresh process's first plan): {cold + ik_load:.3f} s")
         for label, got, used, want in (("cold", cold, cpus[name][0], cold_t),
                                        ("warm", warm, cpus[name][1], warm_t)):
             if want is None:
