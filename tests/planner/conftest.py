@@ -19,3 +19,14 @@ def soft_joint(robot) -> Robot:
     soft enough that the horizontal tip droops 41 deg, for the tests of what a large
     passive droop does (the re-estimated 0.03 N*m/rad droops 20.6 deg)."""
     return robot.with_(joint_stiffness=0.012)
+
+
+@pytest.fixture
+def fresh_caches():
+    """The planner's remembered tables and IK answers forgotten before and after the test
+    (a replan reuses IK answers: a test of them starts and ends clean)."""
+    from vineplan.planner import clear_caches
+
+    clear_caches()
+    yield
+    clear_caches()

@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -16,16 +15,9 @@ from tests.planner.planner_helpers import load_epanet_network
 from vineplan import ik
 from vineplan import planner as planner_module
 from vineplan.kinematics import world_to_device
-from vineplan.planner import clear_caches, plan_route, steer_ik_answer
+from vineplan.planner import plan_route, steer_ik_answer
 from vineplan.statics import STANDARD_GRAVITY
 from vineplan.workspace import cone_directions
-
-
-@pytest.fixture
-def fresh_caches():
-    clear_caches()            # IK answers are remembered across plans: start and end clean
-    yield
-    clear_caches()
 
 
 def gravity_in_frame(pitch: float, yaw: float) -> tuple[float, float, float]:

@@ -111,15 +111,6 @@ def test_units_in_the_file_are_si_and_radians(lab_plan):
     assert degree_keys == {"turn_deg", "theta_deg", "beta_deg"}
 
 
-@pytest.fixture
-def fresh_caches():
-    from vineplan.planner import clear_caches
-
-    clear_caches()            # IK answers are remembered across plans: start and end clean
-    yield
-    clear_caches()
-
-
 def test_unreachable_ik_answers_are_not_commands(monkeypatch, robot, fresh_caches):
     from vineplan import ik
 
