@@ -18,12 +18,13 @@ Each case is planned *cold* (a fresh process's state: no junction-fit thresholds
 memory, read again from disk: the table the package ships for the bundled robots' tip
 device, and the user cache) and then *warm* (a replan: same network, thresholds in
 memory, the feasibility tables and the IK answers of the steers remembered). The fast IK's
-compiled solver is on disk in both (its first compilation is not
-timed here: benchmarks/bench_ik.py) and loaded once per process before the cases (importing
-CasADi and the IK, building the problem, loading the library): that load is printed on its
-own, and per case the cold plan with it added, what a fresh process's first plan costs. Targets on a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and
-warm <= 50 ms; the 100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The
-reference planner's agreement is printed for every case.
+compiled solver is on disk in both (its first compilation is not timed here:
+benchmarks/bench_ik.py) and loaded once per process before the cases (importing CasADi and
+the IK, building the problem, loading the library): that load is printed on its own, and
+per case the cold plan with it added, what a fresh process's first plan costs. Targets on
+a 2-core machine: Net6 <= 0.5 s; ky4 and ky10 cold <= 0.5 s and warm <= 50 ms; the
+100,351-pipe grid cold, feasibility tables included, <= 0.5 s. The reference planner's
+agreement is printed for every case.
 
 Every plan time is printed as wall time and as the process's CPU time (on a machine
 shared with other work the CPU time is what the plan itself cost; the wall time includes
