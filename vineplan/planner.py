@@ -30,6 +30,7 @@ import numpy as np
 
 from vineplan.errors import InfeasibleRouteError, InvalidInputError, SolverError, UnknownCostError
 from vineplan.feasibility import (
+    COMPLIANT,
     KIND_NAMES,
     LEVEL_TOLERANCE,
     PASSIVE,
@@ -360,7 +361,8 @@ def clear_caches() -> None:
     _GRAPHS.clear()
     _DROOPS.clear()
     _roll_reference.cache_clear()
-    steer_ik_answer.cache_clear()
+    _steer_solution.cache_clear()
+    held_edge_pose.cache_clear()
 
 
 def feasibility_tables(network: Any, robot: Robot) -> tuple[Any, Any]:
@@ -544,7 +546,7 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                        if split.vertex_of(n) is None]
     positions = network.arrays.positions
     radii = node_bend_radii(network)
-    decisions = []
+    rows = []          # (transition, node, visit, distance, pressure) of each decision
     segment_pressures = []
     visits: dict[str, int] = {start: 1}
     distance = 0.0
@@ -561,17 +563,19 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                 segment_pressures.append(before)
                 # pressure to grow on past this bend: bends so far plus this turn
                 _, pressure = route_tension(robot, capstan + float(table.capstan[t]))
-                decisions.append((t, node, visits[node], distance, pressure))
+                rows.append((t, node, visits[node], distance, pressure))
         capstan += float(graph.capstan[e])
         distance += float(graph.length[e])
     # the unsteered tip's droop at each decision, the ones not yet known in one batch
-    droops = _droops(robot, [_droop_request(split, table, pipes, d[0], d[1]) for d in decisions])
+    droops = _droops(robot, [_droop_request(split, table, pipes, d[0], d[1]) for d in rows])
     decisions = [_decision(split, robot, table, pipes, *d, positions, radii, droop)
-                 for d, droop in zip(decisions, droops)]
+                 for d, droop in zip(rows, droops)]
     total_turn += float(sum(pipes.internal_turn[s // 2] for s in route_states))
     t_ik, c_ik = time.perf_counter(), time.process_time()
     if check_ik:
-        decisions = _confirm_with_ik(robot, decisions)
+        ways = [_ways_on(split, table, pipes, d[0], d[1]) if table.kind[d[0]] == COMPLIANT else None
+                for d in rows]
+        decisions = _confirm_with_ik(robot, decisions, ways)
     t_ik, c_ik = time.perf_counter() - t_ik, time.process_time() - c_ik
     tension, pressure = route_tension(robot, capstan)
     segment_pressures.append(pressure)
@@ -579,6 +583,26 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
                       float(graph.length[edges].sum()), tuple(nodes), pipe_ids, tuple(decisions),
                       total_turn, capstan, tension, pressure, "TransitionGraphPlanner", solve_time,
                       robot.name, {"ik_s": t_ik, "ik_cpu_s": c_ik}, tuple(segment_pressures), network.name)
+
+
+def _ways_on(split: Any, table: Any, pipes: Any, t: int, node: str
+             ) -> tuple[np.ndarray, np.ndarray, int]:
+    """``(headings (k, 3) unit world, diameters (k,) m, index of the planned way)`` of every
+    way on from transition row ``t``'s incoming state at ``node``: the candidates among
+    which feasibility's selection rule (:func:`vineplan.transitions.branches_taken`)
+    picks the branch a steered tip enters."""
+    from vineplan.errors import NetworkValidationError
+
+    lo = int(np.searchsorted(table.src, table.src[t], side="left"))   # rows sorted by src
+    hi = int(np.searchsorted(table.src, table.src[t], side="right"))
+    heads = []
+    for r in range(lo, hi):
+        try:
+            heads.append(split.network.heading_leaving(pipes.ids[int(table.dst[r]) // 2], node))
+        except NetworkValidationError:   # no drawn extent (a pump): feasibility's placeholder
+            heads.append(np.array([0.0, 0.0, 1.0]))
+    return (np.array(heads), np.array([float(pipes.diameter[int(table.dst[r]) // 2])
+                                       for r in range(lo, hi)]), t - lo)
 
 
 def _droop_request(split: Any, table: Any, pipes: Any, t: int, node: str
@@ -677,8 +701,33 @@ def _droops(robot: Robot, requests: list[tuple[tuple[float, float, float], float
 #: threshold, tol.angle) does not settle "unreachable": the full search decides
 NEAR_MISS = 100 * tol.angle
 
+#: how far inside the joint cone's edge (rad, tilt) the held pose of a compliant steer may
+#: lie and still be its command (docs/planner.md "Compliant steers: the held edge pose"):
+#: twice the selection rule's ambiguity margin (vineplan.transitions.AMBIGUITY_TOLERANCE,
+#: 1 deg). A compliant steer means "as far toward the branch as the device holds"; the
+#: held pose nearest the edge lies 0.04-0.9 deg inside it on the benchmark's routes (the
+#: motors' holding torque or gravity), while the plan's residual, brace and fit answers
+#: were computed at the edge and describe a pose this close to it, not a much gentler one
+HELD_EDGE_TOLERANCE = math.radians(2.0)
+
 
 @functools.lru_cache(maxsize=4096)
+def _steer_solution(robot: Robot, target: tuple[float, float, float],
+                    gravity: tuple[float, float, float]) -> tuple[tuple[str, ...], Any]:
+    """``(target_limits of the target's own pose, IKSolution)`` of the fast IK for one steer
+    (:func:`steer_ik_answer` says how), remembered; raises the IK's ``VineplanError``."""
+    from vineplan import ik
+
+    t, g = np.array(target, dtype=float), np.array(gravity, dtype=float)
+    held = ik.target_limits(robot, ik.normalised_target(t), g)
+    if held == ("solver",):  # the target's own pose can be held: the closed form decides
+        return held, ik.solve_ik(robot, t, gravity=g, backend="fast")
+    sol = ik.solve_ik(robot, t, gravity=g, backend="fast", global_search=False)
+    if not sol.reachable and sol.error <= NEAR_MISS:
+        return ("solver",), ik.solve_ik(robot, t, gravity=g, backend="fast")
+    return held, sol
+
+
 def steer_ik_answer(robot: Robot, target: tuple[float, float, float],
                     gravity: tuple[float, float, float]) -> tuple[bool, str, tuple | None, str]:
     """``(reachable, status text, spool angles or None, error text)`` of the fast IK for
@@ -697,21 +746,13 @@ def steer_ik_answer(robot: Robot, target: tuple[float, float, float],
     a bounded local solve from the target's own pose (``global_search=False``) finds the
     nearest pose; unless that lands within :data:`NEAR_MISS` of the target (then the
     full search decides), the answer is unreachable. A compliant steer aims at the joint
-    cone's edge, where this is the common case (docs/planner.md).
+    cone's edge, where this is the common case; its command is then the nearest held
+    pose (:func:`held_edge_pose`, docs/planner.md).
     """
-    from vineplan import ik
     from vineplan.errors import VineplanError
 
-    t, g = np.array(target, dtype=float), np.array(gravity, dtype=float)
     try:
-        held = ik.target_limits(robot, ik.normalised_target(t), g)
-        if held == ("solver",):  # the target's own pose can be held: the closed form decides
-            sol = ik.solve_ik(robot, t, gravity=g, backend="fast")
-        else:
-            sol = ik.solve_ik(robot, t, gravity=g, backend="fast", global_search=False)
-            if not sol.reachable and sol.error <= NEAR_MISS:
-                held = ("solver",)
-                sol = ik.solve_ik(robot, t, gravity=g, backend="fast")
+        held, sol = _steer_solution(robot, target, gravity)
     except VineplanError as exc:  # e.g. no C compiler for the fast backend: report it
         return False, "", None, str(exc)
     if sol.reachable:
@@ -722,27 +763,118 @@ def steer_ik_answer(robot: Robot, target: tuple[float, float, float],
                    f"{math.degrees(sol.error):.3g} deg off by a local solve: {sol.status}"), None, ""
 
 
-def _confirm_with_ik(robot: Robot, decisions: list[Decision]) -> list[Decision]:
+@functools.lru_cache(maxsize=4096)
+def held_edge_pose(robot: Robot, target: tuple[float, float, float],
+                   gravity: tuple[float, float, float]) -> Any:
+    """The held pose nearest an unheld steer target, verified, or None: an
+    :class:`~vineplan.ik.IKSolution` that reaches its own direction.
+
+    ``target``, ``gravity`` as for :func:`steer_ik_answer`, whose (remembered) local solve
+    gives the nearest pose; it counts as held only if it converged, the statics can hold
+    the pose pointing exactly at its direction (:func:`vineplan.ik.target_limits` says
+    ``"solver"``) and the IK, asked for that direction, reaches it (the closed form
+    decides). None where the target itself is reached, or no such pose was found.
+    Raises the IK's ``VineplanError`` (as :func:`steer_ik_answer` reports it).
+    """
+    from vineplan import ik
+
+    _, sol = _steer_solution(robot, target, gravity)
+    if sol.reachable or not sol.converged:
+        return None
+    g = np.array(gravity, dtype=float)
+    if ik.target_limits(robot, sol.direction, g) != ("solver",):
+        return None
+    pose = ik.solve_ik(robot, sol.direction, gravity=g, backend="fast")
+    return pose if pose.reachable else None
+
+
+def _held_edge_decision(robot: Robot, d: Decision, ways: tuple[np.ndarray, np.ndarray, int],
+                        gravity: tuple[float, float, float], status: str) -> Decision | None:
+    """A compliant decision ``d`` (its target unheld) commanded to the held pose nearest
+    the cone's edge (:func:`held_edge_pose`), or None if no held pose was found. The pose
+    must lie within :data:`HELD_EDGE_TOLERANCE` of the edge, leave the passive proximal
+    joint no more than it can conform to, and select the planned way among ``ways``
+    (:func:`_ways_on`) by feasibility's rule for a steered tip
+    (:func:`vineplan.transitions.branches_taken`, ``steered=True``); where it does not,
+    the decision stays without a command and its ``ik_status`` says why (so
+    :func:`vineplan.mission.unsteerable` reports it)."""
+    from dataclasses import replace
+
+    from vineplan.kinematics import device_frame, joint_angles_from_direction, tilt_angle
+    from vineplan.transitions import branches_taken
+
+    pose = held_edge_pose(robot, tuple(d.tip_direction), gravity)
+    if pose is None:
+        return None
+    limits = _steer_solution(robot, tuple(d.tip_direction), gravity)[0]
+    direction = np.asarray(pose.target, dtype=float)     # the held direction (unit)
+    inside = robot.joint_limit - float(tilt_angle(*joint_angles_from_direction(direction)))
+    heads, dias, planned = ways
+    frame = device_frame(np.array(d.heading_in))
+    residual = math.acos(min(1.0, float(np.dot(frame @ direction, d.heading_out))))
+    got = int(branches_taken(robot, (frame @ direction)[None, :], np.zeros(len(heads), dtype=np.int64),
+                             heads, dias, steered=True)[0])
+    where = f"held edge pose {math.degrees(inside):.2g} deg inside the cone edge"
+    why = None
+    if inside > HELD_EDGE_TOLERANCE:
+        why = f"more than {math.degrees(HELD_EDGE_TOLERANCE):.3g} deg (HELD_EDGE_TOLERANCE)"
+    elif residual > robot.proximal_joint_limit + tol.angle:
+        why = (f"its residual turn {math.degrees(residual):.3g} deg to {d.to_pipe} exceeds the "
+               f"proximal joint's {math.degrees(robot.proximal_joint_limit):.3g} deg")
+    elif got != planned:
+        why = f"it would not clearly enter {d.to_pipe} (the steered tip's selection rule)"
+    if why is not None:
+        return replace(d, ik_status=f"unreachable ({status}; the {where}: {why})",
+                       spool_angles=None, ik_reachable=False)
+    target = np.asarray(d.tip_direction, dtype=float)
+    shift = math.atan2(float(np.linalg.norm(np.cross(direction, target))), float(direction @ target))
+    # the command is the direction the statics certified (the pose's own achieved one,
+    # within tol.angle of it, may sit just across the held set's boundary)
+    theta, beta = joint_angles_from_direction(pose.target)
+    return replace(d, tip_direction=tuple(float(v) for v in pose.target),
+                   theta=float(theta), beta=float(beta),
+                   spool_angles=tuple(float(a) for a in pose.spool_angles), ik_reachable=True,
+                   ik_status=(f"reachable ({where}, {math.degrees(shift):.2g} deg from the edge "
+                              f"target, whose own pose breaks the {' and '.join(limits)} limit; "
+                              f"{pose.status})"))
+
+
+def _confirm_with_ik(robot: Robot, decisions: list[Decision],
+                     ways: list[tuple[np.ndarray, np.ndarray, int] | None] | None = None
+                     ) -> list[Decision]:
     """Ask the IK solver about each steer's target (only the final plan's few), with its
     compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
     spool angles become the decision's command, an unreachable one's never do. Each
-    distinct (target, gravity) is asked once (:func:`steer_ik_answer`)."""
+    distinct (target, gravity) is asked once (:func:`steer_ik_answer`). A compliant steer
+    whose cone-edge target cannot be held is commanded to the nearest held pose where
+    that still selects its way (:func:`_held_edge_decision`; ``ways`` the candidates of
+    each decision, :func:`_ways_on`, None for the others)."""
     from dataclasses import replace
 
+    from vineplan.errors import VineplanError
     from vineplan.kinematics import world_to_device
     from vineplan.statics import STANDARD_GRAVITY
 
     out = []
-    for d in decisions:
+    for k, d in enumerate(decisions):
         if not d.steered:
             out.append(d)
             continue
-        gravity = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
-        reachable, status, spools, error = steer_ik_answer(robot, tuple(d.tip_direction),
-                                                           tuple(float(v) for v in gravity))
+        gravity = tuple(float(v) for v in world_to_device(
+            np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY])))
+        reachable, status, spools, error = steer_ik_answer(robot, tuple(d.tip_direction), gravity)
         if error:
             out.append(replace(d, ik_status=f"ik failed: {error}", ik_reachable=False))
             continue
+        way = ways[k] if ways is not None else None
+        if not reachable and way is not None:
+            try:
+                held = _held_edge_decision(robot, d, way, gravity, status)
+            except VineplanError as exc:
+                held = replace(d, ik_status=f"ik failed: {exc}", ik_reachable=False)
+            if held is not None:
+                out.append(held)
+                continue
         text = f"{'reachable' if reachable else 'unreachable'} ({status})"
         out.append(replace(d, ik_status=text, spool_angles=spools if reachable else None,
                            ik_reachable=reachable))

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,7 +43,7 @@ def test_the_verdict_is_the_full_searchs_near_the_cone_edge(long_reach, tilt_off
     # within a few degrees of it, inside and outside, at any heading's gravity
     target = tuple(float(v) for v in cone_directions(long_reach.joint_limit + tilt_off, azimuth))
     gravity = gravity_in_frame(pitch, yaw)
-    reachable, status, spools, error = steer_ik_answer.__wrapped__(long_reach, target, gravity)
+    reachable, status, spools, error = steer_ik_answer(long_reach, target, gravity)
     full = full_search(long_reach, target, gravity)
     assert error == ""
     assert reachable == full.reachable, (target, gravity, status, full.status)
@@ -51,24 +52,29 @@ def test_the_verdict_is_the_full_searchs_near_the_cone_edge(long_reach, tilt_off
         np.testing.assert_allclose(spools, full.spool_angles, atol=1e-9)
 
 
-def test_ky4s_unreachable_compliant_steers_keep_their_verdicts(long_reach, fresh_caches):
+def test_ky4s_compliant_steers_hold_the_full_searchs_nearest_pose(long_reach, fresh_caches):
     # the benchmark's ky4 route (benchmarks/bench_plan.py): six compliant steers at the
-    # cone's edge that the statics cannot hold (torque or gravity), two active ones held
+    # cone's edge that the statics cannot hold (torque or gravity), two active ones held.
+    # The edge targets stay unreachable by the full search too; each compliant steer is
+    # commanded to the held pose nearest its edge target, the one the full search finds
     net = load_epanet_network("ky4")
+    edges = plan_route(net, long_reach, "J-730", "J-408", check_ik=False).steers
     plan = plan_route(net, long_reach, "J-730", "J-408")
     kinds = [(d.kind, d.ik_reachable) for d in plan.steers]
-    assert kinds.count(("compliant", False)) == 6 and kinds.count(("active", True)) == 2
-    for d in plan.steers:
+    assert kinds.count(("compliant", True)) == 6 and kinds.count(("active", True)) == 2
+    for edge, d in zip(edges, plan.steers, strict=True):
         g = world_to_device(np.array(d.heading_in), np.array([0.0, 0.0, -STANDARD_GRAVITY]))
-        full = full_search(long_reach, d.tip_direction, g)
-        assert d.ik_reachable == full.reachable
-        if d.ik_reachable:
-            assert d.ik_status == f"reachable ({full.status})"
-        else:
-            assert d.spool_angles is None
-            # the local solve's nearest pose is the one the full search finds here
-            assert d.ik_status.startswith("unreachable (the target's own pose breaks the ")
-            assert f"nearest pose {math.degrees(full.error):.3g} deg off" in d.ik_status
+        full = full_search(long_reach, edge.tip_direction, g)
+        if d.kind == "active":
+            assert full.reachable and d.ik_status == f"reachable ({full.status})"
+            assert d.tip_direction == edge.tip_direction
+            continue
+        assert not full.reachable
+        assert d.ik_status.startswith("reachable (held edge pose ")
+        np.testing.assert_allclose(d.tip_direction, full.direction, atol=1e-5)
+        shift = math.acos(min(1.0, float(np.dot(d.tip_direction, edge.tip_direction))))
+        assert shift == pytest.approx(full.error, abs=1e-5)
+        assert f"{math.degrees(shift):.2g} deg from the edge target" in d.ik_status
 
 
 def test_a_near_miss_goes_to_the_full_search(monkeypatch, long_reach, fresh_caches):
