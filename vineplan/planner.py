@@ -363,6 +363,7 @@ def clear_caches() -> None:
     _roll_reference.cache_clear()
     _steer_solution.cache_clear()
     held_edge_pose.cache_clear()
+    _held_edge_verdict.cache_clear()
 
 
 def feasibility_tables(network: Any, robot: Robot) -> tuple[Any, Any]:
@@ -586,7 +587,7 @@ def _branch_plan(split: Any, robot: Robot, graph: RouteGraph, search: RouteSearc
 
 
 def _ways_on(split: Any, table: Any, pipes: Any, t: int, node: str
-             ) -> tuple[np.ndarray, np.ndarray, int]:
+             ) -> tuple[tuple[tuple[float, float, float], ...], tuple[float, ...], int]:
     """``(headings (k, 3) unit world, diameters (k,) m, index of the planned way)`` of every
     way on from transition row ``t``'s incoming state at ``node``: the candidates among
     which feasibility's selection rule (:func:`vineplan.transitions.branches_taken`)
@@ -601,8 +602,8 @@ def _ways_on(split: Any, table: Any, pipes: Any, t: int, node: str
             heads.append(split.network.heading_leaving(pipes.ids[int(table.dst[r]) // 2], node))
         except NetworkValidationError:   # no drawn extent (a pump): feasibility's placeholder
             heads.append(np.array([0.0, 0.0, 1.0]))
-    return (np.array(heads), np.array([float(pipes.diameter[int(table.dst[r]) // 2])
-                                       for r in range(lo, hi)]), t - lo)
+    return (tuple(tuple(float(v) for v in h) for h in heads),
+            tuple(float(pipes.diameter[int(table.dst[r]) // 2]) for r in range(lo, hi)), t - lo)
 
 
 def _droop_request(split: Any, table: Any, pipes: Any, t: int, node: str
@@ -788,7 +789,7 @@ def held_edge_pose(robot: Robot, target: tuple[float, float, float],
     return pose if pose.reachable else None
 
 
-def _held_edge_decision(robot: Robot, d: Decision, ways: tuple[np.ndarray, np.ndarray, int],
+def _held_edge_decision(robot: Robot, d: Decision, ways: tuple[tuple, tuple, int],
                         gravity: tuple[float, float, float], status: str) -> Decision | None:
     """A compliant decision ``d`` (its target unheld) commanded to the held pose nearest
     the cone's edge (:func:`held_edge_pose`), or None if no held pose was found. The pose
@@ -800,47 +801,67 @@ def _held_edge_decision(robot: Robot, d: Decision, ways: tuple[np.ndarray, np.nd
     :func:`vineplan.mission.unsteerable` reports it)."""
     from dataclasses import replace
 
+    verdict = _held_edge_verdict(robot, tuple(d.tip_direction), gravity, tuple(d.heading_in),
+                                 tuple(d.heading_out), d.to_pipe, *ways)
+    if verdict is None:
+        return None
+    command, text = verdict
+    if command is None:
+        return replace(d, ik_status=f"unreachable ({status}; {text})", spool_angles=None,
+                       ik_reachable=False)
+    tip, theta, beta, spools = command
+    return replace(d, tip_direction=tip, theta=theta, beta=beta, spool_angles=spools,
+                   ik_reachable=True, ik_status=f"reachable ({text})")
+
+
+@functools.lru_cache(maxsize=4096)
+def _held_edge_verdict(robot: Robot, target: tuple[float, float, float],
+                       gravity: tuple[float, float, float], heading_in: tuple[float, float, float],
+                       heading_out: tuple[float, float, float], to_pipe: str,
+                       heads: tuple[tuple[float, float, float], ...], dias: tuple[float, ...],
+                       planned: int) -> tuple[tuple | None, str] | None:
+    """What :func:`_held_edge_decision` decides, remembered (a replan asks again):
+    ``((tip direction, theta, beta, spool angles) or None, text)``, None if no held pose.
+    ``target`` the edge command and ``gravity`` (m/s^2) in frame {2} of ``heading_in``
+    (world, unit); ``heads`` (unit, world), ``dias`` (m) the ways on, ``planned`` the
+    index of ``to_pipe``, the planned one, among them."""
     from vineplan.kinematics import device_frame, joint_angles_from_direction, tilt_angle
     from vineplan.transitions import branches_taken
 
-    pose = held_edge_pose(robot, tuple(d.tip_direction), gravity)
+    pose = held_edge_pose(robot, target, gravity)
     if pose is None:
         return None
-    limits = _steer_solution(robot, tuple(d.tip_direction), gravity)[0]
-    direction = np.asarray(pose.target, dtype=float)     # the held direction (unit)
-    inside = robot.joint_limit - float(tilt_angle(*joint_angles_from_direction(direction)))
-    heads, dias, planned = ways
-    frame = device_frame(np.array(d.heading_in))
-    residual = math.acos(min(1.0, float(np.dot(frame @ direction, d.heading_out))))
-    got = int(branches_taken(robot, (frame @ direction)[None, :], np.zeros(len(heads), dtype=np.int64),
-                             heads, dias, steered=True)[0])
+    limits = _steer_solution(robot, target, gravity)[0]
+    # the command is the direction the statics certified (the pose's own achieved one,
+    # within tol.angle of it, may sit just across the held set's boundary)
+    direction = np.asarray(pose.target, dtype=float)
+    theta, beta = joint_angles_from_direction(direction)
+    inside = robot.joint_limit - float(tilt_angle(float(theta), float(beta)))
+    tip = device_frame(np.array(heading_in)) @ direction
+    residual = math.acos(min(1.0, float(np.dot(tip, heading_out))))
+    got = int(branches_taken(robot, tip[None, :], np.zeros(len(heads), dtype=np.int64),
+                             np.array(heads), np.array(dias), steered=True)[0])
     where = f"held edge pose {math.degrees(inside):.2g} deg inside the cone edge"
     why = None
     if inside > HELD_EDGE_TOLERANCE:
         why = f"more than {math.degrees(HELD_EDGE_TOLERANCE):.3g} deg (HELD_EDGE_TOLERANCE)"
     elif residual > robot.proximal_joint_limit + tol.angle:
-        why = (f"its residual turn {math.degrees(residual):.3g} deg to {d.to_pipe} exceeds the "
+        why = (f"its residual turn {math.degrees(residual):.3g} deg to {to_pipe} exceeds the "
                f"proximal joint's {math.degrees(robot.proximal_joint_limit):.3g} deg")
     elif got != planned:
-        why = f"it would not clearly enter {d.to_pipe} (the steered tip's selection rule)"
+        why = f"it would not clearly enter {to_pipe} (the steered tip's selection rule)"
     if why is not None:
-        return replace(d, ik_status=f"unreachable ({status}; the {where}: {why})",
-                       spool_angles=None, ik_reachable=False)
-    target = np.asarray(d.tip_direction, dtype=float)
-    shift = math.atan2(float(np.linalg.norm(np.cross(direction, target))), float(direction @ target))
-    # the command is the direction the statics certified (the pose's own achieved one,
-    # within tol.angle of it, may sit just across the held set's boundary)
-    theta, beta = joint_angles_from_direction(pose.target)
-    return replace(d, tip_direction=tuple(float(v) for v in pose.target),
-                   theta=float(theta), beta=float(beta),
-                   spool_angles=tuple(float(a) for a in pose.spool_angles), ik_reachable=True,
-                   ik_status=(f"reachable ({where}, {math.degrees(shift):.2g} deg from the edge "
-                              f"target, whose own pose breaks the {' and '.join(limits)} limit; "
-                              f"{pose.status})"))
+        return None, f"the {where}: {why}"
+    edge = np.asarray(target, dtype=float)
+    shift = math.atan2(float(np.linalg.norm(np.cross(direction, edge))), float(direction @ edge))
+    return ((tuple(float(v) for v in direction), float(theta), float(beta),
+             tuple(float(a) for a in pose.spool_angles)),
+            (f"{where}, {math.degrees(shift):.2g} deg from the edge target, whose own pose "
+             f"breaks the {' and '.join(limits)} limit; {pose.status}"))
 
 
 def _confirm_with_ik(robot: Robot, decisions: list[Decision],
-                     ways: list[tuple[np.ndarray, np.ndarray, int] | None] | None = None
+                     ways: list[tuple[tuple, tuple, int] | None] | None = None
                      ) -> list[Decision]:
     """Ask the IK solver about each steer's target (only the final plan's few), with its
     compiled ``fast`` backend (IPOPT would cost ~30 ms a decision); a reachable answer's
