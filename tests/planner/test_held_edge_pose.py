@@ -1,5 +1,5 @@
 """A compliant steer's command is the held pose nearest the joint cone's edge
-(:func:`vineplan.planner.held_edge_pose`): on the benchmark's EPANET routes every
+(:func:`vineplan.steer_ik.held_edge_pose`): on the benchmark's EPANET routes every
 compliant steer aims at the edge, a pose the statics cannot hold, and the plan must still
 be flyable; where the held pose no longer selects the branch, the plan says so."""
 
@@ -14,8 +14,9 @@ from tests.planner.planner_helpers import load_epanet_network, star, turn_direct
 from vineplan import ik
 from vineplan.kinematics import device_frame, tilt_angle, world_to_device
 from vineplan.mission import unsteerable
-from vineplan.planner import HELD_EDGE_TOLERANCE, held_edge_pose, plan_route
+from vineplan.planner import plan_route
 from vineplan.statics import STANDARD_GRAVITY
+from vineplan.steer_ik import HELD_EDGE_TOLERANCE, held_edge_pose
 from vineplan.transitions import branches_taken
 
 #: the routes benchmarks/bench_plan.py plans (its pick_pair), long-reach robot

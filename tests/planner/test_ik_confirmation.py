@@ -1,4 +1,4 @@
-"""The planner's IK confirmation of a steer (:func:`vineplan.planner.steer_ik_answer`):
+"""The planner's IK confirmation of a steer (:func:`vineplan.steer_ik.steer_ik_answer`):
 where the statics settle that the target's own pose cannot be held, a bounded local solve
 replaces the IK's global search; the verdict must be the full search's."""
 
@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from tests.conftest import examples
 from tests.planner.planner_helpers import load_epanet_network
 from vineplan import ik
-from vineplan import planner as planner_module
+from vineplan import steer_ik as steer_ik_module
 from vineplan.kinematics import world_to_device
 from vineplan.planner import plan_route, steer_ik_answer
 from vineplan.statics import STANDARD_GRAVITY
@@ -83,7 +83,7 @@ def test_a_near_miss_goes_to_the_full_search(monkeypatch, long_reach, fresh_cach
     target = tuple(float(v) for v in cone_directions(long_reach.joint_limit, 0.0))
     gravity = gravity_in_frame(0.0, 0.0)
     assert ik.target_limits(long_reach, np.array(target), np.array(gravity)) != ("solver",)
-    monkeypatch.setattr(planner_module, "NEAR_MISS", math.inf)
+    monkeypatch.setattr(steer_ik_module, "NEAR_MISS", math.inf)
     reachable, status, spools, _ = steer_ik_answer(long_reach, target, gravity)
     full = full_search(long_reach, target, gravity)
     assert (reachable, status, spools) == (False, full.status, None)
