@@ -6,6 +6,9 @@ import numpy as np
 
 from vineplan.network import Node, Pipe, PipeNetwork
 
+#: the simulator's seeds the burrow's mapping tests run on: all of 0..7, none left out
+BURROW_SEEDS = tuple(range(8))
+
 
 def straight_network(length: float, direction) -> PipeNetwork:
     d = np.asarray(direction, dtype=float)

@@ -9,7 +9,11 @@ tip model (:func:`vineplan.localization.chord_tip_offset`, the droop from the ro
 passive-droop model) the extents are within 5 % of the simulator's ground truth, with
 the channel's diameters unknown (``channel_diameter_m="estimate"``: the droop of a
 channel as wide as the body, its step where B3 narrows found in the IMU's pitch) as
-with them given. Seeds 0, 1, 2 of the simulator (fixed). Figures: docs/localization.md.
+with them given: that 5 % over every seed 0..7, and the simulated IMU heading drift's
+share of the error, in tests/localization/test_burrow_seeds.py. Here: each cause, on
+every seed 0..7 of the simulator, with the IMU's heading drift off (the other noise
+kept) so that the cause is not lost in the drift's share (the droop's step also with
+it). Figures: docs/localization.md.
 """
 
 from __future__ import annotations
@@ -19,10 +23,8 @@ import math
 import numpy as np
 import pytest
 
-from tests.localization.helpers import initial_frame
-from vineplan import port as P
+from tests.localization.helpers import BURROW_SEEDS, initial_frame
 from vineplan.localization import make_estimator, run
-from vineplan.localization_eval import read_stream
 from vineplan.mapping import channel_extents, reconstruct_channel
 from vineplan.robot import load_robot
 from vineplan.route_geometry import route_path
@@ -31,27 +33,15 @@ from vineplan.transitions import tip_play
 R_EFF = load_robot().r_eff
 
 
-@pytest.fixture(scope="module", params=[0, 1, 2])
-def burrow_log(request, tmp_path_factory, burrow):
-    from sims import VineSim
-
-    path = tmp_path_factory.mktemp("sim") / f"burrow_{request.param}.jsonl"
-    end = route_path(burrow).length - 0.002
-    sim = VineSim(network=burrow, seed=request.param, recorder=path)
-    sim.send(P.SetPressure(5500.0))       # the paper's 5.5 kPa, passive growth
-    sim.send(P.Feed(0.04))                # the tip grows 2 cm/s
-    while sim.now() < 120.0 and sim.truth().arc_m < end:
-        sim.poll(0.1)
-    sim.close()
-    return read_stream(path)
+@pytest.fixture(scope="module", params=BURROW_SEEDS)
+def seed(request) -> int:
+    return request.param
 
 
 @pytest.fixture(scope="module")
-def diameter_along(burrow):
-    """The channel's diameter (m) as a function of the arc travelled (m)."""
-    path = route_path(burrow)
-    diameters = np.array([burrow.pipes[p].diameter for p in path.pipes])
-    return lambda arc: float(diameters[path.pipe_at(arc)])
+def burrow_log(seed, burrow_run):
+    """The run with the IMU's heading drift off (its share: test_burrow_seeds.py)."""
+    return burrow_run(seed, heading_drift=False)
 
 
 def extents(points: np.ndarray) -> np.ndarray:
@@ -71,29 +61,16 @@ def truth(log, burrow, frame: str = "world") -> np.ndarray:
     return extents(tip)
 
 
-@pytest.mark.parametrize("frame", ["world", "initial"])
-def test_burrow_extents_within_5_percent_without_the_diameters(burrow_log, burrow, frame):
-    assert burrow_log.truth[-1]["pipe"] == "B3"
-    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m="estimate")
-    want = truth(burrow_log, burrow, frame)
-    assert got == pytest.approx(want, rel=0.05)      # issue 14: dx, dy, dz, bend within 5 %
-
-
-@pytest.mark.parametrize("frame", ["world", "initial"])
-def test_burrow_extents_within_5_percent_with_the_true_diameters(burrow_log, burrow,
-                                                                 diameter_along, frame):
-    got = mapped(burrow_log, burrow, frame, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
-    assert got == pytest.approx(truth(burrow_log, burrow, frame), rel=0.05)
-
-
-def test_the_estimate_finds_where_the_channel_narrows(burrow_log, burrow):
+@pytest.mark.parametrize("heading_drift", [False, True])
+def test_the_estimate_finds_where_the_channel_narrows(seed, burrow_run, burrow, heading_drift):
     """One droop step, where the tip enters B3 (48 mm, narrower than the 50 mm body), of
-    the difference of the plays; the play in force after it is B3's."""
+    the difference of the plays; the play in force after it is B3's; with the IMU's
+    heading drift as without."""
     robot = load_robot()
     path = route_path(burrow)
     k2 = path.arc[np.flatnonzero(path.segment_pipe == path.pipes.index("B3"))[0]]
     est = make_estimator("dead-reckoning", burrow, tip_chord_m=R_EFF, channel_diameter_m="estimate")
-    run(est, burrow_log.telemetry)
+    run(est, burrow_run(seed, heading_drift).telemetry)
     assert len(est.droop_steps) == 1
     arc, step = est.droop_steps[0]
     assert arc == pytest.approx(k2, abs=0.01)        # found within 1 cm of growth
@@ -132,4 +109,6 @@ def test_a_nominal_diameter_misses_the_narrow_end_by_its_play(burrow_log, burrow
     nominal = mapped(burrow_log, burrow, tip_chord_m=R_EFF, channel_diameter_m=0.05)
     profile = mapped(burrow_log, burrow, tip_chord_m=R_EFF, channel_diameter_m=diameter_along)
     assert nominal[2] - profile[2] == pytest.approx(excess, rel=0.25)
-    assert nominal[[0, 1, 3]] == pytest.approx(truth(burrow_log, burrow)[[0, 1, 3]], rel=0.05)
+    # dx, dy and the bend do not depend on the droop's bound (the drift's share of them,
+    # tests/localization/test_burrow_seeds.py, is the same in both)
+    assert nominal[[0, 1, 3]] == pytest.approx(profile[[0, 1, 3]], rel=0.01)

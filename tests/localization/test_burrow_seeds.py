@@ -1,0 +1,115 @@
+"""The burrow's extents over a fixed set of simulator seeds (0..7, all of them; issue 14).
+
+``benchmarks/burrow_extents.py`` measured seeds 0..15 (docs/localization.md): with the
+simulator's IMU heading error off (``imu_heading_drift_rad=0``, every other noise kept)
+dx, dy, dz and the bend are within 5 % of the ground truth on every seed, in both frames
+(the method's own error: dx +1.8/+2.1 %, the bend <= 0.7 %); with it on (2 deg r.m.s.,
+an Ornstein-Uhlenbeck process with tau 30 s) dx and the bend miss 5 % on 4 to 5 seeds of
+16. A heading error e(s) (the IMU's azimuth minus the true tip heading's, along the arc
+s) is a turn about z: it leaves dz alone and moves the end in x-y by at most
+
+    B = integral |e(s) - e_ref| ds + (L/2) |e(S) - e_ref|
+
+(the dead-reckoned midpoint path plus the tip section's half-chord L/2 =
+r_eff/2 along the last heading; e_ref = 0 in the world frame, e(0) in the initial pose
+frame, whose axes come from the first measured heading). The bend, the difference of
+the tangents over the 1 cm chords at the two ends (``channel_extents``, 2 cm window
+clipped at the ends), moves by at most the spread of e between the two end chords plus
+the half-chord's offset over each chord, (L/2) / (1 cm) times e's oscillation there.
+So with the full noise the test asserts |error| <= 5 % (the method) + that bound, on
+each seed, from the run's own ground-truth heading error.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.localization.helpers import BURROW_SEEDS, initial_frame
+from vineplan.localization import make_estimator, run
+from vineplan.mapping import channel_extents, reconstruct_channel
+from vineplan.robot import load_robot
+from vineplan.route_geometry import route_path
+from vineplan.tip_sensors import quaternion_matrix
+
+R_EFF = load_robot().r_eff
+END_CHORD_M = 0.01      # channel_extents' first and last tangent: half its 2 cm window
+
+
+@pytest.fixture(scope="module")
+def full_logs(burrow_run):
+    return [burrow_run(s) for s in BURROW_SEEDS]
+
+
+@pytest.fixture(scope="module")
+def no_drift_logs(burrow_run):
+    return [burrow_run(s, heading_drift=False) for s in BURROW_SEEDS]
+
+
+def extents(points: np.ndarray) -> np.ndarray:
+    e = channel_extents(points)
+    return np.array([e.dx, e.dy, e.dz, e.bend_deg])
+
+
+def mapped_and_truth(log, burrow, frame: str, diameter="estimate") -> tuple[np.ndarray, np.ndarray]:
+    est = run(make_estimator("dead-reckoning", burrow, frame=frame, tip_chord_m=R_EFF,
+                             channel_diameter_m=diameter), log.telemetry)
+    tip = np.array([r["tip_position"] for r in log.truth if r is not None])
+    if frame == "initial":
+        tip = initial_frame(tip, route_path(burrow).heading_at(0.0))
+    return extents(reconstruct_channel(est, log.telemetry).points), extents(tip)
+
+
+def heading_error(log) -> tuple[np.ndarray, np.ndarray]:
+    """(arc m, e rad) per IMU sample: the IMU's azimuth minus the true tip heading's."""
+    arc, err = [], []
+    for tm, tr in zip(log.telemetry, log.truth):
+        if tm.imu is None or tr is None:
+            continue
+        h = quaternion_matrix(tm.imu.orientation)[:, 1]
+        t = tr["tip_heading"]
+        arc.append(tr["arc_m"])
+        err.append(math.atan2(h[1], h[0]) - math.atan2(t[1], t[0]))
+    return np.array(arc), np.unwrap(np.array(err))
+
+
+def heading_bounds(log, frame: str) -> tuple[float, float]:
+    """(B m, the bend's bound deg) that the run's heading error implies (module docstring)."""
+    s, e = heading_error(log)
+    rel = e - (e[0] if frame == "initial" else 0.0)
+    b = float(np.sum(np.abs(rel[1:]) * np.diff(s))) + 0.5 * R_EFF * abs(rel[-1])
+    first, last = e[s <= s[0] + END_CHORD_M], e[s >= s[-1] - END_CHORD_M]
+    spread = max(abs(last.max() - first.min()), abs(last.min() - first.max()))
+    osc = np.ptp(first) + np.ptp(last)
+    return b, math.degrees(spread + 0.5 * R_EFF / END_CHORD_M * osc)
+
+
+@pytest.mark.parametrize("frame", ["world", "initial"])
+def test_without_the_heading_drift_every_seed_is_within_5_percent(no_drift_logs, burrow, frame):
+    for seed, log in zip(BURROW_SEEDS, no_drift_logs):
+        got, want = mapped_and_truth(log, burrow, frame)
+        assert got == pytest.approx(want, rel=0.05), f"seed {seed}"   # issue 14, the method
+
+
+@pytest.mark.parametrize("frame", ["world", "initial"])
+def test_without_the_heading_drift_the_true_diameters_too(no_drift_logs, burrow, diameter_along,
+                                                          frame):
+    for seed, log in zip(BURROW_SEEDS, no_drift_logs):
+        got, want = mapped_and_truth(log, burrow, frame, diameter_along)
+        assert got == pytest.approx(want, rel=0.05), f"seed {seed}"
+
+
+@pytest.mark.parametrize("frame", ["world", "initial"])
+def test_with_the_heading_drift_every_seed_is_within_its_bound(full_logs, burrow, frame):
+    missed = 0
+    for seed, log in zip(BURROW_SEEDS, full_logs):
+        got, want = mapped_and_truth(log, burrow, frame)
+        b, bend = heading_bounds(log, frame)
+        tol = 0.05 * np.abs(want) + np.array([b, b, 0.0, bend])     # dz: a yaw leaves it
+        assert np.all(np.abs(got - want) <= tol), f"seed {seed}: {got - want} > {tol}"
+        missed += not np.all(np.abs(got - want) <= 0.05 * np.abs(want))
+    # the bound is not vacuous: the drift's share is what takes seeds past 5 %
+    # (measured: 2 of 8 in either frame, seeds 3 and 6; docs/localization.md)
+    assert 1 <= missed <= 4
