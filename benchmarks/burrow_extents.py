@@ -6,8 +6,8 @@ channel's diameters unknown: ``channel_diameter_m="estimate"``) and prints per s
 relative error of dx, dy, dz and the continuous bend angle against the simulator's
 ground truth, in the world frame and the initial pose frame, then per extent how many
 seeds are within 5 %, the mean and the worst |error|. Also the run's IMU heading error
-(the fused azimuth against the true tip heading's, deg): at the start, the end, and
-its largest change from the start. Three sensor settings (``--noise``): ``full`` (the
+(vineplan.localization_eval.heading_error, deg): at the start, its change to the end,
+and its largest change from the start. Three sensor settings (``--noise``): ``full`` (the
 simulator's defaults), ``no-drift`` (``imu_heading_drift_rad=0``, other noise kept),
 ``ideal`` (SensorConfig.ideal()).
 
@@ -27,7 +27,7 @@ from sims import VineSim
 from sims.sensors import SensorConfig
 from vineplan import port as P
 from vineplan.localization import make_estimator, run
-from vineplan.localization_eval import read_stream
+from vineplan.localization_eval import heading_error, read_stream
 from vineplan.mapping import channel_extents, reconstruct_channel
 from vineplan.network import load_network
 from vineplan.robot import load_robot
@@ -91,12 +91,15 @@ def main(argv=None) -> int:
             logs = [simulate(burrow, s, SETTINGS[noise], Path(d)) for s in range(a.seeds)]
         for frame in a.frame:
             print(f"\n## noise {noise}, frame {frame}, seeds 0..{a.seeds - 1}")
-            print("seed | " + " | ".join(f"{n} %" for n in NAMES))
+            print("seed | " + " | ".join(f"{n} %" for n in NAMES)
+                  + " | heading error e(0), e(end) - e(0), max |e - e(0)| deg")
             rows = []
             for s, log in enumerate(logs):
                 e = errors(log, burrow, frame, tip_chord_m=r_eff, channel_diameter_m="estimate")
                 rows.append(e)
-                print(f"{s:4d} | " + " | ".join(f"{100 * v:+6.2f}" for v in e))
+                h = np.degrees(heading_error(log)[1])
+                print(f"{s:4d} | " + " | ".join(f"{100 * v:+6.2f}" for v in e)
+                      + f" | {h[0]:+5.2f}, {h[-1] - h[0]:+5.2f}, {np.abs(h - h[0]).max():4.2f}")
             rows = np.abs(np.array(rows))
             print("within 5 % | " + " | ".join(f"{int((rows[:, i] <= 0.05).sum())}/{len(rows)}"
                                               for i in range(4)))

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +37,7 @@ from vineplan.localization import Estimate, make_estimator, run
 from vineplan.network.model import PipeNetwork
 from vineplan.recording import read_recording, telemetry_from_dict
 from vineplan.route_geometry import closest_distances, route_path
+from vineplan.tip_sensors import quaternion_matrix
 
 #: CSV columns: name -> meaning (SI units). Required: t, qw, qx, qy, qz, released_length_m.
 CSV_COLUMNS = {
@@ -174,6 +176,28 @@ def write_csv_stream(stream: Stream, path: str | Path) -> Path:
                         *map(str, ra), repr(tm.released_length_m), tm.encoder_count, *env, *xyz,
                         tr.get("pipe", "") if tr else "", tr.get("arc_m", "") if tr else ""])
     return path
+
+
+def heading_error(stream: Stream) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU's heading error along a recorded run with ground truth: ``(arc, error)``,
+    per telemetry sample with a new IMU sample and a truth line, the true arc (m) and
+    the azimuth of the IMU's forward axis (the fused quaternion's) minus the true tip
+    heading's (rad, unwrapped; undefined where the heading is vertical). A yaw error of
+    the IMU turns the dead-reckoned path about z: docs/localization.md (the burrow's
+    extents over seeds)."""
+    if stream.truth is None:
+        raise InvalidInputError("stream.truth", None, "a stream with ground truth")
+    arc, err = [], []
+    for tm, tr in zip(stream.telemetry, stream.truth):
+        if tm.imu is None or tr is None or "tip_heading" not in tr:
+            continue
+        h = quaternion_matrix(tm.imu.orientation)[:, 1]
+        t = tr["tip_heading"]
+        arc.append(float(tr["arc_m"]))
+        err.append(math.atan2(h[1], h[0]) - math.atan2(t[1], t[0]))
+    if not arc:
+        raise InvalidInputError("stream", None, "IMU samples with truth lines (tip_heading, arc_m)")
+    return np.array(arc), np.unwrap(np.array(err))
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ import pytest
 
 from tests.localization.helpers import BURROW_SEEDS, initial_frame
 from vineplan.localization import make_estimator, run
+from vineplan.localization_eval import heading_error
 from vineplan.mapping import channel_extents, reconstruct_channel
 from vineplan.robot import load_robot
 from vineplan.route_geometry import route_path
-from vineplan.tip_sensors import quaternion_matrix
 
 R_EFF = load_robot().r_eff
 END_CHORD_M = 0.01      # channel_extents' first and last tangent: half its 2 cm window
@@ -60,19 +60,6 @@ def mapped_and_truth(log, burrow, frame: str, diameter="estimate") -> tuple[np.n
     if frame == "initial":
         tip = initial_frame(tip, route_path(burrow).heading_at(0.0))
     return extents(reconstruct_channel(est, log.telemetry).points), extents(tip)
-
-
-def heading_error(log) -> tuple[np.ndarray, np.ndarray]:
-    """(arc m, e rad) per IMU sample: the IMU's azimuth minus the true tip heading's."""
-    arc, err = [], []
-    for tm, tr in zip(log.telemetry, log.truth):
-        if tm.imu is None or tr is None:
-            continue
-        h = quaternion_matrix(tm.imu.orientation)[:, 1]
-        t = tr["tip_heading"]
-        arc.append(tr["arc_m"])
-        err.append(math.atan2(h[1], h[0]) - math.atan2(t[1], t[0]))
-    return np.array(arc), np.unwrap(np.array(err))
 
 
 def heading_bounds(log, frame: str) -> tuple[float, float]:

@@ -7,11 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from vineplan.errors import ModelFileError, OutputFileError
+from vineplan.errors import InvalidInputError, ModelFileError, OutputFileError
 from vineplan.localization import make_estimator, run
 from vineplan.localization_eval import (
     Stream,
     evaluate,
+    heading_error,
     localize,
     plot_localization,
     read_stream,
@@ -109,3 +110,31 @@ def test_plot(tmp_path, lab3d, short):
     assert out.stat().st_size > 10_000
     with pytest.raises(OutputFileError, match="jpg"):
         plot_localization(r, tmp_path / "p.jpg")
+
+
+def test_heading_error_is_the_imus_azimuth_against_the_truth(lab3d):
+    """Zero on a noise-free stream whose IMU is the truth; a yaw turn of every sample
+    shows as that error; a stream without truth is refused."""
+    import dataclasses
+
+    from vineplan.synthetic import SensorNoise, synthetic_stream
+
+    s = synthetic_stream(lab3d, noise=SensorNoise.none(), speed_m_s=0.1, tip_chord_m=0.0)
+    arc, e = heading_error(s)
+    assert len(arc) > 100 and np.all(np.diff(arc) >= 0)
+    assert np.abs(e).max() < 1e-3                       # the quaternion's 2^-14 steps
+    yaw = 0.05                                          # rad, about world z
+    q = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+
+    def turned(tm):
+        if tm.imu is None:
+            return tm
+        w, x, y, z = tm.imu.orientation
+        a = q
+        r = (a[0] * w - a[3] * z, a[0] * x - a[3] * y, a[0] * y + a[3] * x, a[0] * z + a[3] * w)
+        return dataclasses.replace(tm, imu=dataclasses.replace(tm.imu, orientation=r))
+
+    _, e2 = heading_error(Stream([turned(tm) for tm in s.telemetry], s.truth, s.meta))
+    assert e2 == pytest.approx(e + yaw, abs=1e-3)
+    with pytest.raises(InvalidInputError, match="truth"):
+        heading_error(Stream(s.telemetry, None, {}))
