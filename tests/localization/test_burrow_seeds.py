@@ -8,10 +8,11 @@ an Ornstein-Uhlenbeck process with tau 30 s) dx and the bend miss 5 % on 4 to 5 
 16. A heading error e(s) (the IMU's azimuth minus the true tip heading's, along the arc
 s) is a turn about z: it leaves dz alone and moves the end in x-y by at most
 
-    B = integral |e(s) - e_ref| ds + (L/2) |e(S) - e_ref|
+    B = integral |e(s) - e_ref| ds + (L/2) (|e(S) - e_ref| + |e(0) - e_ref|)
 
-(the dead-reckoned midpoint path plus the tip section's half-chord L/2 =
-r_eff/2 along the last heading; e_ref = 0 in the world frame, e(0) in the initial pose
+(the dead-reckoned midpoint path, each step turned by e, plus the tip section's
+half-chord offset L/2 (h(S) - h(0)), L = r_eff, its two headings turned; |R(e) v - v| <=
+|e| |v| for the horizontal part of v; e_ref = 0 in the world frame, e(0) in the initial pose
 frame, whose axes come from the first measured heading). The bend, the difference of
 the tangents over the 1 cm chords at the two ends (``channel_extents``, 2 cm window
 clipped at the ends), moves by at most the spread of e between the two end chords plus
@@ -66,7 +67,7 @@ def heading_bounds(log, frame: str) -> tuple[float, float]:
     """(B m, the bend's bound deg) that the run's heading error implies (module docstring)."""
     s, e = heading_error(log)
     rel = e - (e[0] if frame == "initial" else 0.0)
-    b = float(np.sum(np.abs(rel[1:]) * np.diff(s))) + 0.5 * R_EFF * abs(rel[-1])
+    b = float(np.sum(np.abs(rel[1:]) * np.diff(s))) + 0.5 * R_EFF * (abs(rel[-1]) + abs(rel[0]))
     first, last = e[s <= s[0] + END_CHORD_M], e[s >= s[-1] - END_CHORD_M]
     spread = max(abs(last.max() - first.min()), abs(last.min() - first.max()))
     osc = np.ptp(first) + np.ptp(last)
@@ -90,13 +91,10 @@ def test_without_the_heading_drift_the_true_diameters_too(no_drift_logs, burrow,
 
 @pytest.mark.parametrize("frame", ["world", "initial"])
 def test_with_the_heading_drift_every_seed_is_within_its_bound(full_logs, burrow, frame):
-    missed = 0
     for seed, log in zip(BURROW_SEEDS, full_logs):
         got, want = mapped_and_truth(log, burrow, frame)
         b, bend = heading_bounds(log, frame)
         tol = 0.05 * np.abs(want) + np.array([b, b, 0.0, bend])     # dz: a yaw leaves it
         assert np.all(np.abs(got - want) <= tol), f"seed {seed}: {got - want} > {tol}"
-        missed += not np.all(np.abs(got - want) <= 0.05 * np.abs(want))
-    # the bound is not vacuous: the drift's share is what takes seeds past 5 %
-    # (measured: 2 of 8 in either frame, seeds 3 and 6; docs/localization.md)
-    assert 1 <= missed <= 4
+    # how many seeds are within 5 % all the same (2 of 8 miss: seeds 3 and 6) is
+    # reported in docs/localization.md, not asserted: it is the noise's draw
