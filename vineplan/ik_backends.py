@@ -200,6 +200,12 @@ class Engine:
         alt = self.fallback.run("cold", state, p, target)
         return alt._replace(status=f"{run.status}; ipopt from the same start: {alt.status}")
 
+    def local(self, state: State, p: np.ndarray, target: np.ndarray) -> Run:
+        """One solve by IPOPT's warm-start solver (this engine's, or its fallback's) from
+        ``state``: its barrier starts low (``mu_init`` 1e-9), so it stays in the start's
+        basin where the cold one, started at IPOPT's default barrier, can leave it."""
+        return (self.fallback or self).run("warm", state, p, target)
+
     # ------------------------------------------------------------------ starts
     def seed(self, target: np.ndarray, p: np.ndarray) -> State:
         """The closed form clipped to the joint cone, with its least-effort tensions."""
@@ -302,11 +308,12 @@ def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State |
     ``target`` (3,) unit in frame {2}, ``p`` the problem's parameters, ``warm`` the solver
     state of an earlier answer or None. The closed form decides whenever it holds in
     equilibrium (exact, global). Otherwise: the warm start, then the seed from the clipped
-    closed form; outside the workspace (cold) also the grid starts nearest the target, a
-    restart on the other tension branch; for the compiled SQP (an engine with a
-    ``fallback``), when ``cross_check``, one IPOPT solve from the seed; for IPOPT the
-    ``second_opinion`` engine's search finished by this one's solver. The best run
-    (:func:`better`) of all of them is the answer.
+    closed form; outside the workspace (cold) also the grid starts nearest the target
+    (and, when the nearest one's solve slid into another basin, a local solve from it
+    by :meth:`Engine.local`), a restart on the other tension branch; for the compiled
+    SQP (an engine with a ``fallback``), when ``cross_check``, one IPOPT solve from the
+    seed; for IPOPT the ``second_opinion`` engine's search finished by this one's
+    solver. The best run (:func:`better`) of all of them is the answer.
     """
     exact = engine.closed_form(target, p)
     if exact is not None:
@@ -322,10 +329,23 @@ def search_side(engine: Engine, target: np.ndarray, p: np.ndarray, warm: State |
         # outside the workspace the problem is non-convex (the droop boundary bends,
         # targets behind the tip have saddles): also start from the reachable grid
         # poses nearest the target
-        for seed in engine.grid_seeds(target, p):
+        seeds = list(engine.grid_seeds(target, p))
+        slid = False
+        for i, seed in enumerate(seeds):
             gridded = engine.attempt("cold", seed, p, target)
+            if i == 0:
+                slid = float(np.max(np.abs(gridded.state[0][:2] - seed[0][:2]))) > GRID_SEPARATION
             if better(gridded, best):
                 best = gridded
+        if slid:
+            # the nearest holding grid pose's cold solve ended in another basin: along a
+            # flat stretch of the boundary (a tendon at its limit, the target behind the
+            # tip) the boundary's error can have shallow minima 1e-4 rad apart, and the
+            # cold barrier path (or the SQP's regularised steps) slides past the one next
+            # to the start; IPOPT's warm solver (barrier started low) stays in its basin
+            local = engine.local(seeds[0], p, target)
+            if better(local, best):
+                best = local
     if best.converged and not best.reached:
         # the tensions that hold a pose can form two intervals (the antagonist product):
         # restart on the least-effort branch, which may slide further

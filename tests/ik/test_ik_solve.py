@@ -273,6 +273,12 @@ def test_inside_fk_of_ik_is_identity_and_equals_closed_form(backend, theta, beta
 # cone's edge 0.0045 rad farther than the nearest pose (next to the right tendon's contact
 # point), which IPOPT reaches from the seed
 @example(v=(0.0, -0.015625, -1.0))
+# make fuzz (issue 8): up and behind, the up tendon at its limit along the boundary, whose
+# error has shallow minima next to the up tendon's contact point and 17 deg to the right;
+# every cold solve slid from the nearest holding grid pose (next to the second) to the
+# first, 4.9e-5 and 2.2e-4 rad farther (Engine.local now finishes that start in its basin)
+@example(v=(0.08984375, 0.45703125, -0.875))
+@example(v=(0.08984375, 0.453125, -0.875))
 def test_any_target_limits_held_and_nearest_reachable(backend, reachable, v):
     sol = solve_ik(ROBOT, v, backend=backend)
     assert sol.converged
