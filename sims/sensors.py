@@ -177,9 +177,11 @@ RINT = 6755399441055744.0
 # ---------------------------------------------------------------- sensors
 class Imu:
     """BNO055 fusion output (module docstring). ``sample(t, q_true, steel)``; ``stale``
-    is True when the sensor has stopped producing new frames (a fault)."""
+    is True when the sensor has stopped producing new frames (a fault); ``finite``
+    whether every number of the last sample is finite."""
 
     stale = False
+    finite = True
 
     def __init__(self, config: SensorConfig, noise: Noise, compiled: bool = True):
         c = self.c = config
@@ -224,8 +226,16 @@ class Imu:
         key = (tk, q_true, steel)
         if key == self._last_key and self._last is not None:
             return self._last
-        n = self.n.row()   # 12 standard normals for this frame
-        dt = c.imu_period_s if self._t is None else max(tk - self._t, 0.0)
+        # 12 standard normals for this frame (Noise.row, its block's iterator asked here)
+        n = next(self.n._rows, None)
+        if n is None:
+            n = self.n.row()
+        if self._t is None:
+            dt = c.imu_period_s
+        else:
+            dt = tk - self._t
+            if dt < 0.0:
+                dt = 0.0
         if dt > 0 and c.imu_heading_drift_rad > 0:
             decay = self._decays.get(dt)
             if decay is None:
@@ -251,6 +261,10 @@ class Imu:
             self._pack_pose(self._pose_mv, 0, *q_true, *field, *q_prev)
         self._frame.evaluate()
         o = self._out.tolist()
+        # a NaN or an infinity in any input carries into the reported values (and the
+        # heading error into the orientation): one sum tells the report whether all are
+        # finite
+        self.finite = math.isfinite(sum(o))
         self.heading_error = o[0]
         self._t, self._q_prev = tk, q_true
         self._last = ImuSample.of((o[1], o[2], o[3], o[4]), (o[5], o[6], o[7]),
@@ -333,6 +347,7 @@ class FrozenImu:
     """IMU fault: the fusion output stops changing (the last sample repeats)."""
 
     stale = True
+    finite = True
 
     def __init__(self, inner: Imu):
         self.inner = inner
@@ -341,6 +356,7 @@ class FrozenImu:
     def sample(self, t: float, q_true: Quat, steel: bool) -> ImuSample:
         if self._held is None:
             self._held = self.inner.sample(t, q_true, steel)
+            self.finite = self.inner.finite
         return self._held
 
 
@@ -348,6 +364,7 @@ class NanImu:
     """IMU fault: the sensor returns non-finite numbers (a failed I2C read decoded)."""
 
     stale = False
+    finite = False
 
     NAN = ImuSample((math.nan,) * 4, (math.nan,) * 3, (math.nan,) * 3, (math.nan,) * 3,
                     (0, 0, 0, 0))
@@ -366,13 +383,12 @@ class Encoder:
         self.cpm = config.encoder_counts_per_m
         self.seen_m = 0.0
         self.slip = 0.0
+        #: the counts of the material seen (kept as it changes: read at every report)
+        self.count = math.floor(self.seen_m * self.cpm + 1e-9)
 
     def update(self, released_delta_m: float) -> None:
         self.seen_m += released_delta_m * (1.0 - self.slip)
-
-    @property
-    def count(self) -> int:
-        return math.floor(self.seen_m * self.cpm + 1e-9)
+        self.count = math.floor(self.seen_m * self.cpm + 1e-9)
 
     @property
     def length_m(self) -> float:
@@ -417,5 +433,12 @@ class PressureSensor:
 
     def read(self, pressure_pa: float) -> float:
         c = self.c
-        v = pressure_pa + c.pressure_noise_pa * self.n() if c.pressure_noise_pa > 0 else pressure_pa
-        return ((max(0.0, v) / c.pressure_resolution_pa + RINT) - RINT) * c.pressure_resolution_pa
+        if c.pressure_noise_pa > 0:
+            # one standard normal (Noise.__call__, its block's iterator asked here)
+            d = next(self.n._draws, None)
+            v = pressure_pa + c.pressure_noise_pa * (self.n() if d is None else d)
+        else:
+            v = pressure_pa
+        if not v > 0.0:   # max(0.0, v)
+            v = 0.0
+        return ((v / c.pressure_resolution_pa + RINT) - RINT) * c.pressure_resolution_pa

@@ -621,8 +621,7 @@ class VineSim:
             faults.append(P.Fault.ESTOP)
         if self._hb_lost:
             faults.append(P.Fault.HEARTBEAT_LOST)
-        if not math.isfinite(sum(imu.orientation) + sum(imu.angular_rate)
-                             + sum(imu.linear_acceleration) + sum(imu.magnetic_field)):
+        if not self.imu.finite:
             faults.append(P.Fault.IMU_STALE)
             self._imu_same_since = None
         elif self.imu.stale:
