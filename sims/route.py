@@ -143,7 +143,10 @@ class Route:
 
     def _segment(self, s: float) -> int:
         k = bisect.bisect_right(self._arc, s) - 1
-        return min(max(k, 0), len(self._dir) - 1)
+        if k < 0:   # min(max(k, 0), len(self._dir) - 1), compared without the calls
+            return 0
+        last = len(self._dir) - 1
+        return k if k < last else last
 
     def point(self, s: float) -> tuple[float, float, float]:
         """Point (3,) m, world, at arc ``s`` (extrapolated beyond either end)."""
@@ -161,9 +164,8 @@ class Route:
         k = self._segment(s)
         return self._arc[k + 1] if k + 1 < len(self._arc) and s < self._arc[k + 1] else math.inf
 
-    def segment_index(self, s: float) -> int:
-        """Index of the polyline segment holding arc ``s`` (for caching per segment)."""
-        return self._segment(s)
+    #: Index of the polyline segment holding arc ``s`` (for caching per segment).
+    segment_index = _segment
 
     def leg_at(self, s: float) -> Leg:
         """The leg holding arc ``s`` (the first for s < 0, the last beyond the end)."""

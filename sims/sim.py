@@ -438,7 +438,9 @@ class VineSim:
             brace.advance(dt)
             self._brace_state = None
         pn = self.pneumatics
-        if not pn.settled:
+        # without a leak the equilibrium is the set point itself: a pressure at it is
+        # settled (Pneumatics.settled asked only otherwise)
+        if (pn.leak_per_s or pn.pressure_pa != pn.set_point_pa) and not pn.settled:
             pn.advance(dt)
         w = self.world
         rate = self.feed_rate
@@ -515,7 +517,8 @@ class VineSim:
             self._roll_target = self.roll
             self._roll_key = ("held", self.roll)
         roll = self.roll
-        lumen = w.lumen(s if s_q is None else s_q)
+        # (off a bend the segments and the opening are those just found at s)
+        lumen = w.lumen(s, (seg_t, seg_j, opening)) if s_q is None else w.lumen(s_q)
         ax = lumen.axis
         # the equilibrium sees gravity and the walls in {2} at the roll rounded to
         # ROLL_SOLVE_QUANTUM_RAD (the body rolling on re-solves it at each quantum)
@@ -541,7 +544,9 @@ class VineSim:
             cols = [(a0[0] * v[0] + a1[0] * v[1] + a2[0] * v[2],
                      a0[1] * v[0] + a1[1] * v[1] + a2[1] * v[2],
                      a0[2] * v[0] + a1[2] * v[1] + a2[2] * v[2]) for v in (x2, z2, y2)]
-            self._q_true = quat_from_matrix(tuple(zip(*cols)))
+            c0, c1, c2 = cols
+            self._q_true = quat_from_matrix(((c0[0], c1[0], c2[0]), (c0[1], c1[1], c2[1]),
+                                             (c0[2], c1[2], c2[2])))
             self._tip_world = cols[1]
         self._resting = pose.contact and self._tip_world[2] < ax[2]
         self._fast_key = (seg_t, seg_j, s_q, opening, len(route.legs), braced,

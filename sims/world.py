@@ -192,15 +192,20 @@ class World:
             return False
         return len(self.ways_on(last.exit, last.pipe)[0]) >= 2
 
-    def lumen(self, s: float | None = None) -> Lumen:
-        """The walls around the tip section with the tip at arc ``s`` (default: now)."""
+    def lumen(self, s: float | None = None, known: tuple[int, int, bool] | None = None) -> Lumen:
+        """The walls around the tip section with the tip at arc ``s`` (default: now).
+        ``known``: ``(segment of the tip, segment of the joint, at_opening)`` at ``s``
+        where the caller has them."""
         r = self.robot
         s = self.tip_arc if s is None else s
         joint = s - r.r_eff
         route = self.route
         leg = route.leg_at(s)
-        free = self.at_opening(s)
-        seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
+        if known is None:
+            free = self.at_opening(s)
+            seg_j, seg_t = route.segment_index(joint), route.segment_index(s)
+        else:
+            seg_t, seg_j, free = known
         key = (seg_j, seg_t, len(route.legs), leg.pipe, free, s if seg_j != seg_t else None)
         last = self._lumen
         if last is not None and last.key == key:
