@@ -143,6 +143,18 @@ class World:
         changes by twice the arc moved.
         """
         s0 = self.tip_arc
+        if ds > 0:
+            # the usual step: short of the node (the loop below, its first pass)
+            end = self.route.end_arc
+            s = s0 + ds
+            if s <= end + 1e-12:
+                if s > end:
+                    s = end
+                self.tip_arc = s
+                self.blocked = None
+                moved = s - s0
+                self.released_m += 2.0 * moved
+                return moved
         if ds < 0:
             s = max(self.start_arc, s0 + ds)
             while len(self.route.legs) > 1 and s < self.route.legs[-1].arc0 - 1e-12:
