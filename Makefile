@@ -6,7 +6,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.vineplan-installed
 
-.PHONY: demo test fuzz bench lint clean
+.PHONY: demo test test-all fuzz bench lint clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -22,6 +22,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+# the same suite with the seeded sweeps at full size (make test runs a quarter of each)
+test-all: $(STAMP)
+	VINEPLAN_FULL_SWEEPS=1 $(PY) -m pytest -q
 
 # the property tests (marker `property`, every Hypothesis test) under the fuzz profile:
 # random, 20x the examples; run it before resolving an issue that touches a solver or codec

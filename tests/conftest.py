@@ -54,8 +54,21 @@ def examples(n: int) -> int:
     return n * FUZZ_FACTOR if PROFILE == "fuzz" else n
 
 
+#: set (to anything but "" or "0") to run the seeded sweeps at their full size (`make test-all`)
+FULL_SWEEPS_ENV = "VINEPLAN_FULL_SWEEPS"
+FULL_SWEEPS = os.environ.get(FULL_SWEEPS_ENV, "") not in ("", "0") or PROFILE == "fuzz"
+
+
+def sweep_size(n: int) -> int:
+    """A seeded sweep's size: ``n`` under `make test-all` (``VINEPLAN_FULL_SWEEPS=1``) or
+    the fuzz profile, else its first quarter (the same seed, the same first draws), so
+    that `make test` stays well inside CI's 15 minutes on 2 cores."""
+    return n if FULL_SWEEPS else max(1, n // 4)
+
+
 def pytest_report_header(config: pytest.Config) -> str:
-    return f"hypothesis profile: {PROFILE} (set {PROFILE_ENV} to change)"
+    return (f"hypothesis profile: {PROFILE} (set {PROFILE_ENV} to change); seeded sweeps "
+            f"{'full' if FULL_SWEEPS else 'a quarter'} (set {FULL_SWEEPS_ENV}=1 for full)")
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, assume, example, given, settings
 from hypothesis import strategies as st
 
 import vineplan
-from tests.conftest import examples
+from tests.conftest import examples, sweep_size
 from vineplan.allocation import least_effort_tensions
 from vineplan.errors import InvalidInputError
 from vineplan.ik import BACKENDS, IKSolution, solve_ik
@@ -384,9 +384,10 @@ def test_backends_agree(v, payload):
 
 @pytest.mark.slow
 def test_thousands_of_random_directions(backend, reachable):
-    """Seeded sweep: 2000 uniformly random directions, every property at once."""
+    """Seeded sweep: 2000 uniformly random directions (`make test`: the first 500,
+    tests/conftest.py sweep_size), every property at once."""
     rng = np.random.default_rng(20261213)
-    vs = rng.normal(size=(2000, 3))
+    vs = rng.normal(size=(2000, 3))[: sweep_size(2000)]
     for v in vs:
         sol = solve_ik(ROBOT, v, backend=backend)
         assert sol.converged, (v, sol.status)
@@ -400,9 +401,10 @@ def test_thousands_of_random_directions(backend, reachable):
 
 @pytest.mark.slow
 def test_dense_sweep_outside_lands_on_the_boundary(backend, reachable):
-    """Targets all around the workspace: the answer is as close as any boundary point."""
+    """Targets all around the workspace: the answer is as close as any boundary point
+    (800 of them; `make test`: the first 200, tests/conftest.py sweep_size)."""
     rng = np.random.default_rng(7)
-    for _ in range(800):
+    for _ in range(sweep_size(800)):
         t, b = rng.uniform(-1.5, 1.5), rng.uniform(-2.5, 2.5)
         d = tip_direction(t, b)
         sol = solve_ik(ROBOT, d, backend=backend)
