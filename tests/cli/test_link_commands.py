@@ -113,17 +113,29 @@ def test_serve_virtual_refuses_a_bad_speed(capsys):
     assert "--speed" in capsys.readouterr().err
 
 
-def test_serve_virtual_end_to_end_prints_the_port_first_and_stops_on_ctrl_c():
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, "-m", "vineplan", "serve-virtual", "maze2d",
-                             "--speed", "2"], stdout=subprocess.PIPE, text=True, env=env)
+def test_serve_virtual_end_to_end_prints_the_port_first_and_stops_on_ctrl_c(tmp_path):
+    # faulthandler on: should it ever hang on Ctrl-C, SIGABRT makes it print every
+    # thread's stack into ``err`` (a file, never a pipe that could fill up)
+    env = dict(os.environ, PYTHONUNBUFFERED="1", PYTHONFAULTHANDLER="1")
+    err = tmp_path / "stderr.txt"
+    with open(err, "w") as stderr:
+        proc = subprocess.Popen([sys.executable, "-m", "vineplan", "serve-virtual", "maze2d",
+                                 "--speed", "2"], stdout=subprocess.PIPE, stderr=stderr,
+                                text=True, env=env)
     try:
         first = proc.stdout.readline()
-        assert first.startswith("port: /dev/")
+        assert first.startswith("port: /dev/"), err.read_text()
         with SerialLink(first.split(": ", 1)[1].strip(), speed=2.0) as link:
             assert poll_until(link, lambda tm: True, 5.0) is not None
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(20) == 0
+        try:
+            code = proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGABRT)
+            proc.wait(10)
+            pytest.fail("serve-virtual did not stop within 20 s of Ctrl-C; its threads:\n"
+                        + err.read_text())
+        assert code == 0, err.read_text()
     finally:
         if proc.poll() is None:
             proc.kill()
