@@ -4,7 +4,8 @@
 with the code of another tree (``other``, e.g. ``git archive main | tar -x -C DIR``) and
 with this tree, ``rounds`` times each; every run prints one JSON line with ``cpu``,
 ``wall`` (s) and ``simulated`` (s). It prints both trees' ranges, their real-time factors
-and the CPU ratio (best against best), and returns 0.
+and the CPU ratio (best against best), and returns 0. ``before_after_cli`` parses the
+options of a benchmark that has no others.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -34,3 +36,21 @@ def compare_trees(script: str, other: str, rounds: int, extra: tuple[str, ...] =
     ratio = min(r["cpu"] for r in runs["other"]) / min(r["cpu"] for r in runs["this"])
     print(f"speed-up on CPU (best against best): {ratio:.2f}x")
     return 0
+
+
+def before_after_cli(script: str, doc: str, one_run: Callable[[], int]) -> int | None:
+    """The benchmarks' shared options: ``--against DIR`` (:func:`compare_trees`),
+    ``--rounds N`` and the hidden ``--one`` (one run, one JSON line: ``one_run``).
+    Returns that exit status, or None for a plain run (the caller's own report)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one:
+        return one_run()
+    if args.against:
+        return compare_trees(script, args.against, args.rounds)
+    return None

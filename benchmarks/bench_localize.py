@@ -153,20 +153,10 @@ def one_run() -> int:
 
 
 def cli() -> int:
-    import argparse
+    from against import before_after_cli
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
-    args = ap.parse_args()
-    if args.one:
-        return one_run()
-    if args.against:
-        from against import compare_trees
-
-        return compare_trees(__file__, args.against, args.rounds)
-    return main()
+    status = before_after_cli(__file__, __doc__, one_run)
+    return main() if status is None else status
 
 
 if __name__ == "__main__":

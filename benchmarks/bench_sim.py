@@ -73,25 +73,12 @@ def one_run() -> int:
     return 0
 
 
-def against(other: str, rounds: int) -> int:
-    """Alternate this code and the code in ``other``; print both and the CPU ratio."""
-    from against import compare_trees
-
-    return compare_trees(__file__, other, rounds)
-
-
 def main() -> int:
-    import argparse
+    from against import before_after_cli
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--against", metavar="DIR", help="another checkout to compare with")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
-    args = ap.parse_args()
-    if args.one:
-        return one_run()
-    if args.against:
-        return against(args.against, args.rounds)
+    status = before_after_cli(__file__, __doc__, one_run)
+    if status is not None:
+        return status
 
     import vineplan
 
