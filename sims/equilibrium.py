@@ -35,8 +35,8 @@ from dataclasses import fields
 from functools import lru_cache
 from typing import Any
 
-from sims.compiled import Evaluator, compiled_function
 from sims import models
+from sims.compiled import Evaluator, compiled_function
 from vineplan.robot import Robot
 
 #: bump when the formulation changes: part of the compiled library's cache key

@@ -34,10 +34,18 @@ from sims.brace import Brace
 from sims.device import Device, Walls
 from sims.environment import Climate, Obstruction, climate_for
 from sims.faults import FaultSpec
-from sims.pneumatics import Pneumatics
 from sims.floatmath import FLOAT
-from sims.sensors import (RINT, Dht22, Encoder, Imu, Noise, PressureSensor, SensorConfig,
-                          quat_from_matrix)
+from sims.pneumatics import Pneumatics
+from sims.sensors import (
+    RINT,
+    Dht22,
+    Encoder,
+    Imu,
+    Noise,
+    PressureSensor,
+    SensorConfig,
+    quat_from_matrix,
+)
 from sims.truth import Truth
 from sims.world import OPENING_REACH_DIAMETERS, World
 from vineplan import port as P

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 import vineplan.network.generators
-import vineplan.network.model
 import vineplan.network.io
+import vineplan.network.model
 from vineplan.network.io import load_network
 
 

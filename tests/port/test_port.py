@@ -8,11 +8,10 @@ import pickle
 
 import pytest
 
-from vineplan import port as P
-from vineplan.errors import InvalidInputError
-
 from tests.port.contract import PortContract
 from tests.port.fake_port import FakePort
+from vineplan import port as P
+from vineplan.errors import InvalidInputError
 
 
 class TestFakePort(PortContract):
