@@ -16,8 +16,6 @@ import hashlib
 import logging
 from typing import Any
 
-import numpy as np
-
 _log = logging.getLogger("vineplan.sim")
 
 
@@ -48,14 +46,10 @@ class Evaluator:
     Evaluator itself while using ``evaluate``: it owns the CasADi buffer)."""
 
     def __init__(self, function: Any):
+        from vineplan.ik_backends import bind_buffers
+
         self.function = function
-        self.inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self.outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        self._buf, self.evaluate = function.buffer()
-        for i, a in enumerate(self.inputs):
-            self._buf.set_arg(i, memoryview(a))
-        for i, r in enumerate(self.outputs):
-            self._buf.set_res(i, memoryview(r))
+        self.inputs, self.outputs, self._buf, self.evaluate = bind_buffers(function)
 
 
 __all__ = ["Evaluator", "compiled_function"]

@@ -67,6 +67,20 @@ _IPOPT_LOCK = threading.Lock()
 State = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+def bind_buffers(function: Any) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """``(inputs, outputs, buffer, evaluate)``: one numpy array per input and per output
+    of the CasADi ``function``, bound to its evaluation buffer; ``evaluate()`` runs it on
+    them in place (keep ``buffer`` alive while using ``evaluate``)."""
+    inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+    outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+    buf, evaluate = function.buffer()
+    for i, a in enumerate(inputs):
+        buf.set_arg(i, memoryview(a))
+    for i, r in enumerate(outputs):
+        buf.set_res(i, memoryview(r))
+    return inputs, outputs, buf, evaluate
+
+
 class BufferedFunction:
     """A CasADi Function called through numpy buffers it owns, under its own lock.
 
@@ -76,13 +90,7 @@ class BufferedFunction:
 
     def __init__(self, function: Any, lock: threading.Lock | None = None):
         self.function = function
-        self._args = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
-        self._res = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
-        self._buf, self._eval = function.buffer()
-        for i, a in enumerate(self._args):
-            self._buf.set_arg(i, memoryview(a))
-        for i, r in enumerate(self._res):
-            self._buf.set_res(i, memoryview(r))
+        self._args, self._res, self._buf, self._eval = bind_buffers(function)
         self._lock = threading.Lock() if lock is None else lock
 
     def set_constant(self, index: int, value: np.ndarray) -> None:
@@ -510,6 +518,6 @@ def compile_library(functions: list, name: str, library: Path, *,
         os.replace(out, library)  # atomic: a concurrent process sees all or nothing
 
 
-__all__ = ["BufferedFunction", "Engine", "Run", "better", "cache_dir", "compile_library",
+__all__ = ["BufferedFunction", "Engine", "Run", "better", "bind_buffers", "cache_dir", "compile_library",
            "compiled_sqp",
            "engine", "search", "search_side"]
